@@ -1,0 +1,1 @@
+//! Cameras: pinhole model with OpenCV distortion, rigs, triangulation, calibration files.

@@ -1,0 +1,1 @@
+//! Motion capture: BVH, forward kinematics, canonical joints, track files, evaluation.
