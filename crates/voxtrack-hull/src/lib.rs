@@ -1,0 +1,1 @@
+//! Voxel visual hull: carving, surface voxels, mesh export.

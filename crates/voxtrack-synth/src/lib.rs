@@ -1,0 +1,1 @@
+//! Synthetic multi-camera scenes rendered from motion capture, with ground truth.
