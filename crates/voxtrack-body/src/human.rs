@@ -1,0 +1,429 @@
+//! The human body model: 17 capsule bones on 43 DOFs, sized by [`BodyDimensions`].
+//!
+//! Model frame (all angles zero): standing upright, arms hanging at the sides, facing +x,
+//! left side towards +y, z up. The root is six DOFs (x, y, z translation, then yaw about z,
+//! pitch about y, roll about x) at the pelvis centre. Every 3-DOF joint is three 1-DOF joints
+//! with coincident centres; the right side mirrors the left (axes mirrored through the
+//! sagittal plane), so a positive angle means the same anatomical motion on both sides.
+
+use crate::BodyError;
+use crate::skeleton::{Bone, Dof, DofKind, Marker, Skeleton};
+use nalgebra::{Unit, Vector3};
+use voxtrack_core::{CANONICAL_JOINT_COUNT, CanonicalJoint};
+
+/// Segment lengths and radii of a person (metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyDimensions {
+    /// Pelvis centre above the line joining the hip joints.
+    pub pelvis_up_m: f64,
+    /// Half the distance between the hip joints.
+    pub hip_half_width_m: f64,
+    /// Pelvis centre to the mid-spine joint.
+    pub lumbar_m: f64,
+    /// Mid-spine joint to the base of the neck.
+    pub thoracic_m: f64,
+    /// Base of the neck to the head joint (top of the neck).
+    pub neck_m: f64,
+    /// Head joint to the head centre.
+    pub head_centre_m: f64,
+    /// Head radius.
+    pub head_radius_m: f64,
+    /// Base of the neck down to the clavicle root (sternum height below the neck base).
+    pub clavicle_drop_m: f64,
+    /// Clavicle root to shoulder joint (lateral).
+    pub shoulder_half_width_m: f64,
+    /// Shoulder to elbow.
+    pub upper_arm_m: f64,
+    /// Elbow to wrist.
+    pub forearm_m: f64,
+    /// Wrist to the hand's end.
+    pub hand_m: f64,
+    /// Hip to knee.
+    pub thigh_m: f64,
+    /// Knee to ankle.
+    pub shin_m: f64,
+    /// Ankle height above the sole.
+    pub ankle_height_m: f64,
+    /// Ankle to toe tip (forward).
+    pub foot_m: f64,
+    /// Torso capsule radius (abdomen and chest).
+    pub torso_radius_m: f64,
+    /// Upper-arm radius.
+    pub upper_arm_radius_m: f64,
+    /// Forearm radius.
+    pub forearm_radius_m: f64,
+    /// Hand radius.
+    pub hand_radius_m: f64,
+    /// Thigh radius.
+    pub thigh_radius_m: f64,
+    /// Shin radius.
+    pub shin_radius_m: f64,
+    /// Foot radius.
+    pub foot_radius_m: f64,
+}
+
+impl BodyDimensions {
+    /// Average adult proportions scaled to a standing height (top of head to sole).
+    pub fn from_height(height_m: f64) -> Self {
+        // Proportions of a 1.75 m adult (Drillis & Contini style segment fractions).
+        let s = height_m / 1.75;
+        Self {
+            pelvis_up_m: 0.09 * s,
+            hip_half_width_m: 0.09 * s,
+            lumbar_m: 0.20 * s,
+            thoracic_m: 0.25 * s,
+            neck_m: 0.09 * s,
+            head_centre_m: 0.085 * s,
+            head_radius_m: 0.105 * s,
+            clavicle_drop_m: 0.05 * s,
+            shoulder_half_width_m: 0.18 * s,
+            upper_arm_m: 0.29 * s,
+            forearm_m: 0.26 * s,
+            hand_m: 0.17 * s,
+            thigh_m: 0.43 * s,
+            shin_m: 0.42 * s,
+            ankle_height_m: 0.08 * s,
+            foot_m: 0.18 * s,
+            torso_radius_m: 0.13 * s,
+            upper_arm_radius_m: 0.05 * s,
+            forearm_radius_m: 0.04 * s,
+            hand_radius_m: 0.04 * s,
+            thigh_radius_m: 0.08 * s,
+            shin_radius_m: 0.055 * s,
+            foot_radius_m: 0.045 * s,
+        }
+    }
+
+    /// Pelvis-centre height when standing straight.
+    pub fn standing_pelvis_height_m(&self) -> f64 {
+        self.pelvis_up_m + self.thigh_m + self.shin_m + self.ankle_height_m
+    }
+
+    /// Standing height (sole to top of head).
+    pub fn height_m(&self) -> f64 {
+        self.standing_pelvis_height_m()
+            + self.lumbar_m
+            + self.thoracic_m
+            + self.neck_m
+            + self.head_centre_m
+            + self.head_radius_m
+    }
+
+    fn check(&self) -> Result<(), BodyError> {
+        let values = [
+            ("pelvis_up_m", self.pelvis_up_m),
+            ("hip_half_width_m", self.hip_half_width_m),
+            ("lumbar_m", self.lumbar_m),
+            ("thoracic_m", self.thoracic_m),
+            ("neck_m", self.neck_m),
+            ("head_centre_m", self.head_centre_m),
+            ("head_radius_m", self.head_radius_m),
+            ("clavicle_drop_m", self.clavicle_drop_m),
+            ("shoulder_half_width_m", self.shoulder_half_width_m),
+            ("upper_arm_m", self.upper_arm_m),
+            ("forearm_m", self.forearm_m),
+            ("hand_m", self.hand_m),
+            ("thigh_m", self.thigh_m),
+            ("shin_m", self.shin_m),
+            ("ankle_height_m", self.ankle_height_m),
+            ("foot_m", self.foot_m),
+            ("torso_radius_m", self.torso_radius_m),
+            ("upper_arm_radius_m", self.upper_arm_radius_m),
+            ("forearm_radius_m", self.forearm_radius_m),
+            ("hand_radius_m", self.hand_radius_m),
+            ("thigh_radius_m", self.thigh_radius_m),
+            ("shin_radius_m", self.shin_radius_m),
+            ("foot_radius_m", self.foot_radius_m),
+        ];
+        for (field, value) in values {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(BodyError::InvalidDimension { field, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Which side of the body a limb is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Side {
+    Left,
+    Right,
+}
+
+impl Side {
+    fn prefix(self) -> &'static str {
+        match self {
+            Side::Left => "l",
+            Side::Right => "r",
+        }
+    }
+
+    /// +1 for left (towards +y), −1 for right.
+    fn sign(self) -> f64 {
+        match self {
+            Side::Left => 1.0,
+            Side::Right => -1.0,
+        }
+    }
+
+    /// Mirrors an axis defined for the left side (an axial vector: x and z flip under y → −y).
+    fn axis(self, left: Vector3<f64>) -> Unit<Vector3<f64>> {
+        match self {
+            Side::Left => Unit::new_normalize(left),
+            Side::Right => Unit::new_normalize(Vector3::new(-left.x, left.y, -left.z)),
+        }
+    }
+
+    /// Mirrors a position defined for the left side.
+    fn point(self, left: Vector3<f64>) -> Vector3<f64> {
+        Vector3::new(left.x, self.sign() * left.y, left.z)
+    }
+}
+
+/// One revolute axis of a joint: name suffix, axis, limits in degrees.
+type AxisSpec<'a> = (&'a str, Unit<Vector3<f64>>, (f64, f64));
+
+struct Builder {
+    dofs: Vec<Dof>,
+    bones: Vec<Bone>,
+}
+
+impl Builder {
+    fn dof(
+        &mut self,
+        name: String,
+        parent: Option<usize>,
+        offset: Vector3<f64>,
+        axis: Unit<Vector3<f64>>,
+        kind: DofKind,
+        (min_deg, max_deg): (f64, f64),
+    ) -> usize {
+        let (min, max) = match kind {
+            DofKind::Revolute => (min_deg.to_radians(), max_deg.to_radians()),
+            DofKind::Prismatic => (min_deg, max_deg),
+        };
+        self.dofs.push(Dof { name, parent, offset, axis, kind, min, max });
+        self.dofs.len() - 1
+    }
+
+    /// A chain of revolute DOFs at one centre; returns the last (the joint's frame).
+    fn joint(&mut self, name: &str, parent: usize, offset: Vector3<f64>, axes: &[AxisSpec]) -> usize {
+        let mut parent = parent;
+        let mut offset = offset;
+        for (suffix, axis, limits) in axes {
+            parent =
+                self.dof(format!("{name}_{suffix}"), Some(parent), offset, *axis, DofKind::Revolute, *limits);
+            offset = Vector3::zeros();
+        }
+        parent
+    }
+
+    fn bone(&mut self, name: String, dof: usize, start: Vector3<f64>, end: Vector3<f64>, radius_m: f64) {
+        self.bones.push(Bone { name, dof, start, end, radius_m });
+    }
+}
+
+/// Workspace limits of the root translation (metres); wide enough for any capture volume.
+const ROOT_TRANSLATION_LIMIT_M: f64 = 100.0;
+
+/// Builds the human model for the given dimensions.
+pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
+    d.check()?;
+    let x = Vector3::x();
+    let y = Vector3::y();
+    let z = Vector3::z();
+    let zero = Vector3::zeros();
+    let unit = Unit::new_normalize;
+    let mut b = Builder { dofs: Vec::new(), bones: Vec::new() };
+
+    let t = (-ROOT_TRANSLATION_LIMIT_M, ROOT_TRANSLATION_LIMIT_M);
+    let tx = b.dof("root_x".into(), None, zero, unit(x), DofKind::Prismatic, t);
+    let ty = b.dof("root_y".into(), Some(tx), zero, unit(y), DofKind::Prismatic, t);
+    let tz = b.dof("root_z".into(), Some(ty), zero, unit(z), DofKind::Prismatic, t);
+    let yaw = b.dof("root_yaw".into(), Some(tz), zero, unit(z), DofKind::Revolute, (-1e4, 1e4));
+    let pitch = b.dof("root_pitch".into(), Some(yaw), zero, unit(y), DofKind::Revolute, (-90.0, 90.0));
+    let pelvis = b.dof("root_roll".into(), Some(pitch), zero, unit(x), DofKind::Revolute, (-60.0, 60.0));
+
+    let lumbar = b.joint(
+        "lumbar",
+        pelvis,
+        zero,
+        &[
+            ("twist", unit(z), (-40.0, 40.0)),
+            ("flex", unit(y), (-30.0, 80.0)),
+            ("bend", unit(x), (-35.0, 35.0)),
+        ],
+    );
+    let thoracic = b.joint(
+        "thoracic",
+        lumbar,
+        Vector3::new(0.0, 0.0, d.lumbar_m),
+        &[
+            ("twist", unit(z), (-30.0, 30.0)),
+            ("flex", unit(y), (-25.0, 50.0)),
+            ("bend", unit(x), (-25.0, 25.0)),
+        ],
+    );
+    let neck = b.joint(
+        "neck",
+        thoracic,
+        Vector3::new(0.0, 0.0, d.thoracic_m),
+        &[
+            ("twist", unit(z), (-70.0, 70.0)),
+            ("flex", unit(y), (-50.0, 60.0)),
+            ("bend", unit(x), (-40.0, 40.0)),
+        ],
+    );
+
+    b.bone(
+        "pelvis".into(),
+        pelvis,
+        Vector3::new(0.0, -d.hip_half_width_m, -0.3 * d.pelvis_up_m),
+        Vector3::new(0.0, d.hip_half_width_m, -0.3 * d.pelvis_up_m),
+        d.torso_radius_m * 0.85,
+    );
+    b.bone("abdomen".into(), lumbar, zero, Vector3::new(0.0, 0.0, d.lumbar_m), d.torso_radius_m * 0.9);
+    b.bone(
+        "chest".into(),
+        thoracic,
+        Vector3::new(0.0, 0.0, 0.15 * d.thoracic_m),
+        Vector3::new(0.0, 0.0, d.thoracic_m - d.clavicle_drop_m),
+        d.torso_radius_m,
+    );
+    b.bone("neck".into(), neck, zero, Vector3::new(0.0, 0.0, d.neck_m), d.head_radius_m * 0.45);
+    b.bone(
+        "head".into(),
+        neck,
+        Vector3::new(0.0, 0.0, d.neck_m + d.head_centre_m - 0.3 * d.head_radius_m),
+        Vector3::new(0.0, 0.0, d.neck_m + d.head_centre_m + 0.3 * d.head_radius_m),
+        d.head_radius_m * 0.9,
+    );
+
+    let mut shoulders = [0usize; 2];
+    let mut elbows = [0usize; 2];
+    let mut wrists = [0usize; 2];
+    let mut hips = [0usize; 2];
+    let mut knees = [0usize; 2];
+    let mut ankles = [0usize; 2];
+    for (i, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+        let p = side.prefix();
+        // Clavicle: its bone points laterally from the sternum to the shoulder.
+        let clavicle = b.joint(
+            &format!("{p}_clavicle"),
+            thoracic,
+            Vector3::new(0.0, 0.0, d.thoracic_m - d.clavicle_drop_m),
+            &[("elevate", side.axis(x), (-10.0, 30.0)), ("protract", side.axis(-z), (-20.0, 25.0))],
+        );
+        let shoulder = b.joint(
+            &format!("{p}_shoulder"),
+            clavicle,
+            side.point(Vector3::new(0.0, d.shoulder_half_width_m, 0.0)),
+            &[
+                ("flex", side.axis(-y), (-70.0, 185.0)),
+                ("abduct", side.axis(x), (-35.0, 185.0)),
+                ("twist", side.axis(z), (-95.0, 95.0)),
+            ],
+        );
+        let elbow = b.joint(
+            &format!("{p}_elbow"),
+            shoulder,
+            Vector3::new(0.0, 0.0, -d.upper_arm_m),
+            &[("flex", side.axis(-y), (0.0, 155.0))],
+        );
+        let wrist = b.joint(
+            &format!("{p}_wrist"),
+            elbow,
+            Vector3::new(0.0, 0.0, -d.forearm_m),
+            &[("flex", side.axis(-y), (-70.0, 70.0)), ("deviate", side.axis(x), (-30.0, 30.0))],
+        );
+        b.bone(
+            format!("{p}_upper_arm"),
+            shoulder,
+            zero,
+            Vector3::new(0.0, 0.0, -d.upper_arm_m),
+            d.upper_arm_radius_m,
+        );
+        b.bone(format!("{p}_forearm"), elbow, zero, Vector3::new(0.0, 0.0, -d.forearm_m), d.forearm_radius_m);
+        b.bone(
+            format!("{p}_hand"),
+            wrist,
+            Vector3::new(0.0, 0.0, -0.25 * d.hand_m),
+            Vector3::new(0.0, 0.0, -(d.hand_m - d.hand_radius_m)),
+            d.hand_radius_m,
+        );
+
+        let hip = b.joint(
+            &format!("{p}_hip"),
+            pelvis,
+            side.point(Vector3::new(0.0, d.hip_half_width_m, -d.pelvis_up_m)),
+            &[
+                ("flex", side.axis(-y), (-35.0, 125.0)),
+                ("abduct", side.axis(x), (-30.0, 70.0)),
+                ("twist", side.axis(z), (-50.0, 50.0)),
+            ],
+        );
+        let knee = b.joint(
+            &format!("{p}_knee"),
+            hip,
+            Vector3::new(0.0, 0.0, -d.thigh_m),
+            &[("flex", side.axis(y), (0.0, 155.0))],
+        );
+        let ankle = b.joint(
+            &format!("{p}_ankle"),
+            knee,
+            Vector3::new(0.0, 0.0, -d.shin_m),
+            &[("flex", side.axis(y), (-50.0, 40.0)), ("invert", side.axis(x), (-30.0, 30.0))],
+        );
+        b.bone(format!("{p}_thigh"), hip, zero, Vector3::new(0.0, 0.0, -d.thigh_m), d.thigh_radius_m);
+        b.bone(format!("{p}_shin"), knee, zero, Vector3::new(0.0, 0.0, -d.shin_m), d.shin_radius_m);
+        b.bone(
+            format!("{p}_foot"),
+            ankle,
+            Vector3::new(-0.2 * d.foot_m, 0.0, d.foot_radius_m - d.ankle_height_m),
+            Vector3::new(d.foot_m - d.foot_radius_m, 0.0, d.foot_radius_m - d.ankle_height_m),
+            d.foot_radius_m,
+        );
+        shoulders[i] = shoulder;
+        elbows[i] = elbow;
+        wrists[i] = wrist;
+        hips[i] = hip;
+        knees[i] = knee;
+        ankles[i] = ankle;
+    }
+
+    let at = |dof: usize| Marker { dof, local: Vector3::zeros() };
+    let mut markers = [at(pelvis); CANONICAL_JOINT_COUNT];
+    let mut put = |joint: CanonicalJoint, marker: Marker| markers[joint.index()] = marker;
+    put(CanonicalJoint::Pelvis, at(pelvis));
+    put(CanonicalJoint::Spine, at(thoracic));
+    put(CanonicalJoint::Neck, at(neck));
+    put(
+        CanonicalJoint::Head,
+        Marker { dof: neck, local: Vector3::new(0.0, 0.0, d.neck_m + d.head_centre_m) },
+    );
+    put(CanonicalJoint::LShoulder, at(shoulders[0]));
+    put(CanonicalJoint::LElbow, at(elbows[0]));
+    put(CanonicalJoint::LWrist, at(wrists[0]));
+    put(CanonicalJoint::RShoulder, at(shoulders[1]));
+    put(CanonicalJoint::RElbow, at(elbows[1]));
+    put(CanonicalJoint::RWrist, at(wrists[1]));
+    put(CanonicalJoint::LHip, at(hips[0]));
+    put(CanonicalJoint::LKnee, at(knees[0]));
+    put(CanonicalJoint::LAnkle, at(ankles[0]));
+    put(CanonicalJoint::RHip, at(hips[1]));
+    put(CanonicalJoint::RKnee, at(knees[1]));
+    put(CanonicalJoint::RAnkle, at(ankles[1]));
+
+    Skeleton::new(b.dofs, b.bones, markers)
+}
+
+/// A standing pose at (x, y) on the floor, facing `heading_rad` (0 = +x).
+pub fn standing_pose(skeleton: &Skeleton, d: &BodyDimensions, x: f64, y: f64, heading_rad: f64) -> Vec<f64> {
+    let mut q = vec![0.0; skeleton.dof_count()];
+    q[0] = x;
+    q[1] = y;
+    q[2] = d.standing_pelvis_height_m();
+    q[3] = heading_rad;
+    q
+}

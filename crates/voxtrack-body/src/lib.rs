@@ -1,0 +1,41 @@
+//! The body: a kinematic model, inverse kinematics, and fitting to voxels.
+//!
+//! Entry points: [`human_skeleton`] builds the 43-DOF, 17-bone model from [`BodyDimensions`];
+//! [`Skeleton::forward`] gives every DOF's world frame for a pose vector `q`;
+//! [`Ccd`] and [`DampedLeastSquares`] implement [`IkSolver`].
+//!
+//! # Conventions
+//! - World frame: right-handed, metres, z up. Model frame at zero angles: standing, arms down,
+//!   facing +x, left towards +y.
+//! - A pose is a `&[f64]` with one value per DOF: radians for revolute DOFs, metres for the
+//!   root's three prismatic DOFs. Limits are hard: solvers clamp to them.
+//! - Rotations are unit quaternions (nalgebra `Isometry3`), geometry in `f64`.
+
+mod human;
+mod ik;
+mod skeleton;
+
+pub use human::{BodyDimensions, human_skeleton, standing_pose};
+pub use ik::{
+    Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,
+};
+pub use skeleton::{Bone, Dof, DofKind, Marker, Skeleton};
+
+/// Errors of the body crate.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum BodyError {
+    /// A body dimension is not a positive finite number.
+    #[error("body dimension {field} must be positive and finite, got {value}")]
+    InvalidDimension {
+        /// Field of `BodyDimensions`.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The skeleton's structure is inconsistent.
+    #[error("invalid skeleton: {reason}")]
+    InvalidSkeleton {
+        /// What is wrong.
+        reason: String,
+    },
+}
