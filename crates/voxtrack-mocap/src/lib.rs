@@ -30,11 +30,13 @@ mod bvh;
 mod error;
 mod motion;
 pub mod skeletons;
+mod stats;
 
 pub use bvh::{MAX_HIERARCHY_DEPTH, STRING_SOURCE};
 pub use error::MocapError;
 pub use motion::{BvhJoint, Channel, FloorPolicy, Motion, MotionOptions, world_from_bvh_rotation};
 pub use skeletons::{CanonicalMap, CanonicalRule, CanonicalSource, SkeletonKind};
+pub use stats::ClipStats;
 pub mod eval;
 pub mod track;
 

@@ -429,20 +429,17 @@ impl Motion {
     /// The 16 canonical joints at `frame`, world metres.
     pub fn canonical_positions(&self, frame: usize) -> Result<JointPositions, MocapError> {
         let map = self.require_canonical()?;
-        Ok(map.positions(&self.world_positions(frame)?))
+        Ok(map.positions(&self.world_transforms(frame)?))
     }
 
     /// The 16 canonical joints for every frame.
     pub fn canonical_track(&self) -> Result<Vec<JointPositions>, MocapError> {
         let map = self.require_canonical()?;
         let mut transforms = Vec::with_capacity(self.joints.len());
-        let mut positions = Vec::with_capacity(self.joints.len());
         let mut track = Vec::with_capacity(self.frame_count());
         for frame in 0..self.frame_count() {
             self.world_transforms_into(frame, &mut transforms)?;
-            positions.clear();
-            positions.extend(transforms.iter().map(|t| Point3::from(t.translation.vector)));
-            track.push(map.positions(&positions));
+            track.push(map.positions(&transforms));
         }
         Ok(track)
     }

@@ -10,7 +10,7 @@
 //! | pelvis | `Hips` | `Hips` | pelvis centre (root of the legs and spine) |
 //! | spine | mid(`Chest`, `Chest2`) / mid(`Spine`, `Spine1`) | mid(`Spine`, `Chest`) | middle of the spine chain, ≈ 40–50 % of pelvis→neck |
 //! | neck | `Neck` / `Neck1` | `Neck` | base of the neck, at shoulder height |
-//! | head | mid(`Head`, `Head_end`) | mid(`Head`, `Head_end`) | head centre-ish: halfway from the skull base to the head End Site |
+//! | head | mid(`Head`, `Head_end`) | `Head` + 5 cm along its local +x | head centre-ish: CMU halfway from the skull base to the head End Site (≈ 4.6 cm); Bandai Namco 5 cm above the skull base (most of its files have a zero-length head End Site, so a fixed local offset is used) |
 //! | l_shoulder | `LeftShoulder` / `LeftArm` | `UpperArm_L` | gleno-humeral joint (not the clavicle) |
 //! | l_elbow | `LeftElbow` / `LeftForeArm` | `LowerArm_L` | elbow |
 //! | l_wrist | `LeftWrist` / `LeftHand` | `Hand_L` | wrist |
@@ -24,7 +24,7 @@
 
 use crate::MocapError;
 use crate::motion::BvhJoint;
-use nalgebra::Point3;
+use nalgebra::{Isometry3, Point3, Vector3};
 use voxtrack_core::{CANONICAL_JOINT_COUNT, CanonicalJoint, JointPositions};
 
 /// Metres per CMU BVH unit: the CMU ASF files use length unit 1/0.45 inch
@@ -92,6 +92,16 @@ impl SkeletonKind {
         }
     }
 
+    /// The top of the head (for the standing-height check): CMU `Head_end`; Bandai Namco
+    /// `Head` + [`BANDAI_HEAD_TOP_M`] along its local +x. `None` for [`Self::Unknown`].
+    pub fn head_top_rule(self) -> Option<CanonicalRule> {
+        match self {
+            Self::Cmu => Some(J(&["Head_end"])),
+            Self::BandaiNamco => Some(L(&["Head"], [BANDAI_HEAD_TOP_M, 0.0, 0.0])),
+            Self::Unknown => None,
+        }
+    }
+
     /// The mapping table: for each canonical joint, the rule with candidate joint names
     /// (the first name present in the skeleton is used). `None` for [`Self::Unknown`].
     pub fn canonical_rules(self) -> Option<&'static [CanonicalRule; CANONICAL_JOINT_COUNT]> {
@@ -104,15 +114,24 @@ impl SkeletonKind {
 }
 
 /// How one canonical joint is taken from a named skeleton.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CanonicalRule {
     /// The centre of the first of these joints that exists.
     Joint(&'static [&'static str]),
     /// The midpoint of two joints (each: first candidate that exists).
     Midpoint(&'static [&'static str], &'static [&'static str]),
+    /// A point fixed in a joint's local frame, given in metres along the joint's BVH axes.
+    Local(&'static [&'static str], [f64; 3]),
 }
 
-use CanonicalRule::{Joint as J, Midpoint as M};
+use CanonicalRule::{Joint as J, Local as L, Midpoint as M};
+
+/// Head centre above the Bandai Namco `Head` joint (skull base) along its local +x, metres:
+/// half the 10 cm head End Site that some of the files give (most give a zero End Site).
+pub const BANDAI_HEAD_CENTRE_M: f64 = 0.05;
+/// Head top above the Bandai Namco `Head` joint along its local +x, metres (the End Site
+/// length of the files that have a non-zero one).
+pub const BANDAI_HEAD_TOP_M: f64 = 0.10;
 
 static CMU_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
     J(&["Hips"]),
@@ -137,7 +156,7 @@ static BANDAI_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
     J(&["Hips"]),
     M(&["Spine"], &["Chest"]),
     J(&["Neck"]),
-    M(&["Head"], &["Head_end"]),
+    L(&["Head"], [BANDAI_HEAD_CENTRE_M, 0.0, 0.0]),
     J(&["UpperArm_L"]),
     J(&["LowerArm_L"]),
     J(&["Hand_L"]),
@@ -153,17 +172,55 @@ static BANDAI_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
 ];
 
 /// Where one canonical joint comes from, by joint index.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CanonicalSource {
     /// This joint's centre.
     Joint(usize),
     /// Midpoint of these two joints' centres.
     Midpoint(usize, usize),
+    /// `world_from_joint * offset_m`: a point fixed in the joint's (metre-scaled) frame.
+    Local {
+        /// The joint.
+        joint: usize,
+        /// Offset in metres along the joint's local BVH axes.
+        offset_m: Vector3<f64>,
+    },
+}
+
+impl CanonicalSource {
+    /// Resolves a rule against joint names; the error names the candidates not found.
+    pub fn resolve(rule: &CanonicalRule, joints: &[BvhJoint]) -> Result<Self, String> {
+        let find = |names: &[&str]| {
+            names
+                .iter()
+                .find_map(|n| joints.iter().position(|j| j.name == *n))
+                .ok_or_else(|| format!("none of the joints {names:?}"))
+        };
+        Ok(match *rule {
+            CanonicalRule::Joint(names) => Self::Joint(find(names)?),
+            CanonicalRule::Midpoint(a, b) => Self::Midpoint(find(a)?, find(b)?),
+            CanonicalRule::Local(names, o) => Self::Local { joint: find(names)?, offset_m: Vector3::from(o) },
+        })
+    }
+
+    /// The point, given per-joint `world_from_joint` transforms (origin for a missing index).
+    pub fn position(&self, world_from_joint: &[Isometry3<f64>]) -> Point3<f64> {
+        let at = |i: usize| {
+            world_from_joint.get(i).map(|t| Point3::from(t.translation.vector)).unwrap_or_else(Point3::origin)
+        };
+        match *self {
+            Self::Joint(i) => at(i),
+            Self::Midpoint(a, b) => nalgebra::center(&at(a), &at(b)),
+            Self::Local { joint, offset_m } => {
+                world_from_joint.get(joint).map(|t| t * Point3::from(offset_m)).unwrap_or_else(Point3::origin)
+            }
+        }
+    }
 }
 
 /// A resolved mapping from a skeleton's joints onto the 16 canonical joints
 /// (index `k` is [`CanonicalJoint::ALL`]`[k]`).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CanonicalMap {
     /// One source per canonical joint, in canonical order.
     pub sources: [CanonicalSource; CANONICAL_JOINT_COUNT],
@@ -184,23 +241,13 @@ impl CanonicalMap {
         rules: &[CanonicalRule; CANONICAL_JOINT_COUNT],
         joints: &[BvhJoint],
     ) -> Result<Self, MocapError> {
-        let find = |canonical: CanonicalJoint, names: &[&str]| {
-            names.iter().find_map(|n| joints.iter().position(|j| j.name == *n)).ok_or_else(|| {
-                MocapError::NoCanonicalMap {
-                    source_name: String::new(),
-                    why: format!("{}: none of the joints {names:?}", canonical.name()),
-                }
-            })
-        };
         let mut sources = [CanonicalSource::Joint(0); CANONICAL_JOINT_COUNT];
         for (k, rule) in rules.iter().enumerate() {
-            let canonical = CanonicalJoint::ALL[k];
-            sources[k] = match *rule {
-                CanonicalRule::Joint(names) => CanonicalSource::Joint(find(canonical, names)?),
-                CanonicalRule::Midpoint(a, b) => {
-                    CanonicalSource::Midpoint(find(canonical, a)?, find(canonical, b)?)
-                }
-            };
+            sources[k] =
+                CanonicalSource::resolve(rule, joints).map_err(|why| MocapError::NoCanonicalMap {
+                    source_name: String::new(),
+                    why: format!("{}: {why}", CanonicalJoint::ALL[k].name()),
+                })?;
         }
         Ok(Self { sources })
     }
@@ -212,20 +259,18 @@ impl CanonicalMap {
             .map(|s| match *s {
                 CanonicalSource::Joint(i) => i,
                 CanonicalSource::Midpoint(a, b) => a.max(b),
+                CanonicalSource::Local { joint, .. } => joint,
             })
             .max()
     }
 
-    /// Canonical positions from per-joint positions (a missing index gives the origin;
+    /// Canonical positions from per-joint `world_from_joint` transforms (as
+    /// [`crate::Motion::world_transforms`] gives; a missing index gives the origin,
     /// [`crate::Motion`] checks indices when the map is set).
-    pub fn positions(&self, joint_positions: &[Point3<f64>]) -> JointPositions {
-        let at = |i: usize| joint_positions.get(i).copied().unwrap_or_else(Point3::origin);
+    pub fn positions(&self, world_from_joint: &[Isometry3<f64>]) -> JointPositions {
         let mut out = JointPositions::zeros();
         for (k, source) in self.sources.iter().enumerate() {
-            out.positions[k] = match *source {
-                CanonicalSource::Joint(i) => at(i),
-                CanonicalSource::Midpoint(a, b) => nalgebra::center(&at(a), &at(b)),
-            };
+            out.positions[k] = source.position(world_from_joint);
         }
         out
     }
