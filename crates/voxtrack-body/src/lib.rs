@@ -11,10 +11,15 @@
 //!   root's three prismatic DOFs. Limits are hard: solvers clamp to them.
 //! - Rotations are unit quaternions (nalgebra `Isometry3`), geometry in `f64`.
 
+mod fit;
 mod human;
 mod ik;
 mod skeleton;
 
+pub use fit::{
+    AttractionConfig, FitConfig, FitReport, ShapeDistance, attraction_weight, closest_on_segment,
+    fit_attraction, fit_levenberg_marquardt, fit_quality,
+};
 pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{
     Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,

@@ -1,0 +1,398 @@
+//! Fitting the body model to voxels (thesis §4.3.3).
+//!
+//! Two fitters share one interface, both starting from the previous (or predicted) pose:
+//! - [`fit_attraction`]: the thesis's attraction scheme — every voxel pulls every bone with
+//!   weight 1 within `d_min`, `(d_min/d)³` up to `d_max`, 0 beyond; the pulls on each bone are
+//!   shared between its two ends by where they act, and the ends are moved by CCD.
+//! - [`fit_levenberg_marquardt`]: robust Levenberg–Marquardt on the distance of each voxel to
+//!   the surface of its nearest capsule, with a model→data term that keeps every bone inside
+//!   the hull and a weak prior towards the start pose; limits are hard.
+
+use crate::Goal;
+use crate::ik::{Ccd, GoalCombination, IkSolver};
+use crate::skeleton::{Bone, Marker, Skeleton};
+use nalgebra::{DMatrix, DVector, Isometry3, Point3, Vector3};
+
+/// Where a point is relative to the observed shape, for the model→data term.
+pub trait ShapeDistance {
+    /// Distance (metres) from `point` to the nearest occupied voxel; 0 inside the shape.
+    fn distance_outside(&self, point: &Point3<f64>) -> f64;
+    /// The gradient of [`ShapeDistance::distance_outside`] at `point` (zero inside).
+    fn gradient(&self, point: &Point3<f64>) -> Vector3<f64>;
+}
+
+/// Options of the Levenberg–Marquardt fitter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitConfig {
+    /// Gauss–Newton steps at most.
+    pub max_iterations: usize,
+    /// Voxels further than this from every capsule surface are ignored (metres).
+    pub outlier_distance_m: f64,
+    /// Huber threshold of the voxel→capsule residual (metres).
+    pub huber_m: f64,
+    /// Weight of the model→data term (per sample, relative to a voxel residual).
+    pub inside_weight: f64,
+    /// Samples along each bone axis for the model→data term.
+    pub samples_per_bone: usize,
+    /// Weight of the prior pulling angles towards the start pose (per radian²).
+    pub prior_weight: f64,
+    /// Initial damping.
+    pub damping: f64,
+    /// Stop when a step moves no DOF more than this (radians or metres).
+    pub min_step: f64,
+}
+
+impl Default for FitConfig {
+    fn default() -> Self {
+        Self {
+            max_iterations: 12,
+            outlier_distance_m: 0.15,
+            huber_m: 0.02,
+            inside_weight: 4.0,
+            samples_per_bone: 5,
+            prior_weight: 0.05,
+            damping: 1.0,
+            min_step: 1e-5,
+        }
+    }
+}
+
+/// What a fit did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitReport {
+    /// Steps taken.
+    pub iterations: usize,
+    /// Mean |voxel → nearest capsule surface| over inlier voxels at the end (metres).
+    pub mean_distance_m: f64,
+    /// Fraction of voxels within `outlier_distance_m` of the model at the end.
+    pub inlier_fraction: f64,
+}
+
+/// Closest point to `p` on segment [a, b] and its parameter in [0, 1].
+pub fn closest_on_segment(p: &Point3<f64>, a: &Point3<f64>, b: &Point3<f64>) -> (Point3<f64>, f64) {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(&ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (a + ab * t, t)
+}
+
+/// World capsule axes of every bone for the given frames.
+fn bone_segments(skeleton: &Skeleton, frames: &[Isometry3<f64>]) -> Vec<(Point3<f64>, Point3<f64>)> {
+    skeleton.bones().iter().map(|b| skeleton.bone_segment(frames, b)).collect()
+}
+
+/// The nearest capsule: (bone index, closest axis point, signed distance to its surface).
+fn nearest_capsule(
+    bones: &[Bone],
+    segments: &[(Point3<f64>, Point3<f64>)],
+    p: &Point3<f64>,
+) -> Option<(usize, Point3<f64>, f64)> {
+    let mut best: Option<(usize, Point3<f64>, f64)> = None;
+    for (i, (bone, (a, b))) in bones.iter().zip(segments).enumerate() {
+        let (c, _) = closest_on_segment(p, a, b);
+        let d = (p - c).norm() - bone.radius_m;
+        if best.is_none_or(|(_, _, best_d)| d < best_d) {
+            best = Some((i, c, d));
+        }
+    }
+    best
+}
+
+/// Mean distance of inlier voxels to the model and the inlier fraction.
+pub fn fit_quality(
+    skeleton: &Skeleton,
+    q: &[f64],
+    points: &[Point3<f64>],
+    outlier_distance_m: f64,
+) -> FitReport {
+    let frames = skeleton.forward(q);
+    let segments = bone_segments(skeleton, &frames);
+    let mut sum = 0.0;
+    let mut inliers = 0usize;
+    for p in points {
+        if let Some((_, _, d)) = nearest_capsule(skeleton.bones(), &segments, p)
+            && d.abs() <= outlier_distance_m
+        {
+            sum += d.abs();
+            inliers += 1;
+        }
+    }
+    FitReport {
+        iterations: 0,
+        mean_distance_m: if inliers > 0 { sum / inliers as f64 } else { f64::INFINITY },
+        inlier_fraction: if points.is_empty() { 0.0 } else { inliers as f64 / points.len() as f64 },
+    }
+}
+
+/// Accumulates one scalar residual `r` with gradient row `row` (over `dofs`) into JᵀJ and Jᵀr.
+fn accumulate(
+    normal: &mut DMatrix<f64>,
+    gradient: &mut DVector<f64>,
+    dofs: &[usize],
+    row: &[f64],
+    r: f64,
+    w: f64,
+) {
+    for (a, &i) in dofs.iter().enumerate() {
+        gradient[i] += w * row[a] * r;
+        for (b, &j) in dofs.iter().enumerate() {
+            normal[(i, j)] += w * row[a] * row[b];
+        }
+    }
+}
+
+/// Robust weight of the Huber loss (as iteratively reweighted least squares).
+fn huber_weight(r: f64, threshold: f64) -> f64 {
+    if r.abs() <= threshold { 1.0 } else { threshold / r.abs() }
+}
+
+/// The cost the LM fitter minimises (for accepting or rejecting steps).
+fn fit_cost(
+    skeleton: &Skeleton,
+    q: &[f64],
+    start: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> f64 {
+    let frames = skeleton.forward(q);
+    let segments = bone_segments(skeleton, &frames);
+    let mut cost = 0.0;
+    for p in points {
+        if let Some((_, _, d)) = nearest_capsule(skeleton.bones(), &segments, p) {
+            let a = d.abs().min(config.outlier_distance_m);
+            cost += if a <= config.huber_m { a * a } else { config.huber_m * (2.0 * a - config.huber_m) };
+        }
+    }
+    if let Some(shape) = shape {
+        for (a, b) in &segments {
+            for s in 0..config.samples_per_bone {
+                let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
+                let d = shape.distance_outside(&(a + (b - a) * t));
+                cost += config.inside_weight * d * d;
+            }
+        }
+    }
+    for (j, dof) in skeleton.dofs().iter().enumerate() {
+        if dof.kind == crate::DofKind::Revolute {
+            let e = q[j] - start[j];
+            cost += config.prior_weight * e * e;
+        }
+    }
+    cost
+}
+
+/// Fits the model to voxel centres by robust Levenberg–Marquardt; `q` is the start pose and
+/// receives the result (always within limits).
+pub fn fit_levenberg_marquardt(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> FitReport {
+    let n = skeleton.dof_count();
+    let start = q.to_vec();
+    let mut lambda = config.damping;
+    let mut cost = fit_cost(skeleton, q, &start, points, shape, config);
+    let mut iterations = 0;
+    let mut row = Vec::with_capacity(n);
+    let mut trial = q.to_vec();
+    while iterations < config.max_iterations {
+        iterations += 1;
+        let frames = skeleton.forward(q);
+        let segments = bone_segments(skeleton, &frames);
+        let mut normal = DMatrix::<f64>::zeros(n, n);
+        let mut gradient = DVector::<f64>::zeros(n);
+        // Data → model: each voxel to the surface of its nearest capsule.
+        for p in points {
+            let Some((bone_index, c, d)) = nearest_capsule(skeleton.bones(), &segments, p) else { continue };
+            if d.abs() > config.outlier_distance_m {
+                continue;
+            }
+            let offset = p - c;
+            let norm = offset.norm();
+            if norm < 1e-12 {
+                continue;
+            }
+            let normal_dir = offset / norm;
+            let bone = &skeleton.bones()[bone_index];
+            let dofs = skeleton.ancestry(bone.dof);
+            row.clear();
+            // r = |p − c(q)| − radius, so dr/dq = −n · dc/dq.
+            row.extend(
+                dofs.iter().map(|&j| -normal_dir.dot(&skeleton.point_derivative(&frames, bone.dof, &c, j))),
+            );
+            accumulate(&mut normal, &mut gradient, dofs, &row, d, huber_weight(d, config.huber_m));
+        }
+        // Model → data: points along each bone axis should lie inside the hull.
+        if let Some(shape) = shape {
+            for (bone, (a, b)) in skeleton.bones().iter().zip(&segments) {
+                let dofs = skeleton.ancestry(bone.dof);
+                for s in 0..config.samples_per_bone {
+                    let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
+                    let x = a + (b - a) * t;
+                    let d = shape.distance_outside(&x);
+                    if d <= 0.0 {
+                        continue;
+                    }
+                    let g = shape.gradient(&x);
+                    row.clear();
+                    row.extend(
+                        dofs.iter().map(|&j| g.dot(&skeleton.point_derivative(&frames, bone.dof, &x, j))),
+                    );
+                    accumulate(&mut normal, &mut gradient, dofs, &row, d, config.inside_weight);
+                }
+            }
+        }
+        for (j, dof) in skeleton.dofs().iter().enumerate() {
+            if dof.kind == crate::DofKind::Revolute {
+                normal[(j, j)] += config.prior_weight;
+                gradient[j] += config.prior_weight * (q[j] - start[j]);
+            }
+        }
+        // Freeze DOFs at a limit that the step would push further out.
+        let mut accepted = false;
+        for _ in 0..8 {
+            let mut system = normal.clone();
+            for j in 0..n {
+                system[(j, j)] += lambda * (1e-6 + normal[(j, j)]);
+            }
+            let Some(step) = system.cholesky().map(|c| c.solve(&(-&gradient))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            for j in 0..n {
+                trial[j] = skeleton.dofs()[j].clamp(q[j] + step[j]);
+            }
+            let trial_cost = fit_cost(skeleton, &trial, &start, points, shape, config);
+            if trial_cost < cost {
+                let moved = trial.iter().zip(q.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+                q.copy_from_slice(&trial);
+                cost = trial_cost;
+                lambda = (lambda * 0.3).max(1e-7);
+                accepted = moved > config.min_step;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    FitReport { iterations, ..fit_quality(skeleton, q, points, config.outlier_distance_m) }
+}
+
+/// Options of the thesis's attraction scheme.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttractionConfig {
+    /// Within this distance a voxel belongs to one bone only (metres).
+    pub d_min_m: f64,
+    /// Beyond this distance a voxel does not pull (metres; max bone speed / frame rate).
+    pub d_max_m: f64,
+    /// Outer iterations (pull, then move by CCD).
+    pub iterations: usize,
+    /// CCD passes per iteration.
+    pub ccd_passes: usize,
+}
+
+impl Default for AttractionConfig {
+    fn default() -> Self {
+        Self { d_min_m: 0.02, d_max_m: 0.15, iterations: 10, ccd_passes: 10 }
+    }
+}
+
+/// The thesis's weight of a voxel's pull on a bone at distance `d` (§4.3.3).
+pub fn attraction_weight(d: f64, d_nearest: f64, config: &AttractionConfig) -> f64 {
+    if d >= config.d_max_m {
+        0.0
+    } else if d <= config.d_min_m {
+        1.0
+    } else {
+        (d_nearest.max(config.d_min_m) / d).powi(3)
+    }
+}
+
+/// The thesis's attraction fitter (§4.3.3), moved by CCD (§4.3.2); `q` is updated in place.
+pub fn fit_attraction(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    config: &AttractionConfig,
+) -> FitReport {
+    let bones = skeleton.bones();
+    let ccd = Ccd {
+        combination: GoalCombination::MeanAngle,
+        alpha: 0.5,
+        max_passes: config.ccd_passes,
+        ..Ccd::default()
+    };
+    for _ in 0..config.iterations {
+        let frames = skeleton.forward(q);
+        let segments = bone_segments(skeleton, &frames);
+        // Per bone: summed pull at its start and end, and the weights.
+        let mut pulls = vec![(Vector3::zeros(), 0.0, Vector3::zeros(), 0.0); bones.len()];
+        let mut distances = vec![0.0; bones.len()];
+        let mut closest = vec![(Point3::origin(), 0.0); bones.len()];
+        for p in points {
+            let mut nearest = f64::INFINITY;
+            let mut within_min = None;
+            for (i, (bone, (a, b))) in bones.iter().zip(&segments).enumerate() {
+                let (c, t) = closest_on_segment(p, a, b);
+                let d = ((p - c).norm() - bone.radius_m).max(0.0);
+                distances[i] = d;
+                closest[i] = (c, t);
+                if d < nearest {
+                    nearest = d;
+                }
+                if d <= config.d_min_m && within_min.is_none() {
+                    within_min = Some(i);
+                }
+            }
+            for i in 0..bones.len() {
+                let w = match within_min {
+                    Some(only) if only != i => 0.0,
+                    _ => attraction_weight(distances[i], nearest, config),
+                };
+                if w == 0.0 {
+                    continue;
+                }
+                let (c, t) = closest[i];
+                let offset = p - c;
+                let norm = offset.norm();
+                if norm < 1e-12 {
+                    continue;
+                }
+                // The pull moves the capsule surface onto the voxel.
+                let force = offset * ((norm - bones[i].radius_m) / norm) * w;
+                let entry = &mut pulls[i];
+                entry.0 += force * (1.0 - t);
+                entry.1 += w * (1.0 - t);
+                entry.2 += force * t;
+                entry.3 += w * t;
+            }
+        }
+        let mut goals = Vec::with_capacity(2 * bones.len());
+        for (bone, ((a, b), (fs, ws, fe, we))) in bones.iter().zip(segments.iter().zip(&pulls)) {
+            if *ws > 0.0 {
+                goals.push(Goal {
+                    marker: Marker { dof: bone.dof, local: bone.start },
+                    target: a + fs / *ws,
+                    weight: *ws,
+                });
+            }
+            if *we > 0.0 {
+                goals.push(Goal {
+                    marker: Marker { dof: bone.dof, local: bone.end },
+                    target: b + fe / *we,
+                    weight: *we,
+                });
+            }
+        }
+        if goals.is_empty() {
+            break;
+        }
+        ccd.solve(skeleton, q, &goals);
+    }
+    fit_quality(skeleton, q, points, config.d_max_m)
+}

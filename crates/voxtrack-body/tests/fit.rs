@@ -1,0 +1,88 @@
+//! Fitting the model to points sampled on its own capsules (a unit test of the optimiser; the
+//! honest test, against rendered meshes, runs through the tracker).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{Point3, Vector3};
+use rand::{Rng, SeedableRng, rngs::StdRng};
+use voxtrack_body::{
+    AttractionConfig, BodyDimensions, FitConfig, Skeleton, fit_attraction, fit_levenberg_marquardt,
+    human_skeleton, standing_pose,
+};
+
+fn surface_points(skeleton: &Skeleton, q: &[f64], rng: &mut StdRng, per_bone: usize) -> Vec<Point3<f64>> {
+    let frames = skeleton.forward(q);
+    let mut points = Vec::new();
+    for bone in skeleton.bones() {
+        let (a, b) = skeleton.bone_segment(&frames, bone);
+        let axis = (b - a).try_normalize(1e-12).unwrap_or(Vector3::z());
+        let helper = if axis.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        let u = axis.cross(&helper).normalize();
+        let v = axis.cross(&u);
+        for _ in 0..per_bone {
+            let t: f64 = rng.random();
+            let phi: f64 = rng.random::<f64>() * std::f64::consts::TAU;
+            points.push(a + (b - a) * t + (u * phi.cos() + v * phi.sin()) * bone.radius_m);
+        }
+    }
+    points
+}
+
+fn joint_error_mm(skeleton: &Skeleton, q: &[f64], truth: &[f64]) -> f64 {
+    let a = skeleton.canonical_positions(&skeleton.forward(q));
+    let b = skeleton.canonical_positions(&skeleton.forward(truth));
+    a.positions.iter().zip(&b.positions).map(|(x, y)| (x - y).norm()).sum::<f64>() / 16.0 * 1000.0
+}
+
+#[test]
+fn levenberg_marquardt_recovers_a_perturbed_pose() {
+    let d = BodyDimensions::from_height(1.75);
+    let skeleton = human_skeleton(&d).unwrap();
+    let mut rng = StdRng::seed_from_u64(3);
+    let mut truth = standing_pose(&skeleton, &d, 0.1, 0.2, 0.4);
+    for (name, deg) in [
+        ("l_shoulder_abduct", 60.0),
+        ("r_shoulder_flex", 45.0),
+        ("r_elbow_flex", 60.0),
+        ("l_hip_flex", 30.0),
+        ("l_knee_flex", 40.0),
+    ] {
+        truth[skeleton.dof_index(name).unwrap()] = f64::to_radians(deg);
+    }
+    let points = surface_points(&skeleton, &truth, &mut rng, 120);
+    let mut start = truth.clone();
+    start[0] += 0.04;
+    start[3] += 0.1;
+    for name in ["l_shoulder_abduct", "r_shoulder_flex", "l_knee_flex"] {
+        start[skeleton.dof_index(name).unwrap()] += 0.2;
+    }
+    let before = joint_error_mm(&skeleton, &start, &truth);
+    let mut q = start.clone();
+    let report = fit_levenberg_marquardt(
+        &skeleton,
+        &mut q,
+        &points,
+        None,
+        &FitConfig { max_iterations: 200, prior_weight: 0.0, ..FitConfig::default() },
+    );
+    let after = joint_error_mm(&skeleton, &q, &truth);
+    if std::env::var("FIT_DEBUG").is_ok() {
+        let a = skeleton.canonical_positions(&skeleton.forward(&q));
+        let b = skeleton.canonical_positions(&skeleton.forward(&truth));
+        for j in voxtrack_core::CanonicalJoint::ALL {
+            eprintln!("{:12} {:.1}", j.name(), (a.get(j) - b.get(j)).norm() * 1000.0);
+        }
+        for (i, dof) in skeleton.dofs().iter().enumerate() {
+            eprintln!("{:20} {:+.3} {:+.3}", dof.name, q[i], truth[i]);
+        }
+    }
+    // Noise-free points still leave shallow valleys (root roll traded against lumbar bend and
+    // the legs) where the nearest-capsule assignment flips; the end-to-end figure is what counts.
+    assert!(after < 10.0 && after < 0.2 * before, "LM: {before:.1} mm → {after:.1} mm ({report:?})");
+    assert!(skeleton.within_limits(&q, 1e-12));
+
+    let mut q = start.clone();
+    let report = fit_attraction(&skeleton, &mut q, &points, &AttractionConfig::default());
+    let attraction = joint_error_mm(&skeleton, &q, &truth);
+    assert!(attraction < before, "attraction: {before:.1} mm → {attraction:.1} mm ({report:?})");
+    assert!(skeleton.within_limits(&q, 1e-12));
+}
