@@ -1,6 +1,9 @@
 //! The pinhole camera with OpenCV's distortion model.
 
-use nalgebra::{Isometry3, Matrix3, Point2, Point3, Vector2, Vector3};
+use nalgebra::{
+    Isometry3, Matrix2, Matrix2x3, Matrix3, Matrix3x4, Point2, Point3, Rotation3, Translation3,
+    UnitQuaternion, Vector2, Vector3,
+};
 use serde::{Deserialize, Serialize};
 
 /// Pinhole intrinsics in pixels (OpenCV's camera matrix without skew).
@@ -45,6 +48,9 @@ pub struct Distortion {
 const UNDISTORT_MAX_ITERATIONS: usize = 100;
 /// Stop undistorting when the normalized point moves less than this.
 const UNDISTORT_TOLERANCE: f64 = 1e-15;
+/// [`Distortion::try_undistort`] accepts a point whose distortion lands this close (normalized
+/// units, about 1e-9 px at a 1000 px focal length) to the input.
+pub const UNDISTORT_RESIDUAL_TOLERANCE: f64 = 1e-12;
 
 impl Distortion {
     /// As `[k1, k2, p1, p2, k3]`.
@@ -81,6 +87,7 @@ impl Distortion {
         let mut p = distorted;
         for _ in 0..UNDISTORT_MAX_ITERATIONS {
             let residual = self.distort(p) - distorted;
+            // Newton step; where the Jacobian is singular, OpenCV's fixed-point step.
             let step = match self.jacobian(p).try_inverse() {
                 Some(inv) => inv * residual,
                 None => residual,
@@ -93,8 +100,24 @@ impl Distortion {
         p
     }
 
-    /// d distort / d p at `p`.
-    fn jacobian(&self, p: Vector2<f64>) -> nalgebra::Matrix2<f64> {
+    /// Like [`Distortion::undistort`], but `None` where the iteration does not reach a point that
+    /// distorts back to `distorted` (within [`UNDISTORT_RESIDUAL_TOLERANCE`]) on the side of the
+    /// lens model where it is one-to-one (det of [`Distortion::jacobian`] > 0).
+    ///
+    /// Strong barrel models fold over: beyond some radius the distorted radius decreases again,
+    /// and pixels past the fold have no valid undistorted point (the utrecht cameras' corners,
+    /// for one).
+    pub fn try_undistort(&self, distorted: Vector2<f64>) -> Option<Vector2<f64>> {
+        let p = self.undistort(distorted);
+        let residual = (self.distort(p) - distorted).norm();
+        (p.iter().all(|c| c.is_finite())
+            && residual <= UNDISTORT_RESIDUAL_TOLERANCE
+            && self.jacobian(p).determinant() > 0.0)
+            .then_some(p)
+    }
+
+    /// d distort / d p at `p` (row-major 2×2: row = output coordinate).
+    pub fn jacobian(&self, p: Vector2<f64>) -> Matrix2<f64> {
         let (x, y) = (p.x, p.y);
         let r2 = x * x + y * y;
         let radial = 1.0 + r2 * (self.k1 + r2 * (self.k2 + r2 * self.k3));
@@ -104,7 +127,7 @@ impl Distortion {
         let dxdy = x * dradial * 2.0 * y + 2.0 * self.p1 * x + self.p2 * 2.0 * y;
         let dydx = y * dradial * 2.0 * x + self.p1 * 2.0 * x + 2.0 * self.p2 * y;
         let dydy = radial + y * dradial * 2.0 * y + self.p1 * 6.0 * y + 2.0 * self.p2 * x;
-        nalgebra::Matrix2::new(dxdx, dxdy, dydx, dydy)
+        Matrix2::new(dxdx, dxdy, dydx, dydy)
     }
 }
 
@@ -128,7 +151,54 @@ pub struct Camera {
     pub camera_from_world: Isometry3<f64>,
 }
 
+/// `look_at` refuses an `up` within this angle (radians) of the viewing direction.
+const LOOK_AT_MIN_UP_ANGLE_RAD: f64 = 1e-6;
+
 impl Camera {
+    /// A camera at `eye` looking at `target`, with world direction `up` appearing up in the
+    /// image (OpenCV frame: z towards the target, x = z × up to the right, y = z × x down).
+    /// `None` if `eye == target` or `up` is parallel to the viewing direction.
+    pub fn look_at(
+        name: impl Into<String>,
+        width: u32,
+        height: u32,
+        intrinsics: Intrinsics,
+        eye: &Point3<f64>,
+        target: &Point3<f64>,
+        up: &Vector3<f64>,
+    ) -> Option<Self> {
+        let forward = (target - eye).try_normalize(f64::MIN_POSITIVE)?;
+        let right = forward.cross(up).try_normalize(f64::MIN_POSITIVE)?;
+        if right.norm() == 0.0 || forward.cross(up).norm() < LOOK_AT_MIN_UP_ANGLE_RAD * up.norm() {
+            return None;
+        }
+        let down = forward.cross(&right);
+        let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[
+            right.transpose(),
+            down.transpose(),
+            forward.transpose(),
+        ]));
+        let rotation = UnitQuaternion::from_rotation_matrix(&rotation);
+        let translation = -(rotation * eye.coords);
+        Some(Self {
+            name: name.into(),
+            width,
+            height,
+            intrinsics,
+            distortion: Distortion::default(),
+            camera_from_world: Isometry3::from_parts(Translation3::from(translation), rotation),
+        })
+    }
+
+    /// The 3×4 projection matrix K · [R | t] of the undistorted pinhole.
+    pub fn projection_matrix(&self) -> Matrix3x4<f64> {
+        let mut rt = Matrix3x4::zeros();
+        rt.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(self.camera_from_world.rotation.to_rotation_matrix().matrix());
+        rt.set_column(3, &self.camera_from_world.translation.vector);
+        self.intrinsics.matrix() * rt
+    }
+
     /// Camera → world transform.
     pub fn world_from_camera(&self) -> Isometry3<f64> {
         self.camera_from_world.inverse()
@@ -172,6 +242,37 @@ impl Camera {
     pub fn unproject(&self, pixel: &Point2<f64>) -> Vector3<f64> {
         let n = self.undistorted_normalized(pixel);
         Vector3::new(n.x, n.y, 1.0).normalize()
+    }
+
+    /// Like [`Camera::unproject`], but `None` where undistortion fails (see
+    /// [`Distortion::try_undistort`]).
+    pub fn try_unproject(&self, pixel: &Point2<f64>) -> Option<Vector3<f64>> {
+        let n = self.distortion.try_undistort(self.normalized_from_pixel(pixel))?;
+        Some(Vector3::new(n.x, n.y, 1.0).normalize())
+    }
+
+    /// Projects a world point like [`Camera::project`] and returns d pixel / d point_in_world
+    /// (2×3) with it, for Gauss–Newton refinement.
+    pub fn project_with_jacobian(
+        &self,
+        point_in_world: &Point3<f64>,
+    ) -> Option<(Point2<f64>, Matrix2x3<f64>)> {
+        let p = self.camera_from_world * point_in_world;
+        if p.z <= 0.0 {
+            return None;
+        }
+        let inv_z = 1.0 / p.z;
+        let n = Vector2::new(p.x * inv_z, p.y * inv_z);
+        let pixel = self.pixel_from_normalized(self.distortion.distort(n));
+        let k = &self.intrinsics;
+        let d_pixel_d_distorted = Matrix2::new(k.fx_px, k.skew_px, 0.0, k.fy_px);
+        let d_normalized_d_camera = Matrix2x3::new(inv_z, 0.0, -n.x * inv_z, 0.0, inv_z, -n.y * inv_z);
+        let camera_rotation = self.camera_from_world.rotation.to_rotation_matrix();
+        let jacobian = d_pixel_d_distorted
+            * self.distortion.jacobian(n)
+            * d_normalized_d_camera
+            * camera_rotation.matrix();
+        Some((pixel, jacobian))
     }
 
     /// Unprojects a pixel to a world ray: (origin = camera centre, unit direction).
