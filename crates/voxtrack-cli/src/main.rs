@@ -1,3 +1,37 @@
-//! The `voxtrack` command line: argument parsing only; the work is in the library.
+//! The `voxtrack` command line: argument parsing only; the work is in the library crates.
 
-fn main() {}
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod commands;
+
+/// Markerless full-body motion capture from calibrated cameras.
+#[derive(Debug, Parser)]
+#[command(name = "voxtrack", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run the stages that exist on the embedded default scene and print a summary.
+    Demo(commands::demo::DemoArgs),
+    /// Compare a track with ground truth: MPJPE, PCK@50/100 mm, lost frames, per-joint error.
+    Eval(commands::eval::EvalArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(args) => commands::demo::run(&args),
+        Command::Eval(args) => commands::eval::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! One module per subcommand: arguments → library calls → printed report.
+
+pub mod demo;
+pub mod eval;
