@@ -1,0 +1,289 @@
+//! Fast carving: octree subdivision over per-camera summed-area tables (thesis §2.2.3,
+//! "Octrees [CA86] … coarse-to-fine hierarchy"), parallel over z-slabs with rayon.
+
+use rayon::prelude::*;
+use voxtrack_camera::CameraRig;
+use voxtrack_core::Mask;
+
+use crate::project::{PixelRect, Projector};
+use crate::reference::{ViewPolicy, check_masks};
+use crate::sat::IntegralImage;
+use crate::{HullError, Occupancy, VoxelGrid};
+
+/// Most cameras a carver handles (camera states live in fixed arrays on the stack).
+pub const MAX_CAMERAS: usize = 32;
+/// Edge of the top-level cubes, voxels; also the thickness of the z-slabs that rayon splits.
+pub const TOP_EDGE: usize = 16;
+/// Nodes with no edge longer than this are decided voxel by voxel.
+pub const LEAF_EDGE: usize = 2;
+
+/// What the voxel centres of a node can be in one camera: a set of these bits.
+const UNSEEN: u8 = 1;
+const MISS: u8 = 2;
+const HIT: u8 = 4;
+const ANY: u8 = UNSEEN | MISS | HIT;
+
+/// A box of voxels `[i0, i1) × [j0, j1) × [k0, k1)`.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    lo: [usize; 3],
+    hi: [usize; 3],
+}
+
+/// Cameras still undecided for a node, with what each can be, and the counts of the settled
+/// ones.
+#[derive(Debug, Clone, Copy)]
+struct CamStates {
+    ids: [u8; MAX_CAMERAS],
+    sets: [u8; MAX_CAMERAS],
+    n: usize,
+    hits: usize,
+    misses: usize,
+}
+
+/// Octree carver over summed-area tables. Built once per rig and grid (it keeps the cameras in
+/// projection form and one table per camera); [`OctreeCarver::carve`] allocates nothing.
+///
+/// Each node (a box of voxels) is classified per camera by the footprint of the convex hull of
+/// its voxel centres (see the crate docs): outside the image → no centre seen; SAT sum = area →
+/// every centre inside the silhouette; sum = 0 → every centre outside; otherwise mixed. Nodes
+/// whose outcome the [`ViewPolicy`] already fixes are filled or dropped; others split into
+/// octants down to [`LEAF_EDGE`], where voxel centres are projected one by one with the same
+/// rule as [`crate::carve_reference`].
+#[derive(Debug, Clone)]
+pub struct OctreeCarver {
+    grid: VoxelGrid,
+    policy: ViewPolicy,
+    projectors: Vec<Projector>,
+    sats: Vec<IntegralImage>,
+}
+
+impl OctreeCarver {
+    /// Prepares the carver for `rig` and `grid`.
+    pub fn new(grid: &VoxelGrid, rig: &CameraRig, policy: ViewPolicy) -> Result<Self, HullError> {
+        if rig.len() > MAX_CAMERAS {
+            return Err(HullError::TooManyCameras { cameras: rig.len(), max: MAX_CAMERAS });
+        }
+        Ok(Self {
+            grid: *grid,
+            policy,
+            projectors: rig.cameras.iter().map(Projector::new).collect(),
+            sats: rig.cameras.iter().map(|c| IntegralImage::with_capacity(c.width as usize, c.height as usize)).collect(),
+        })
+    }
+
+    /// The grid this carver fills.
+    pub fn grid(&self) -> &VoxelGrid {
+        &self.grid
+    }
+
+    /// Carves `masks` (one per camera, rig order) into `out`, which is overwritten.
+    pub fn carve(&mut self, masks: &[Mask], out: &mut Occupancy) -> Result<(), HullError> {
+        if masks.len() != self.projectors.len() {
+            return Err(HullError::MaskCount { cameras: self.projectors.len(), masks: masks.len() });
+        }
+        for (index, (p, m)) in self.projectors.iter().zip(masks).enumerate() {
+            if m.width() != p.width as usize || m.height() != p.height as usize {
+                return Err(HullError::MaskSize {
+                    camera: index,
+                    expected: (p.width as usize, p.height as usize),
+                    actual: (m.width(), m.height()),
+                });
+            }
+        }
+        if out.resolution() != self.grid.resolution() {
+            return Err(HullError::OccupancySize { grid: self.grid.resolution(), occupancy: out.resolution() });
+        }
+        for (sat, mask) in self.sats.iter_mut().zip(masks) {
+            sat.rebuild(mask);
+        }
+        let [nx, ny, nz] = self.grid.resolution();
+        let wpr = out.words_per_row();
+        let slab_words = wpr * ny * TOP_EDGE;
+        let mut root = CamStates { ids: [0; MAX_CAMERAS], sets: [ANY; MAX_CAMERAS], n: masks.len(), hits: 0, misses: 0 };
+        for (c, id) in root.ids.iter_mut().enumerate().take(masks.len()) {
+            *id = c as u8;
+        }
+        let this = &*self;
+        out.words_mut().par_chunks_mut(slab_words).enumerate().for_each(|(s, slab)| {
+            slab.fill(0);
+            let k0 = s * TOP_EDGE;
+            let k1 = (k0 + TOP_EDGE).min(nz);
+            let mut ctx = Ctx { carver: this, masks, slab, wpr, ny, k_base: k0 };
+            for j0 in (0..ny).step_by(TOP_EDGE) {
+                for i0 in (0..nx).step_by(TOP_EDGE) {
+                    let node = Node { lo: [i0, j0, k0], hi: [(i0 + TOP_EDGE).min(nx), (j0 + TOP_EDGE).min(ny), k1] };
+                    ctx.visit(node, &root);
+                }
+            }
+        });
+        Ok(())
+    }
+}
+
+/// Per-slab carving state.
+struct Ctx<'a> {
+    carver: &'a OctreeCarver,
+    masks: &'a [Mask],
+    slab: &'a mut [u64],
+    wpr: usize,
+    ny: usize,
+    k_base: usize,
+}
+
+impl Ctx<'_> {
+    fn fill(&mut self, node: &Node) {
+        for k in node.lo[2]..node.hi[2] {
+            for j in node.lo[1]..node.hi[1] {
+                let row = (k - self.k_base) * self.ny + j;
+                Occupancy::fill_row_range(self.slab, self.wpr, row, node.lo[0], node.hi[0]);
+            }
+        }
+    }
+
+    /// What the centres of `node` can be in camera `cam`.
+    #[inline]
+    fn classify(&self, cam: usize, corners: &[[f64; 3]; 8]) -> u8 {
+        let p = &self.carver.projectors[cam];
+        let mut cc = [[0.0; 3]; 8];
+        for (c, w) in cc.iter_mut().zip(corners) {
+            *c = p.to_camera(*w);
+        }
+        let rect = match p.footprint(&cc) {
+            Ok(r) => r,
+            Err(true) => return UNSEEN,
+            Err(false) => return ANY,
+        };
+        let (w, h) = (i64::from(p.width), i64::from(p.height));
+        if rect.x1 < 0 || rect.y1 < 0 || rect.x0 >= w || rect.y0 >= h {
+            return UNSEEN;
+        }
+        let clipped = PixelRect { x0: rect.x0.max(0), y0: rect.y0.max(0), x1: rect.x1.min(w - 1), y1: rect.y1.min(h - 1) };
+        let area = ((clipped.x1 - clipped.x0 + 1) * (clipped.y1 - clipped.y0 + 1)) as u64;
+        let sum = self.carver.sats[cam].sum(&clipped);
+        let seen = if sum == 0 {
+            MISS
+        } else if sum == area {
+            HIT
+        } else {
+            MISS | HIT
+        };
+        if clipped == rect { seen } else { seen | UNSEEN }
+    }
+
+    fn visit(&mut self, node: Node, parent: &CamStates) {
+        let policy = self.carver.policy;
+        let grid = &self.carver.grid;
+        let (a, b) = (node.lo, node.hi);
+        let lo_c = grid.centre(a[0], a[1], a[2]);
+        let hi_c = grid.centre(b[0] - 1, b[1] - 1, b[2] - 1);
+        let mut corners = [[0.0; 3]; 8];
+        for (n, c) in corners.iter_mut().enumerate() {
+            *c = [
+                if n & 1 == 0 { lo_c.x } else { hi_c.x },
+                if n & 2 == 0 { lo_c.y } else { hi_c.y },
+                if n & 4 == 0 { lo_c.z } else { hi_c.z },
+            ];
+        }
+        let mut st = CamStates { ids: [0; MAX_CAMERAS], sets: [0; MAX_CAMERAS], n: 0, hits: parent.hits, misses: parent.misses };
+        // Hits still possible from cameras not yet classified at this node.
+        let mut rest_hit = parent.sets[..parent.n].iter().filter(|s| *s & HIT != 0).count();
+        let (mut open_hit, mut open_miss) = (0, 0);
+        for idx in 0..parent.n {
+            let cam = parent.ids[idx] as usize;
+            let pset = parent.sets[idx];
+            if pset & HIT != 0 {
+                rest_hit -= 1;
+            }
+            // A child's centres are a subset of its parent's.
+            let set = match self.classify(cam, &corners) & pset {
+                0 => pset,
+                s => s,
+            };
+            match set {
+                HIT => st.hits += 1,
+                MISS => st.misses += 1,
+                UNSEEN => {}
+                s => {
+                    st.ids[st.n] = cam as u8;
+                    st.sets[st.n] = s;
+                    st.n += 1;
+                    open_hit += usize::from(s & HIT != 0);
+                    open_miss += usize::from(s & MISS != 0);
+                }
+            }
+            if st.misses > policy.max_misses || st.hits + open_hit + rest_hit < policy.min_views {
+                return; // empty whatever the other cameras say
+            }
+        }
+        if st.hits >= policy.min_views && st.misses + open_miss <= policy.max_misses {
+            self.fill(&node);
+            return;
+        }
+        let size = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        if size.iter().all(|s| *s <= LEAF_EDGE) {
+            self.leaf(&node, &st);
+            return;
+        }
+        let mid = [a[0] + size[0].div_ceil(2), a[1] + size[1].div_ceil(2), a[2] + size[2].div_ceil(2)];
+        for octant in 0..8 {
+            let mut child = node;
+            let mut empty = false;
+            for axis in 0..3 {
+                if octant >> axis & 1 == 0 {
+                    child.hi[axis] = mid[axis];
+                } else {
+                    child.lo[axis] = mid[axis];
+                }
+                empty |= child.lo[axis] >= child.hi[axis];
+            }
+            if !empty {
+                self.visit(child, &st);
+            }
+        }
+    }
+
+    /// Decides each voxel of a small node by projecting its centre into the open cameras.
+    fn leaf(&mut self, node: &Node, st: &CamStates) {
+        let policy = self.carver.policy;
+        let grid = &self.carver.grid;
+        for k in node.lo[2]..node.hi[2] {
+            for j in node.lo[1]..node.hi[1] {
+                let row = (k - self.k_base) * self.ny + j;
+                for i in node.lo[0]..node.hi[0] {
+                    let c = grid.centre(i, j, k);
+                    let (mut hits, mut misses) = (st.hits, st.misses);
+                    for &cam in &st.ids[..st.n] {
+                        let cam = cam as usize;
+                        if let Some((x, y)) = self.carver.projectors[cam].observe([c.x, c.y, c.z]) {
+                            if self.masks[cam].get(x as usize, y as usize) {
+                                hits += 1;
+                            } else {
+                                misses += 1;
+                                if misses > policy.max_misses {
+                                    break;
+                                }
+                            }
+                        }
+                    }
+                    if policy.keeps(hits, misses) {
+                        self.slab[row * self.wpr + i / 64] |= 1u64 << (i % 64);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Convenience: builds an [`OctreeCarver`] and carves once (use the carver itself in a frame
+/// loop).
+pub fn carve_octree(
+    grid: &VoxelGrid,
+    rig: &CameraRig,
+    masks: &[Mask],
+    policy: ViewPolicy,
+    out: &mut Occupancy,
+) -> Result<(), HullError> {
+    check_masks(rig, masks)?;
+    OctreeCarver::new(grid, rig, policy)?.carve(masks, out)
+}
