@@ -85,7 +85,7 @@ pub use native::{read_rig, rig_from_toml_str, rig_to_toml_string, write_rig};
 pub use opencv::{camera_from_opencv_str, read_opencv};
 pub use pmatrix::{
     ProjectionDecomposition, camera_from_projection_matrix, decompose_projection_matrix,
-    read_projection_matrix,
+    projection_matrix_from_str, read_projection_matrix,
 };
 pub use pose2sim::{pose2sim_toml_string, read_pose2sim_toml, rig_from_pose2sim_str, write_pose2sim_toml};
 pub use qca::{read_qca, rig_from_qca_str};

@@ -148,8 +148,8 @@ pub fn read_projection_matrix(
     )
 }
 
-/// The 3×4 matrix of a `<camera>` XML text.
-pub(crate) fn projection_matrix_from_str(text: &str, file: &str) -> Result<Matrix3x4<f64>, CameraError> {
+/// The 3×4 matrix of a `<camera>` XML text (12 numbers, row-major); `file` names it in errors.
+pub fn projection_matrix_from_str(text: &str, file: &str) -> Result<Matrix3x4<f64>, CameraError> {
     let doc = roxmltree::Document::parse(text).map_err(|e| xml_syntax(file, &e))?;
     let root = doc.root_element();
     let at = Location::file(file).with_line(doc.text_pos_at(root.range().start).row as usize);

@@ -14,7 +14,7 @@
 //!   looks down its −z with y up, so camera_from_world = diag(1, −1, −1) · R (OpenCV's frame is
 //!   Qualisys' turned by π about x), and t = −camera_from_world · centre. This is the reading of
 //!   Pose2Sim's `calib_qca_fun` (transpose, invert, rotate by π about x); on the demo file it puts
-//!   the world origin inside all four images with the cameras 3.1–4.2 m from it.
+//!   the world origin inside all four images with the cameras 3.06–4.44 m from it.
 //!
 //! `viewrotation` other than 0 (a view rotated in QTM) is rejected as unsupported.
 
