@@ -182,6 +182,19 @@ fn fit_cost(
     cost
 }
 
+/// The data cost of a pose per voxel, without the prior: robust voxel→capsule distances plus the
+/// model→data term (lower is better; compares hypotheses at initialization).
+pub fn fit_score(
+    skeleton: &Skeleton,
+    q: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> f64 {
+    let config = FitConfig { prior_weight: 0.0, ..*config };
+    fit_cost(skeleton, q, q, points, shape, &config) / points.len().max(1) as f64
+}
+
 /// Fits the model to voxel centres by robust Levenberg–Marquardt; `q` is the start pose and
 /// receives the result (always within limits).
 pub fn fit_levenberg_marquardt(

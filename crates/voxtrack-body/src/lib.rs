@@ -11,19 +11,23 @@
 //!   root's three prismatic DOFs. Limits are hard: solvers clamp to them.
 //! - Rotations are unit quaternions (nalgebra `Isometry3`), geometry in `f64`.
 
+mod distance;
 mod fit;
 mod human;
 mod ik;
+mod init;
 mod skeleton;
 
+pub use distance::DistanceField;
 pub use fit::{
     AttractionConfig, FitConfig, FitReport, ShapeDistance, attraction_weight, closest_on_segment,
-    fit_attraction, fit_levenberg_marquardt, fit_quality,
+    fit_attraction, fit_levenberg_marquardt, fit_quality, fit_score,
 };
 pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{
     Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,
 };
+pub use init::{InitConfig, Initialization, estimate_radii, initialize};
 pub use skeleton::{Bone, Dof, DofKind, Marker, Skeleton};
 
 /// Errors of the body crate.
