@@ -54,7 +54,8 @@ impl Motion {
 
     /// The motion as BVH text (file units, y up, as stored). Numbers are written in Rust's
     /// shortest round-trip form, so reading the text back gives bit-identical values.
-    /// End Sites come back named `<parent>_end` whatever their name here.
+    /// End Sites come back named `<parent>_end` (`_end2`, … for a second one) whatever
+    /// their name here.
     pub fn to_bvh_string(&self) -> String {
         let joints = self.joints();
         let mut children: Vec<Vec<usize>> = vec![Vec::new(); joints.len()];
@@ -271,7 +272,13 @@ impl<'a> Tokens<'a> {
                 "End" => {
                     self.expect("Site")?;
                     self.expect("{")?;
-                    let end_name = format!("{name}_end");
+                    // `<parent>_end`, then `<parent>_end2`, … if a joint has several.
+                    let mut end_name = format!("{name}_end");
+                    let mut k = 1;
+                    while joints.iter().any(|j| j.name == end_name) {
+                        k += 1;
+                        end_name = format!("{name}_end{k}");
+                    }
                     let offset = self.offset(&end_name)?;
                     self.expect("}")?;
                     joints.push(BvhJoint {

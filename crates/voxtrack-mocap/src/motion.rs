@@ -70,8 +70,9 @@ impl Channel {
 pub struct BvhJoint {
     /// Joint name; End Sites are named `<parent>_end`.
     pub name: String,
-    /// Index of the parent in the joint list; `None` for a root. Always smaller than the
-    /// joint's own index (parents come first, in file order).
+    /// Index of the parent in the joint list; `None` for a root. Joints are in depth-first
+    /// pre-order, as in a BVH file: a parent comes before its children and each subtree
+    /// is contiguous.
     pub parent: Option<usize>,
     /// Offset from the parent joint, in the parent's frame, BVH units.
     pub offset: Vector3<f64>,
@@ -147,8 +148,8 @@ impl Motion {
     /// the joint names, exactly as when reading a file, so writing a motion to BVH and
     /// reading it back with the same options gives the same world transforms.
     ///
-    /// Errors ([`MocapError::InvalidMotion`]) when a parent index does not precede its
-    /// child, names repeat, an End Site has channels, a value is not finite, or the
+    /// Errors ([`MocapError::InvalidMotion`]) when the joints are not in depth-first
+    /// pre-order (see [`BvhJoint::parent`]), names repeat, an End Site has channels, a value is not finite, or the
     /// lengths do not match.
     pub fn new(
         source_name: impl Into<String>,
@@ -167,15 +168,28 @@ impl Motion {
         }
         let mut channel_start = Vec::with_capacity(joints.len());
         let mut channel_count = 0;
+        // The path from the current root to the previous joint: a joint's parent must be on
+        // it (depth-first pre-order, as in a BVH file).
+        let mut path: Vec<usize> = Vec::new();
         for (i, joint) in joints.iter().enumerate() {
-            if let Some(p) = joint.parent
-                && p >= i
-            {
-                return Err(invalid(format!(
-                    "joint {i} ({}) has parent {p}, which does not precede it",
-                    joint.name
-                )));
+            match joint.parent {
+                None => path.clear(),
+                Some(p) => {
+                    while path.last().is_some_and(|&top| top != p) {
+                        path.pop();
+                    }
+                    if path.is_empty() {
+                        return Err(invalid(format!(
+                            "joint {i} ({}) has parent {p}, which is not on the path from \
+                             its root to joint {}: joints must be in depth-first order, \
+                             as in a BVH file",
+                            joint.name,
+                            i.saturating_sub(1)
+                        )));
+                    }
+                }
             }
+            path.push(i);
             if joints[..i].iter().any(|j| j.name == joint.name) {
                 return Err(invalid(format!("joint name {:?} repeats", joint.name)));
             }
@@ -248,7 +262,7 @@ impl Motion {
         &self.source_name
     }
 
-    /// The skeleton, parents before children.
+    /// The skeleton, in depth-first pre-order (file order).
     pub fn joints(&self) -> &[BvhJoint] {
         &self.joints
     }

@@ -33,6 +33,10 @@ pub struct ClipStats {
     /// position channels set the translation (children of a root excluded: that is root
     /// motion), metres.
     pub max_translated_bone_change_m: f64,
+    /// Largest |parent–child distance − |OFFSET| · scale| over sampled frames for the same
+    /// joints as `max_translated_bone_change_m`: how far the position channels stray
+    /// from the declared offsets, metres.
+    pub max_translated_bone_vs_offset_m: f64,
     /// Median over sampled frames with a planted foot (toe joint within 2 cm of the lowest toe
     /// joint seen) of `(l_hip − r_hip) · left`, metres, where `left = up × forward`
     /// and forward is the planted foot's horizontal ankle → toe direction: positive when
@@ -105,6 +109,8 @@ impl Motion {
         let translated: Vec<bool> =
             joints.iter().map(|j| j.channels.iter().any(|c| !c.is_rotation())).collect();
         let mut max_bone_error_m: f64 = 0.0;
+        let mut max_translated_bone_vs_offset_m: f64 = 0.0;
+        let root_child = |j: &crate::BvhJoint| j.parent.is_some_and(|p| joints[p].parent.is_none());
         let mut len_range = vec![(f64::INFINITY, f64::NEG_INFINITY); joints.len()];
         let pairs: Vec<(usize, usize)> = toe_pairs(self.skeleton_kind())
             .iter()
@@ -129,6 +135,10 @@ impl Motion {
                 if translated[i] {
                     let r = &mut len_range[i];
                     *r = (r.0.min(d), r.1.max(d));
+                    if !root_child(joint) {
+                        max_translated_bone_vs_offset_m =
+                            max_translated_bone_vs_offset_m.max((d - joint.offset.norm() * s).abs());
+                    }
                 } else {
                     max_bone_error_m = max_bone_error_m.max((d - joint.offset.norm() * s).abs());
                 }
@@ -156,7 +166,7 @@ impl Motion {
         let max_translated_bone_change_m = joints
             .iter()
             .enumerate()
-            .filter(|(i, j)| translated[*i] && j.parent.is_some_and(|p| joints[p].parent.is_some()))
+            .filter(|(i, j)| translated[*i] && !root_child(j))
             .map(|(i, _)| len_range[i].1 - len_range[i].0)
             .fold(0.0, f64::max);
         Ok(ClipStats {
@@ -168,6 +178,7 @@ impl Motion {
             lowest_foot_max_m,
             max_bone_error_m,
             max_translated_bone_change_m,
+            max_translated_bone_vs_offset_m,
             left_hip_margin_median_m: median(planted_margins(margins)),
         })
     }
