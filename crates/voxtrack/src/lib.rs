@@ -1,7 +1,20 @@
 //! voxtrack: markerless full-body motion capture from calibrated cameras.
 //!
-//! This facade re-exports the stage crates.
+//! [`Tracker`] runs the pipeline one frame set at a time: silhouettes → voxel hull → body fit
+//! (with automatic initialization and re-initialization when lost). The stage crates are
+//! re-exported for direct use.
+//!
+//! # Conventions
+//! World frame right-handed, metres, z up, floor at z = 0; see each stage crate for its own.
 
+mod tracker;
+
+pub use tracker::{
+    DEFAULT_MAX_FIT_POINTS, StageTimings, TrackState, Tracker, TrackerConfig, TrackerError,
+    dimensions_for_height,
+};
+pub use voxtrack_body as body;
 pub use voxtrack_camera as camera;
 pub use voxtrack_core as core;
+pub use voxtrack_hull as hull;
 pub use voxtrack_mocap as mocap;

@@ -1,0 +1,273 @@
+//! The tracker: masks → hull → body fit, frame after frame.
+
+use nalgebra::Point3;
+use std::time::Instant;
+use voxtrack_body::{
+    BodyDimensions, DistanceField, FitConfig, InitConfig, Skeleton, fit_levenberg_marquardt, fit_quality,
+    initialize,
+};
+use voxtrack_camera::CameraRig;
+use voxtrack_core::{JointPositions, Mask, Timestamp};
+use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, largest_component, surface_voxels};
+
+/// Errors of the tracker.
+#[derive(Debug, thiserror::Error)]
+pub enum TrackerError {
+    /// The hull stage refused its input.
+    #[error("hull: {0}")]
+    Hull(#[from] voxtrack_hull::HullError),
+    /// A frame set does not match the rig.
+    #[error("frame set {index} has {got} images or masks, the rig has {expected} cameras")]
+    CameraCount {
+        /// Frame index.
+        index: usize,
+        /// Images or masks given.
+        got: usize,
+        /// Cameras in the rig.
+        expected: usize,
+    },
+}
+
+/// Options of the tracker, with documented defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackerConfig {
+    /// The voxel grid (default: 2.5 × 2.5 × 2.2 m box, 128³).
+    pub grid: VoxelGrid,
+    /// Which cameras must agree on a voxel.
+    pub view_policy: ViewPolicy,
+    /// Fitting options for frame-to-frame tracking.
+    pub fit: FitConfig,
+    /// Initialization options.
+    pub init: InitConfig,
+    /// Use at most this many surface voxels in a fit (evenly subsampled).
+    pub max_fit_points: usize,
+    /// Cell size of the distance field for the model→data term (metres).
+    pub distance_cell_m: f64,
+    /// A fit is lost when fewer voxels than this fraction lie near the model.
+    pub min_inlier_fraction: f64,
+    /// A fit is lost when the mean inlier distance exceeds this (metres).
+    pub max_mean_distance_m: f64,
+    /// Predict the next pose (constant velocity) instead of starting from the last one.
+    pub predict: bool,
+}
+
+/// Default cap on fit points.
+pub const DEFAULT_MAX_FIT_POINTS: usize = 1500;
+
+impl TrackerConfig {
+    /// Defaults with a grid of `resolution`³ over the default workspace.
+    pub fn with_resolution(resolution: usize) -> Result<Self, TrackerError> {
+        Ok(Self {
+            grid: VoxelGrid::default_workspace(resolution)?,
+            view_policy: ViewPolicy::default(),
+            fit: FitConfig::default(),
+            init: InitConfig::default(),
+            max_fit_points: DEFAULT_MAX_FIT_POINTS,
+            distance_cell_m: 0.04,
+            min_inlier_fraction: 0.8,
+            max_mean_distance_m: 0.04,
+            predict: true,
+        })
+    }
+}
+
+/// Milliseconds spent in each stage of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StageTimings {
+    /// Background subtraction (0 when masks were given).
+    pub silhouette_ms: f64,
+    /// Carving, component and surface extraction.
+    pub hull_ms: f64,
+    /// Fitting (and initialization when it ran).
+    pub fit_ms: f64,
+}
+
+impl StageTimings {
+    /// Sum of the stages.
+    pub fn total_ms(&self) -> f64 {
+        self.silhouette_ms + self.hull_ms + self.fit_ms
+    }
+}
+
+/// The tracker's output for one frame set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackState {
+    /// Frame index.
+    pub index: usize,
+    /// When the frame was taken.
+    pub timestamp: Timestamp,
+    /// Nobody tracked in this frame (no output).
+    pub lost: bool,
+    /// Whether the model was (re-)initialized in this frame.
+    pub initialized: bool,
+    /// Canonical joints when tracked.
+    pub joints: Option<JointPositions>,
+    /// The model's pose vector when tracked.
+    pub pose: Option<Vec<f64>>,
+    /// Occupied voxels of the person's component.
+    pub voxels: usize,
+    /// Per-stage timings.
+    pub timings: StageTimings,
+}
+
+/// The tracker's model of the person once found.
+#[derive(Debug, Clone)]
+struct Subject {
+    skeleton: Skeleton,
+    q: Vec<f64>,
+    previous_q: Option<Vec<f64>>,
+}
+
+/// Tracks one person from masks (or frames, through the silhouette stage).
+pub struct Tracker {
+    config: TrackerConfig,
+    carver: OctreeCarver,
+    occupancy: Occupancy,
+    component: Occupancy,
+    surface: Occupancy,
+    field: DistanceField,
+    subject: Option<Subject>,
+    points: Vec<Point3<f64>>,
+    all_points: Vec<Point3<f64>>,
+}
+
+impl Tracker {
+    /// A tracker for this rig.
+    pub fn new(rig: &CameraRig, config: TrackerConfig) -> Result<Self, TrackerError> {
+        let carver = OctreeCarver::new(&config.grid, rig, config.view_policy)?;
+        let occupancy = Occupancy::new(&config.grid);
+        let min = config.grid.min_m();
+        let extent = config.grid.max_m() - min;
+        let dims = [0, 1, 2].map(|a| (extent[a] / config.distance_cell_m).ceil().max(1.0) as usize);
+        let field = DistanceField::new(min, config.distance_cell_m, dims);
+        Ok(Self {
+            component: occupancy.clone(),
+            surface: occupancy.clone(),
+            occupancy,
+            carver,
+            field,
+            subject: None,
+            points: Vec::new(),
+            all_points: Vec::new(),
+            config,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+
+    /// The current model, once initialized.
+    pub fn skeleton(&self) -> Option<&Skeleton> {
+        self.subject.as_ref().map(|s| &s.skeleton)
+    }
+
+    /// The last carved hull (the person's component).
+    pub fn hull(&self) -> &Occupancy {
+        &self.component
+    }
+
+    /// Forgets the person (the next step re-initializes).
+    pub fn reset(&mut self) {
+        self.subject = None;
+    }
+
+    /// Runs hull and fit on given silhouettes (one per camera, rig order).
+    pub fn step_masks(
+        &mut self,
+        index: usize,
+        timestamp: Timestamp,
+        masks: &[Mask],
+    ) -> Result<TrackState, TrackerError> {
+        let mut timings = StageTimings::default();
+        let started = Instant::now();
+        self.carver.carve(masks, &mut self.occupancy)?;
+        self.component = largest_component(&self.occupancy);
+        surface_voxels(&self.component, &mut self.surface)?;
+        let grid = &self.config.grid;
+        let voxels = self.component.count_ones();
+        let surface_count = self.surface.count_ones();
+        let stride = surface_count.div_ceil(self.config.max_fit_points.max(1)).max(1);
+        self.points.clear();
+        self.points.extend(self.surface.iter().step_by(stride).map(|[i, j, k]| grid.centre(i, j, k)));
+        timings.hull_ms = started.elapsed().as_secs_f64() * 1e3;
+
+        let started = Instant::now();
+        let lost_state = |timings| TrackState {
+            index,
+            timestamp,
+            lost: true,
+            initialized: false,
+            joints: None,
+            pose: None,
+            voxels,
+            timings,
+        };
+        if voxels < self.config.init.min_points {
+            self.subject = None;
+            timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
+            return Ok(lost_state(timings));
+        }
+        self.field.rebuild(self.component.iter().map(|[i, j, k]| grid.centre(i, j, k)));
+        let mut initialized = false;
+        if self.subject.is_none() {
+            let all_stride = voxels.div_ceil(4 * self.config.max_fit_points.max(1)).max(1);
+            self.all_points.clear();
+            self.all_points
+                .extend(self.component.iter().step_by(all_stride).map(|[i, j, k]| grid.centre(i, j, k)));
+            self.subject =
+                initialize(&self.all_points, Some(&self.field), &self.config.fit, &self.config.init)
+                    .map(|init| Subject { skeleton: init.skeleton, q: init.q, previous_q: None });
+            initialized = self.subject.is_some();
+        }
+        let Some(subject) = self.subject.as_mut() else {
+            timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
+            return Ok(lost_state(timings));
+        };
+        if !initialized {
+            let last = subject.q.clone();
+            if self.config.predict
+                && let Some(previous) = &subject.previous_q
+            {
+                for ((q, last), previous) in subject.q.iter_mut().zip(&last).zip(previous) {
+                    *q = last + (last - previous);
+                }
+                subject.skeleton.clamp(&mut subject.q);
+            }
+            fit_levenberg_marquardt(
+                &subject.skeleton,
+                &mut subject.q,
+                &self.points,
+                Some(&self.field),
+                &self.config.fit,
+            );
+            subject.previous_q = Some(last);
+        }
+        let quality =
+            fit_quality(&subject.skeleton, &subject.q, &self.points, self.config.fit.outlier_distance_m);
+        let lost = quality.inlier_fraction < self.config.min_inlier_fraction
+            || quality.mean_distance_m > self.config.max_mean_distance_m;
+        let joints = subject.skeleton.canonical_positions(&subject.skeleton.forward(&subject.q));
+        let pose = subject.q.clone();
+        if lost {
+            self.subject = None;
+        }
+        timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
+        Ok(TrackState {
+            index,
+            timestamp,
+            lost,
+            initialized,
+            joints: (!lost).then_some(joints),
+            pose: (!lost).then_some(pose),
+            voxels,
+            timings,
+        })
+    }
+}
+
+/// Average proportions for a height, re-exported for callers that build models by hand.
+pub fn dimensions_for_height(height_m: f64) -> BodyDimensions {
+    BodyDimensions::from_height(height_m)
+}
