@@ -16,6 +16,7 @@ use crate::track::Track;
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
 use std::fmt;
+use std::path::{Path, PathBuf};
 use voxtrack_core::{CANONICAL_JOINT_COUNT, CanonicalJoint};
 
 /// A frame whose mean joint error exceeds this (millimetres) counts as lost.
@@ -146,6 +147,25 @@ pub fn evaluate_frames(truth: &Track, track: &Track) -> Result<(EvalReport, Vec<
         fps: track.tracker_fps,
     };
     Ok((report, per_frame))
+}
+
+/// File name of the ground truth inside a dataset directory.
+pub const TRUTH_FILE_NAME: &str = "truth.json";
+/// File name of a tracker's output inside its output directory.
+pub const TRACK_FILE_NAME: &str = "track.json";
+
+/// `path` itself if it is a file, else `path/default_name`.
+fn file_in(path: &Path, default_name: &str) -> PathBuf {
+    if path.is_dir() { path.join(default_name) } else { path.to_path_buf() }
+}
+
+/// Reads both track files and evaluates: each argument is a track file or a directory
+/// holding [`TRUTH_FILE_NAME`] / [`TRACK_FILE_NAME`] (what `voxtrack eval --truth DIR
+/// --track DIR` needs).
+pub fn evaluate_paths(truth: &Path, track: &Path) -> Result<EvalReport, MocapError> {
+    let truth = Track::read(file_in(truth, TRUTH_FILE_NAME))?;
+    let track = Track::read(file_in(track, TRACK_FILE_NAME))?;
+    evaluate(&truth, &track)
 }
 
 impl EvalReport {

@@ -378,6 +378,34 @@ impl Motion {
         Ok(out)
     }
 
+    /// World transforms of the rest pose: every joint at its `OFFSET`, no rotation, and
+    /// position channels ignored (for binding a mesh; note the Bandai Namco rest pose is
+    /// not a standing pose: its joint frames are rotated by the channels of every frame).
+    pub fn rest_world_transforms(&self) -> Vec<Isometry3<f64>> {
+        let mut out: Vec<Isometry3<f64>> = Vec::with_capacity(self.joints.len());
+        for joint in &self.joints {
+            let local = Isometry3::from_parts(Translation3::from(joint.offset), UnitQuaternion::identity());
+            let global = match joint.parent.and_then(|p| out.get(p)) {
+                Some(parent) => parent * local,
+                None => local,
+            };
+            out.push(global);
+        }
+        self.bvh_to_world(&mut out);
+        out
+    }
+
+    /// Maps `bvh_from_joint` transforms (file units) in place to `world_from_joint`.
+    fn bvh_to_world(&self, transforms: &mut [Isometry3<f64>]) {
+        let world_from_bvh = UnitQuaternion::from_rotation_matrix(&world_from_bvh_rotation());
+        let s = self.metres_per_unit;
+        let floor = Vector3::new(0.0, 0.0, self.floor_height_m);
+        for t in transforms.iter_mut() {
+            let translation = world_from_bvh * (t.translation.vector * s) - floor;
+            *t = Isometry3::from_parts(Translation3::from(translation), world_from_bvh * t.rotation);
+        }
+    }
+
     fn pose_world_transforms_into(
         &self,
         values: &[f64],
@@ -403,13 +431,7 @@ impl Motion {
             };
             out.push(global);
         }
-        let world_from_bvh = UnitQuaternion::from_rotation_matrix(&world_from_bvh_rotation());
-        let s = self.metres_per_unit;
-        let floor = Vector3::new(0.0, 0.0, self.floor_height_m);
-        for t in out.iter_mut() {
-            let translation = world_from_bvh * (t.translation.vector * s) - floor;
-            *t = Isometry3::from_parts(Translation3::from(translation), world_from_bvh * t.rotation);
-        }
+        self.bvh_to_world(out);
         Ok(())
     }
 

@@ -303,6 +303,26 @@ fn canonical_joints_are_where_the_table_says() {
     assert!(z(CanonicalJoint::RAnkle) < z(CanonicalJoint::RKnee));
 }
 
+#[test]
+fn cmu_rest_pose_stands_facing_minus_y() {
+    let Some(dir) = mocap_dir() else {
+        eprintln!("skipped: ../shared/data missing");
+        return;
+    };
+    let m = Motion::from_bvh_file(dir.join("cmu/131_01.bvh")).unwrap();
+    let rest = m.rest_world_transforms();
+    let at = |n: &str| Point3::from(rest[m.joint_index(n).unwrap()].translation.vector);
+    assert!(at("Head_end").z > at("Hips").z);
+    assert!(at("Hips").z > at("LeftKnee").z);
+    assert!(at("LeftKnee").z > at("LeftAnkle").z);
+    // Performer's left is +x; toes point forward, world -y.
+    assert!(at("LeftHip").x > at("RightHip").x);
+    assert!(at("LeftToe_end").y < at("LeftAnkle").y);
+    // Rest rotations are the identity mapped to the world: joint-local BVH up is world up.
+    let r = rest[m.joint_index("LeftKnee").unwrap()].rotation;
+    assert!((r * Vector3::y() - Vector3::z()).norm() < 1e-12);
+}
+
 fn channel_strategy() -> impl Strategy<Value = Vec<Channel>> {
     // 0, 3 rotations in a random order, or 3 positions + 3 rotations.
     let rot = Just(vec![Channel::Xrotation, Channel::Yrotation, Channel::Zrotation]).prop_shuffle();

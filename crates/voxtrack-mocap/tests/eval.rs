@@ -286,3 +286,23 @@ fn truth_from_a_real_clip() {
     assert_eq!(r.mpjpe_mm, Some(0.0));
     assert_eq!(r.lost_frames, 0);
 }
+
+#[test]
+fn evaluate_paths_accepts_directories_and_files() {
+    use voxtrack_mocap::eval::{TRACK_FILE_NAME, TRUTH_FILE_NAME};
+    let mut rng = Rng(42);
+    let truth = truth_track(5, &mut rng);
+    let track = perturbed(&truth, &mut rng, |_| 0.030);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    truth.write(a.path().join(TRUTH_FILE_NAME)).unwrap();
+    track.write(b.path().join(TRACK_FILE_NAME)).unwrap();
+    let r = voxtrack_mocap::evaluate_paths(a.path(), b.path()).unwrap();
+    assert!((r.mpjpe_mm.unwrap() - 30.0).abs() < 1e-9);
+    let r = voxtrack_mocap::evaluate_paths(&a.path().join(TRUTH_FILE_NAME), &b.path().join(TRACK_FILE_NAME))
+        .unwrap();
+    assert_eq!(r.frames, 5);
+    // A missing track file names its path.
+    let e = voxtrack_mocap::evaluate_paths(a.path(), a.path()).unwrap_err();
+    assert!(e.to_string().contains(TRACK_FILE_NAME), "{e}");
+}
