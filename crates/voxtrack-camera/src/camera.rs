@@ -17,7 +17,7 @@ pub struct Intrinsics {
     pub cx_px: f64,
     /// Principal point y, pixels.
     pub cy_px: f64,
-    /// Skew (K[0][1]), pixels; zero for almost every real camera.
+    /// Skew (`K[0][1]`), pixels; zero for almost every real camera.
     #[serde(default)]
     pub skew_px: f64,
 }
@@ -190,7 +190,7 @@ impl Camera {
         })
     }
 
-    /// The 3×4 projection matrix K · [R | t] of the undistorted pinhole.
+    /// The 3×4 projection matrix K · `[R | t]` of the undistorted pinhole.
     pub fn projection_matrix(&self) -> Matrix3x4<f64> {
         let mut rt = Matrix3x4::zeros();
         rt.fixed_view_mut::<3, 3>(0, 0)

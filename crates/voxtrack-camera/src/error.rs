@@ -60,7 +60,7 @@ pub enum CameraError {
     #[error("{at}: syntax error: {message}")]
     Syntax {
         /// Where.
-        at: Location,
+        at: Box<Location>,
         /// The parser's message.
         message: String,
     },
@@ -76,7 +76,7 @@ pub enum CameraError {
     #[error("{at}: missing field `{field}`")]
     MissingField {
         /// Where.
-        at: Location,
+        at: Box<Location>,
         /// The field's name in the file.
         field: String,
     },
@@ -85,7 +85,7 @@ pub enum CameraError {
     #[error("{at}: field `{field}` = {value}: {reason}")]
     InvalidValue {
         /// Where.
-        at: Location,
+        at: Box<Location>,
         /// The field's name in the file.
         field: String,
         /// The value as found (or as parsed).
@@ -97,7 +97,7 @@ pub enum CameraError {
     #[error("{at}: field `{field}` has {actual} values, expected {expected}")]
     WrongSize {
         /// Where.
-        at: Location,
+        at: Box<Location>,
         /// The field's name in the file.
         field: String,
         /// What was expected (`"3x3"`, `"4 or 5"`).
@@ -113,7 +113,7 @@ pub enum CameraError {
     )]
     NotRotation {
         /// Where.
-        at: Location,
+        at: Box<Location>,
         /// The field's name in the file.
         field: String,
         /// Largest absolute entry of RᵀR − I.
@@ -128,7 +128,7 @@ pub enum CameraError {
     #[error("{at}: unsupported: {what}")]
     Unsupported {
         /// Where.
-        at: Location,
+        at: Box<Location>,
         /// What is not supported.
         what: String,
     },

@@ -18,10 +18,6 @@
 //! - Errors: one enum, [`CameraError`], whose file variants carry a [`Location`] (file, line,
 //!   camera) plus the field and the value.
 
-// The error carries file, line, camera, field and value by design; it is only built on the
-// cold path of rejecting an input, so its size (~140 bytes) costs nothing that matters.
-#![allow(clippy::result_large_err)]
-
 pub mod calibration;
 mod camera;
 mod error;

@@ -106,7 +106,7 @@ fn cameras_of<'r>(rig: &'r CameraRig, observations: &[Observation]) -> Result<Ve
 
 /// The linear (DLT) estimate: the null vector, by SVD, of the stacked constraints
 /// `x·P₃ − P₁ = 0`, `y·P₃ − P₂ = 0` on each observation's undistorted normalized (x, y), with
-/// P = [R | t] the camera_from_world matrix; rows scaled by √weight.
+/// P = `[R | t]` the camera_from_world matrix; rows scaled by √weight.
 pub fn triangulate_dlt(rig: &CameraRig, observations: &[Observation]) -> Result<Point3<f64>, CameraError> {
     let cameras = cameras_of(rig, observations)?;
     let mut a = DMatrix::<f64>::zeros(2 * observations.len(), 4);

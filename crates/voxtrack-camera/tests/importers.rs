@@ -9,9 +9,9 @@ use std::path::Path;
 
 use nalgebra::{Matrix3, Point3};
 use voxtrack_camera::calibration::{
-    CalibrationFormat, ImportOptions, UpAxis, camera_from_opencv_str, decompose_projection_matrix, detect_format,
-    pose2sim_toml_string, projection_matrix_from_str, read_pose2sim_toml, read_qca, rig_from_pose2sim_str,
-    write_pose2sim_toml,
+    CalibrationFormat, ImportOptions, UpAxis, camera_from_opencv_str, decompose_projection_matrix,
+    detect_format, pose2sim_toml_string, projection_matrix_from_str, read_pose2sim_toml, read_qca,
+    rig_from_pose2sim_str, write_pose2sim_toml,
 };
 use voxtrack_camera::{Camera, CameraRig, convert_world_up, load_any, load_many, read_rig, write_rig};
 
@@ -19,6 +19,11 @@ use voxtrack_camera::{Camera, CameraRig, convert_world_up, load_any, load_many, 
 const RECOMPOSITION_TOLERANCE: f64 = 1e-9;
 /// Round trips through our own writers must agree to this.
 const ROUND_TRIP_TOLERANCE: f64 = 1e-12;
+
+/// A number as the file writes it, parsed exactly as the importer does.
+fn text_f64(text: &str) -> f64 {
+    text.parse().unwrap()
+}
 
 fn rotation(c: &Camera) -> Matrix3<f64> {
     c.camera_from_world.rotation.to_rotation_matrix().into_inner()
@@ -45,7 +50,9 @@ fn max_difference(a: &CameraRig, b: &CameraRig) -> f64 {
             worst = worst.max((u - v).abs());
         }
         worst = worst.max((rotation(x) - rotation(y)).abs().max());
-        worst = worst.max((x.camera_from_world.translation.vector - y.camera_from_world.translation.vector).abs().max());
+        worst = worst.max(
+            (x.camera_from_world.translation.vector - y.camera_from_world.translation.vector).abs().max(),
+        );
     }
     worst
 }
@@ -67,10 +74,10 @@ fn utrecht_opencv_xml() {
     assert_eq!(names, ["cam1", "cam2", "cam3", "cam4"]);
     let cam1 = &rig.cameras[0];
     assert_eq!((cam1.width, cam1.height), (644, 486), "documented default size");
-    assert_eq!(cam1.intrinsics.fx_px, 4.8652005176588602e+02);
-    assert_eq!(cam1.intrinsics.cy_px, 2.2866585280235259e+02);
+    assert_eq!(cam1.intrinsics.fx_px, text_f64("4.8652005176588602e+02"));
+    assert_eq!(cam1.intrinsics.cy_px, text_f64("2.2866585280235259e+02"));
     assert_eq!(cam1.distortion.k1, -3.6491489942628114e-01);
-    assert_eq!(cam1.distortion.k3, -4.9336011871207668e-02);
+    assert_eq!(cam1.distortion.k3, text_f64("-4.9336011871207668e-02"));
     // Millimetres → metres.
     let t = cam1.camera_from_world.translation.vector;
     assert!((t - nalgebra::Vector3::new(0.781845581, 0.754303650, 3.87587207)).norm() < 1e-9);
@@ -105,7 +112,8 @@ fn yaml_from_opencv_xml(xml: &str, image_width: u32, image_height: u32) -> Strin
         let child = |tag: &str| node.children().find(|n| n.has_tag_name(tag)).unwrap().text().unwrap().trim();
         let values: Vec<&str> = child("data").split_whitespace().collect();
         let _ = writeln!(out, "{}: !!opencv-matrix", node.tag_name().name());
-        let _ = writeln!(out, "   rows: {}\n   cols: {}\n   dt: {}", child("rows"), child("cols"), child("dt"));
+        let _ =
+            writeln!(out, "   rows: {}\n   cols: {}\n   dt: {}", child("rows"), child("cols"), child("dt"));
         let lines: Vec<String> = values.chunks(4).map(|c| c.join(", ")).collect();
         let _ = writeln!(out, "   data: [ {} ]", lines.join(",\n       "));
     }
@@ -122,7 +130,11 @@ fn utrecht_opencv_yaml_fixture() {
         if std::env::var_os("REGENERATE").is_some() {
             std::fs::write(&fixture, &yaml).unwrap();
         }
-        assert_eq!(std::fs::read_to_string(&fixture).unwrap(), yaml, "stale fixture: rerun with REGENERATE=1");
+        assert_eq!(
+            std::fs::read_to_string(&fixture).unwrap(),
+            yaml,
+            "stale fixture: rerun with REGENERATE=1"
+        );
         let from_xml = camera_from_opencv_str(&xml, "xml", "cam1", &ImportOptions::default()).unwrap();
         let from_yaml = camera_from_opencv_str(&yaml, "yaml", "cam1", &ImportOptions::default()).unwrap();
         assert_eq!(from_xml, from_yaml);
@@ -134,8 +146,8 @@ fn utrecht_opencv_yaml_fixture() {
     let c = &rig.cameras[0];
     assert_eq!(c.name, "utrecht_cam1");
     assert_eq!((c.width, c.height), (644, 486));
-    assert_eq!(c.intrinsics.fx_px, 4.8652005176588602e+02);
-    assert_eq!(c.distortion.k3, -4.9336011871207668e-02);
+    assert_eq!(c.intrinsics.fx_px, text_f64("4.8652005176588602e+02"));
+    assert_eq!(c.distortion.k3, text_f64("-4.9336011871207668e-02"));
     assert!((c.camera_from_world.translation.vector.z - 3.87587207).abs() < 1e-9);
 }
 
@@ -217,7 +229,11 @@ fn pose2sim_qualisys_qca() {
         assert!((2.0..5.0).contains(&distance), "{}: {distance} m", c.name);
         assert!(c.centre().z > 1.0, "{}: cameras stand above the floor", c.name);
         distances.push(distance);
-        println!("{}: centre {:.3}, {distance:.3} m from the origin, origin at pixel {origin:.1}", c.name, c.centre());
+        println!(
+            "{}: centre {:.3}, {distance:.3} m from the origin, origin at pixel {origin:.1}",
+            c.name,
+            c.centre()
+        );
     }
     let cam01 = &rig.cameras[0];
     assert_eq!(cam01.name, "cam01");
@@ -225,7 +241,10 @@ fn pose2sim_qualisys_qca() {
     assert_eq!(cam01.intrinsics.cx_px, 34110.316406 / 64.0);
     assert_eq!(cam01.distortion.k1, -0.046183);
     assert_eq!(cam01.distortion.p2, 0.00069);
-    assert!((cam01.centre() - Point3::new(1.4602323709212087, -1.9091590482454608, 1.8965058524092062)).norm() < 1e-12);
+    assert!(
+        (cam01.centre() - Point3::new(1.4602323709212087, -1.9091590482454608, 1.8965058524092062)).norm()
+            < 1e-12
+    );
 }
 
 #[test]
@@ -297,7 +316,11 @@ error = 0.42
     assert_eq!(rig.cameras[0].name, "A");
     assert_eq!(rig.cameras[0].distortion.k3, 0.003);
     assert_eq!(rig.cameras[1].intrinsics.fy_px, 511.0);
-    assert!((rig.cameras[0].camera_from_world.rotation.scaled_axis() - nalgebra::Vector3::new(0.1, -0.2, 0.3)).norm() < 1e-15);
+    assert!(
+        (rig.cameras[0].camera_from_world.rotation.scaled_axis() - nalgebra::Vector3::new(0.1, -0.2, 0.3))
+            .norm()
+            < 1e-15
+    );
     let back = rig_from_pose2sim_str(&pose2sim_toml_string(&rig), "x").unwrap();
     assert!(max_difference(&rig, &back) < ROUND_TRIP_TOLERANCE);
 }

@@ -28,8 +28,16 @@ fn ring(count: usize, radius_m: f64, height_m: f64, focal_px: f64, width: u32, h
         .map(|i| {
             let a = std::f64::consts::TAU * i as f64 / count as f64;
             let eye = Point3::new(radius_m * a.cos(), radius_m * a.sin(), height_m);
-            Camera::look_at(format!("cam{i:02}"), width, height, k, &eye, &Point3::new(0.0, 0.0, 1.0), &Vector3::z())
-                .unwrap()
+            Camera::look_at(
+                format!("cam{i:02}"),
+                width,
+                height,
+                k,
+                &eye,
+                &Point3::new(0.0, 0.0, 1.0),
+                &Vector3::z(),
+            )
+            .unwrap()
         })
         .collect();
     CameraRig::new(cameras)
@@ -44,7 +52,11 @@ fn random_rig(rng: &mut StdRng) -> CameraRig {
             let a = rng.random_range(0.0..std::f64::consts::TAU);
             let r = rng.random_range(2.0..6.0);
             let eye = Point3::new(r * a.cos(), r * a.sin(), rng.random_range(0.3..3.5));
-            let target = Point3::new(rng.random_range(-0.3..0.3), rng.random_range(-0.3..0.3), rng.random_range(0.5..1.5));
+            let target = Point3::new(
+                rng.random_range(-0.3..0.3),
+                rng.random_range(-0.3..0.3),
+                rng.random_range(0.5..1.5),
+            );
             let focal = rng.random_range(300.0..1500.0);
             let (width, height) = (rng.random_range(320..1920), rng.random_range(240..1080));
             let k = Intrinsics {
@@ -54,7 +66,8 @@ fn random_rig(rng: &mut StdRng) -> CameraRig {
                 cy_px: f64::from(height) / 2.0 + rng.random_range(-20.0..20.0),
                 skew_px: 0.0,
             };
-            let mut camera = Camera::look_at(format!("c{i}"), width, height, k, &eye, &target, &Vector3::z()).unwrap();
+            let mut camera =
+                Camera::look_at(format!("c{i}"), width, height, k, &eye, &target, &Vector3::z()).unwrap();
             camera.distortion = Distortion {
                 k1: rng.random_range(-0.35..0.05),
                 k2: rng.random_range(-0.05..0.2),
@@ -124,14 +137,17 @@ fn noise_experiment(noise_px: f64, points: usize, seed: u64) -> (f64, f64, f64, 
     let noise = Normal::new(0.0, noise_px).unwrap();
     let (mut refined_errors, mut dlt_errors) = (Vec::new(), Vec::new());
     while refined_errors.len() < points {
-        let point = Point3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(0.0..2.0));
+        let point =
+            Point3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(0.0..2.0));
         let observations = exact_observations(&rig, &point);
         if observations.len() < rig.len() {
             continue; // only points all four cameras see
         }
         let noisy: Vec<Observation> = observations
             .iter()
-            .map(|(c, p)| Observation::new(*c, Point2::new(p.x + noise.sample(&mut rng), p.y + noise.sample(&mut rng))))
+            .map(|(c, p)| {
+                Observation::new(*c, Point2::new(p.x + noise.sample(&mut rng), p.y + noise.sample(&mut rng)))
+            })
             .collect();
         refined_errors.push((triangulate_weighted(&rig, &noisy).unwrap().point - point).norm());
         dlt_errors.push((triangulate_dlt(&rig, &noisy).unwrap() - point).norm());
@@ -195,7 +211,8 @@ fn refuses_bad_observations() {
     assert!(matches!(e, CameraError::UnknownCamera { index: 1, camera: 9, rig_len: 4 }), "{e}");
     let e = triangulate(&rig, &[(CameraId(0), Point2::new(f64::NAN, 1.0)), (CameraId(1), p)]).unwrap_err();
     assert!(matches!(e, CameraError::InvalidObservation { index: 0, .. }), "{e}");
-    let zero_weight = [Observation { weight: 0.0, ..Observation::new(CameraId(0), p) }, Observation::new(CameraId(1), p)];
+    let zero_weight =
+        [Observation { weight: 0.0, ..Observation::new(CameraId(0), p) }, Observation::new(CameraId(1), p)];
     assert!(matches!(triangulate_weighted(&rig, &zero_weight), Err(CameraError::InvalidObservation { .. })));
     println!("{e}");
 }
@@ -204,8 +221,24 @@ fn refuses_bad_observations() {
 fn parallel_rays_are_degenerate() {
     // Two cameras side by side looking the same way, both seeing their principal point.
     let k = Intrinsics { fx_px: 500.0, fy_px: 500.0, cx_px: 320.0, cy_px: 240.0, skew_px: 0.0 };
-    let a = Camera::look_at("a", 640, 480, k, &Point3::new(0.0, 0.0, 1.0), &Point3::new(0.0, 5.0, 1.0), &Vector3::z());
-    let b = Camera::look_at("b", 640, 480, k, &Point3::new(1.0, 0.0, 1.0), &Point3::new(1.0, 5.0, 1.0), &Vector3::z());
+    let a = Camera::look_at(
+        "a",
+        640,
+        480,
+        k,
+        &Point3::new(0.0, 0.0, 1.0),
+        &Point3::new(0.0, 5.0, 1.0),
+        &Vector3::z(),
+    );
+    let b = Camera::look_at(
+        "b",
+        640,
+        480,
+        k,
+        &Point3::new(1.0, 0.0, 1.0),
+        &Point3::new(1.0, 5.0, 1.0),
+        &Vector3::z(),
+    );
     let rig = CameraRig::new(vec![a.unwrap(), b.unwrap()]);
     let centre = Point2::new(320.0, 240.0);
     let e = triangulate(&rig, &[(CameraId(0), centre), (CameraId(1), centre)]).unwrap_err();

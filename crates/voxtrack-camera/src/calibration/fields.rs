@@ -12,7 +12,7 @@ pub(crate) fn parse_toml(text: &str, file: &str) -> Result<Table, CameraError> {
         if let Some(span) = e.span() {
             at = at.with_line(line_of_offset(text, span.start));
         }
-        CameraError::Syntax { at, message: e.message().trim().to_string() }
+        CameraError::Syntax { at: Box::new(at), message: e.message().trim().to_string() }
     })
 }
 
@@ -34,7 +34,7 @@ impl<'a> Fields<'a> {
 
     fn invalid(&self, field: &str, value: &Value, reason: &str) -> CameraError {
         CameraError::InvalidValue {
-            at: self.at.clone(),
+            at: Box::new(self.at.clone()),
             field: field.into(),
             value: value.to_string(),
             reason: reason.into(),
@@ -45,7 +45,7 @@ impl<'a> Fields<'a> {
     pub fn deny_unknown(&self, allowed: &[&str]) -> Result<(), CameraError> {
         match self.table.iter().find(|(k, _)| !allowed.contains(&k.as_str())) {
             Some((key, value)) => Err(CameraError::InvalidValue {
-                at: self.at.clone(),
+                at: Box::new(self.at.clone()),
                 field: key.clone(),
                 value: value.to_string(),
                 reason: format!("unknown field (expected one of {})", allowed.join(", ")),
@@ -57,7 +57,7 @@ impl<'a> Fields<'a> {
     pub fn get(&self, field: &str) -> Result<&'a Value, CameraError> {
         self.table
             .get(field)
-            .ok_or_else(|| CameraError::MissingField { at: self.at.clone(), field: field.into() })
+            .ok_or_else(|| CameraError::MissingField { at: Box::new(self.at.clone()), field: field.into() })
     }
 
     pub fn string(&self, field: &str) -> Result<String, CameraError> {
@@ -113,7 +113,7 @@ impl<'a> Fields<'a> {
             value.as_array().ok_or_else(|| self.invalid(field, value, "expected an array of numbers"))?;
         if !lengths.contains(&array.len()) {
             return Err(CameraError::WrongSize {
-                at: self.at.clone(),
+                at: Box::new(self.at.clone()),
                 field: field.into(),
                 expected: lengths.iter().map(usize::to_string).collect::<Vec<_>>().join(" or "),
                 actual: array.len(),
@@ -133,7 +133,7 @@ impl<'a> Fields<'a> {
         let rows =
             value.as_array().ok_or_else(|| self.invalid(field, value, "expected 3 rows of 3 numbers"))?;
         let wrong_size = |actual: usize| CameraError::WrongSize {
-            at: self.at.clone(),
+            at: Box::new(self.at.clone()),
             field: field.into(),
             expected: "3x3".into(),
             actual,

@@ -183,7 +183,7 @@ pub fn load_many(paths: &[impl AsRef<Path>], options: &ImportOptions) -> Result<
         for camera in rig.cameras {
             if cameras.iter().any(|c| c.name == camera.name) {
                 return Err(CameraError::InvalidValue {
-                    at: Location::file(path.as_ref().display().to_string()),
+                    at: Box::new(Location::file(path.as_ref().display().to_string())),
                     field: "name".into(),
                     value: camera.name,
                     reason: "a camera of this name was already loaded".into(),
@@ -216,8 +216,15 @@ pub fn detect_format(text: &str, file: &str) -> Result<CalibrationFormat, Camera
             }),
         };
     }
+    // Text whose first meaningful line looks like TOML (`[table]` or `key = value`) is TOML,
+    // and a parse error in it (a truncated file) is reported as such, with its line.
+    let looks_like_toml = trimmed
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .is_some_and(|l| l.starts_with('[') || l.contains('='));
     let table = fields::parse_toml(text, file).map_err(|e| match e {
-        CameraError::Syntax { message, .. } => CameraError::UnknownFormat {
+        CameraError::Syntax { message, .. } if !looks_like_toml => CameraError::UnknownFormat {
             file: file.into(),
             reason: format!("neither XML, OpenCV YAML nor TOML ({message})"),
         },
@@ -277,7 +284,10 @@ fn write_text(path: &Path, text: &str) -> Result<(), CameraError> {
 
 fn xml_syntax(file: &str, e: &roxmltree::Error) -> CameraError {
     let pos = e.pos();
-    CameraError::Syntax { at: Location::file(file).with_line(pos.row as usize), message: e.to_string() }
+    CameraError::Syntax {
+        at: Box::new(Location::file(file).with_line(pos.row as usize)),
+        message: e.to_string(),
+    }
 }
 
 /// A camera as read from a file, before validation.
@@ -315,7 +325,7 @@ pub(crate) fn build_camera(
     names: &FieldNames<'_>,
 ) -> Result<Camera, CameraError> {
     let invalid = |field: &str, value: String, reason: &str| CameraError::InvalidValue {
-        at: at.clone(),
+        at: Box::new(at.clone()),
         field: field.into(),
         value,
         reason: reason.into(),
@@ -362,7 +372,7 @@ pub(crate) fn rotation_from_matrix(
 ) -> Result<UnitQuaternion<f64>, CameraError> {
     if let Some(v) = m.iter().find(|v| !v.is_finite()) {
         return Err(CameraError::InvalidValue {
-            at: at.clone(),
+            at: Box::new(at.clone()),
             field: field.into(),
             value: v.to_string(),
             reason: "rotation entries must be finite".into(),
@@ -372,7 +382,7 @@ pub(crate) fn rotation_from_matrix(
     let determinant = m.determinant();
     if orthogonality_error > ROTATION_TOLERANCE || (determinant - 1.0).abs() > ROTATION_TOLERANCE {
         return Err(CameraError::NotRotation {
-            at: at.clone(),
+            at: Box::new(at.clone()),
             field: field.into(),
             orthogonality_error,
             determinant,

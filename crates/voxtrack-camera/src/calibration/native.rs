@@ -65,26 +65,26 @@ pub(crate) fn rig_from_toml_str_in(text: &str, file: &str) -> Result<CameraRig, 
         && version.as_integer() != Some(FORMAT_VERSION)
     {
         return Err(CameraError::Unsupported {
-            at: top.at.clone(),
+            at: Box::new(top.at.clone()),
             what: format!("calibration.toml version {version} (this build reads version {FORMAT_VERSION})"),
         });
     }
     let cameras = top.get("cameras")?;
     let entries = cameras.as_array().ok_or_else(|| CameraError::InvalidValue {
-        at: top.at.clone(),
+        at: Box::new(top.at.clone()),
         field: "cameras".into(),
         value: cameras.to_string(),
         reason: "expected an array of tables ([[cameras]])".into(),
     })?;
     if entries.is_empty() {
-        return Err(CameraError::MissingField { at: top.at.clone(), field: "cameras".into() });
+        return Err(CameraError::MissingField { at: Box::new(top.at.clone()), field: "cameras".into() });
     }
     let mut rig = Vec::with_capacity(entries.len());
     for (index, entry) in entries.iter().enumerate() {
         let camera_at = Location::file(file).with_camera(format!("#{index}"));
         let Some(table) = entry.as_table() else {
             return Err(CameraError::InvalidValue {
-                at: camera_at,
+                at: Box::new(camera_at),
                 field: "cameras".into(),
                 value: entry.to_string(),
                 reason: "each camera must be a table".into(),
@@ -93,7 +93,7 @@ pub(crate) fn rig_from_toml_str_in(text: &str, file: &str) -> Result<CameraRig, 
         let camera = camera_from_table(table, camera_at)?;
         if rig.iter().any(|c: &Camera| c.name == camera.name) {
             return Err(CameraError::InvalidValue {
-                at: Location::file(file).with_camera(camera.name.clone()),
+                at: Box::new(Location::file(file).with_camera(camera.name.clone())),
                 field: "name".into(),
                 value: toml_string(&camera.name),
                 reason: "camera names must be unique".into(),

@@ -1,7 +1,7 @@
 //! OpenCV FileStorage files (XML and YAML) holding one camera.
 //!
 //! Nodes read (as OpenCV's calibration samples write them):
-//! - `camera_matrix`: 3×3 K (skew in K[0][1] kept);
+//! - `camera_matrix`: 3×3 K (skew in `K[0][1]` kept);
 //! - `distortion_coefficients`: 4 or 5 values (k1 k2 p1 p2 [k3]); 8, 12 or 14 are accepted only
 //!   when the coefficients past the fifth are all zero;
 //! - `rotation_vectors`: the Rodrigues vector of camera_from_world (3 values), or instead
@@ -26,7 +26,7 @@ use super::{
 use crate::camera::{Camera, Distortion, Intrinsics};
 use crate::error::{CameraError, Location};
 
-/// How far K's fixed entries (K[1][0], K[2][0], K[2][1], K[2][2] − 1) may be from 0.
+/// How far K's fixed entries (`K[1][0]`, `K[2][0]`, `K[2][1]`, `K[2][2] − 1`) may be from 0.
 const CAMERA_MATRIX_TOLERANCE: f64 = 1e-9;
 
 const NAMES: FieldNames<'static> = FieldNames {
@@ -119,10 +119,11 @@ fn matrix_node(
     cols: Option<&str>,
     data: Option<&str>,
 ) -> Result<Node, CameraError> {
-    let missing = |part: &str| CameraError::MissingField { at: at.clone(), field: format!("{name}/{part}") };
+    let missing =
+        |part: &str| CameraError::MissingField { at: Box::new(at.clone()), field: format!("{name}/{part}") };
     let count = |part: &str, text: &str| {
         text.trim().parse::<usize>().map_err(|_| CameraError::InvalidValue {
-            at: at.clone(),
+            at: Box::new(at.clone()),
             field: format!("{name}/{part}"),
             value: text.trim().to_string(),
             reason: "expected a whole number".into(),
@@ -138,7 +139,7 @@ fn matrix_node(
         .collect::<Result<Vec<f64>, _>>()?;
     if values.len() != rows * cols {
         return Err(CameraError::WrongSize {
-            at: at.clone(),
+            at: Box::new(at.clone()),
             field: format!("{name}/data"),
             expected: format!("{rows}x{cols} = {}", rows * cols),
             actual: values.len(),
@@ -149,7 +150,7 @@ fn matrix_node(
 
 fn parse_number(at: &Location, field: &str, text: &str) -> Result<f64, CameraError> {
     let invalid = |reason: &str| CameraError::InvalidValue {
-        at: at.clone(),
+        at: Box::new(at.clone()),
         field: field.into(),
         value: text.into(),
         reason: reason.into(),
@@ -162,7 +163,7 @@ fn parse_number(at: &Location, field: &str, text: &str) -> Result<f64, CameraErr
 fn parse_yaml(text: &str, file: &str) -> Result<Vec<Entry>, CameraError> {
     let lines: Vec<&str> = text.lines().collect();
     let syntax = |line: usize, message: String| CameraError::Syntax {
-        at: Location::file(file).with_line(line + 1),
+        at: Box::new(Location::file(file).with_line(line + 1)),
         message,
     };
     match lines.iter().find(|l| !l.trim().is_empty()) {
@@ -209,7 +210,7 @@ fn parse_yaml(text: &str, file: &str) -> Result<Vec<Entry>, CameraError> {
                         if i >= lines.len() {
                             return Err(syntax(
                                 value_line,
-                                format!("`{}` has no closing `]` (truncated file?)", sub_key.trim()),
+                                format!("`{name}/{}` has no closing `]` (truncated file?)", sub_key.trim()),
                             ));
                         }
                         value.push(' ');
@@ -271,7 +272,7 @@ fn camera_from_entries(
                     Ok(Some((data.clone(), loc)))
                 } else {
                     Err(CameraError::WrongSize {
-                        at: loc,
+                        at: Box::new(loc),
                         field: key.into(),
                         expected: format!(
                             "{} (found {rows}x{cols})",
@@ -282,21 +283,21 @@ fn camera_from_entries(
                 }
             }
             _ => Err(CameraError::InvalidValue {
-                at: loc,
+                at: Box::new(loc),
                 field: key.into(),
                 value: "(not a matrix)".into(),
                 reason: "expected an opencv-matrix node".into(),
             }),
         }
     };
-    let missing = |field: &str| CameraError::MissingField { at: at.clone(), field: field.into() };
+    let missing = |field: &str| CameraError::MissingField { at: Box::new(at.clone()), field: field.into() };
 
     let (k, k_at) = matrix("camera_matrix", &[9])?.ok_or_else(|| missing("camera_matrix"))?;
     for (index, expected) in [(3, 0.0), (6, 0.0), (7, 0.0), (8, 1.0)] {
         let value: f64 = k[index];
         if (value - expected).abs() > CAMERA_MATRIX_TOLERANCE {
             return Err(CameraError::InvalidValue {
-                at: k_at,
+                at: Box::new(k_at),
                 field: "camera_matrix".into(),
                 value: format!("[{}][{}] = {value}", index / 3, index % 3),
                 reason: format!("a camera matrix has {expected} there"),
@@ -304,12 +305,21 @@ fn camera_from_entries(
         }
     }
     let intrinsics = Intrinsics { fx_px: k[0], fy_px: k[4], cx_px: k[2], cy_px: k[5], skew_px: k[1] };
+    // Checked here too (not only in `build_camera`) so that the error has K's line.
+    if let Some(f) = [k[0], k[4]].into_iter().find(|f| *f <= 0.0) {
+        return Err(CameraError::InvalidValue {
+            at: Box::new(k_at),
+            field: "camera_matrix".into(),
+            value: f.to_string(),
+            reason: "focal length must be finite and > 0".into(),
+        });
+    }
 
     let (d, d_at) = matrix("distortion_coefficients", &[4, 5, 8, 12, 14])?
         .ok_or_else(|| missing("distortion_coefficients"))?;
     if let Some(extra) = d.iter().skip(5).find(|c| **c != 0.0) {
         return Err(CameraError::Unsupported {
-            at: d_at,
+            at: Box::new(d_at),
             what: format!(
                 "distortion_coefficients beyond k3 (rational / thin-prism / tilt model, e.g. {extra}); only k1 k2 p1 p2 k3"
             ),
@@ -336,7 +346,7 @@ fn camera_from_entries(
         match text.parse::<u32>() {
             Ok(v) if v > 0 => Ok(Some(v)),
             _ => Err(CameraError::InvalidValue {
-                at: entry_at(entry),
+                at: Box::new(entry_at(entry)),
                 field: key.into(),
                 value: text,
                 reason: "image size must be a positive whole number of pixels".into(),

@@ -13,7 +13,7 @@ use crate::error::{CameraError, Location};
 /// camera at infinity, not a pinhole.
 const SINGULAR_RELATIVE_DETERMINANT: f64 = 1e-12;
 
-/// P = `scale` · K · [R | t], with K upper triangular, positive diagonal, K[2][2] = 1, and R a
+/// P = `scale` · K · `[R | t]`, with K upper triangular, positive diagonal, `K[2][2]` = 1, and R a
 /// proper rotation (det +1).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProjectionDecomposition {
@@ -23,12 +23,12 @@ pub struct ProjectionDecomposition {
     pub rotation: Rotation3<f64>,
     /// camera_from_world translation t, in P's world units.
     pub translation: Vector3<f64>,
-    /// The (possibly negative) factor P carries: P = scale · K · [R | t].
+    /// The (possibly negative) factor P carries: P = scale · K · `[R | t]`.
     pub scale: f64,
 }
 
 impl ProjectionDecomposition {
-    /// scale · K · [R | t].
+    /// scale · K · `[R | t]`.
     pub fn recompose(&self) -> Matrix3x4<f64> {
         let mut rt = Matrix3x4::zeros();
         rt.fixed_view_mut::<3, 3>(0, 0).copy_from(self.rotation.matrix());
@@ -102,9 +102,9 @@ fn camera_from_projection_matrix_at(
     at: &Location,
 ) -> Result<Camera, CameraError> {
     let decomposition = decompose_projection_matrix(p).ok_or_else(|| CameraError::InvalidValue {
-        at: at.clone(),
+        at: Box::new(at.clone()),
         field: "camera".into(),
-        value: format!("{p:?}"),
+        value: format!("{:?}", p.transpose().as_slice()),
         reason: "not a finite projection matrix with an invertible left 3×3".into(),
     })?;
     let raw = RawCamera {
@@ -164,7 +164,7 @@ pub fn projection_matrix_from_str(text: &str, file: &str) -> Result<Matrix3x4<f6
         .split_whitespace()
         .map(|s| {
             s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| CameraError::InvalidValue {
-                at: at.clone(),
+                at: Box::new(at.clone()),
                 field: "camera".into(),
                 value: s.into(),
                 reason: "expected a finite number".into(),
@@ -173,7 +173,7 @@ pub fn projection_matrix_from_str(text: &str, file: &str) -> Result<Matrix3x4<f6
         .collect::<Result<Vec<f64>, _>>()?;
     if values.len() != 12 {
         return Err(CameraError::WrongSize {
-            at,
+            at: Box::new(at),
             field: "camera".into(),
             expected: "12 (3x4 row-major)".into(),
             actual: values.len(),

@@ -26,7 +26,7 @@ use super::{FieldNames, RawCamera, build_camera, read_text, rodrigues_from_rotat
 use crate::camera::{Camera, CameraRig, Distortion, Intrinsics};
 use crate::error::{CameraError, Location};
 
-/// How far K's fixed entries (K[1][0], K[2][0], K[2][1], K[2][2] − 1) may be from 0.
+/// How far K's fixed entries (`K[1][0]`, `K[2][0]`, `K[2][1]`, `K[2][2] − 1`) may be from 0.
 const CAMERA_MATRIX_TOLERANCE: f64 = 1e-9;
 
 const NAMES: FieldNames<'static> = FieldNames {
@@ -59,7 +59,7 @@ pub fn rig_from_pose2sim_str(text: &str, file: &str) -> Result<CameraRig, Camera
         let at = Location::file(file).with_camera(key.clone());
         let Some(section) = value.as_table() else {
             return Err(CameraError::InvalidValue {
-                at,
+                at: Box::new(at),
                 field: key.clone(),
                 value: value.to_string(),
                 reason: "expected a camera table".into(),
@@ -68,7 +68,10 @@ pub fn rig_from_pose2sim_str(text: &str, file: &str) -> Result<CameraRig, Camera
         cameras.push(camera_from_section(key, section, at)?);
     }
     if cameras.is_empty() {
-        return Err(CameraError::MissingField { at: Location::file(file), field: "[cam_01]".into() });
+        return Err(CameraError::MissingField {
+            at: Box::new(Location::file(file)),
+            field: "[cam_01]".into(),
+        });
     }
     Ok(CameraRig::new(cameras))
 }
@@ -82,7 +85,7 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
     fields.at = fields.at.with_camera(name.clone());
     if fields.bool_or("fisheye", false)? {
         return Err(CameraError::Unsupported {
-            at: fields.at.clone(),
+            at: Box::new(fields.at.clone()),
             what: "fisheye = true (only the pinhole + OpenCV k1 k2 p1 p2 k3 model is supported)".into(),
         });
     }
@@ -90,7 +93,7 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
     fields.numbers("size", &[2])?;
     let (width_px, height_px) = match fields.get("size")?.as_array().map(Vec::as_slice) {
         Some([w, h]) => (fields.dimension("size", w)?, fields.dimension("size", h)?),
-        _ => return Err(CameraError::MissingField { at: fields.at.clone(), field: "size".into() }),
+        _ => return Err(CameraError::MissingField { at: Box::new(fields.at.clone()), field: "size".into() }),
     };
 
     let k = fields.matrix3("matrix")?;
@@ -98,7 +101,7 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
         let value: f64 = k[(i, j)];
         if (value - expected).abs() > CAMERA_MATRIX_TOLERANCE {
             return Err(CameraError::InvalidValue {
-                at: fields.at.clone(),
+                at: Box::new(fields.at.clone()),
                 field: "matrix".into(),
                 value: format!("[{i}][{j}] = {value}"),
                 reason: format!("a camera matrix has {expected} there"),

@@ -63,7 +63,10 @@ pub fn rig_from_qca_str(text: &str, file: &str) -> Result<CameraRig, CameraError
         });
     }
     let Some(cameras) = root.children().find(|n| n.has_tag_name("cameras")) else {
-        return Err(CameraError::MissingField { at: Location::file(file), field: "cameras".into() });
+        return Err(CameraError::MissingField {
+            at: Box::new(Location::file(file)),
+            field: "cameras".into(),
+        });
     };
     let mut rig = Vec::new();
     for (index, camera) in cameras.children().filter(|n| n.has_tag_name("camera")).enumerate() {
@@ -73,17 +76,17 @@ pub fn rig_from_qca_str(text: &str, file: &str) -> Result<CameraRig, CameraError
             camera
                 .children()
                 .find(|n| n.has_tag_name(tag))
-                .ok_or_else(|| CameraError::MissingField { at: at.clone(), field: tag.into() })
+                .ok_or_else(|| CameraError::MissingField { at: Box::new(at.clone()), field: tag.into() })
         };
         // A numeric attribute of `node`, reported as `tag/attribute`.
         let number = |node: roxmltree::Node<'_, '_>, attribute: &str, default: Option<f64>| {
             let field = format!("{}/{attribute}", node.tag_name().name());
             let node_at = at.with_line(line_of(node));
             match node.attribute(attribute) {
-                None => default.ok_or(CameraError::MissingField { at: node_at, field }),
+                None => default.ok_or(CameraError::MissingField { at: Box::new(node_at), field }),
                 Some(text) => text.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
                     CameraError::InvalidValue {
-                        at: node_at,
+                        at: Box::new(node_at),
                         field,
                         value: text.to_string(),
                         reason: "expected a finite number".into(),
@@ -94,7 +97,7 @@ pub fn rig_from_qca_str(text: &str, file: &str) -> Result<CameraRig, CameraError
         let view_rotation = number(camera, "viewrotation", Some(0.0))?;
         if view_rotation != 0.0 {
             return Err(CameraError::Unsupported {
-                at: at.clone(),
+                at: Box::new(at.clone()),
                 what: format!("viewrotation = {view_rotation} (only unrotated views are supported)"),
             });
         }
@@ -112,7 +115,7 @@ pub fn rig_from_qca_str(text: &str, file: &str) -> Result<CameraRig, CameraError
                 Ok(size as u32)
             } else {
                 Err(CameraError::InvalidValue {
-                    at: at.with_line(line_of(fov)),
+                    at: Box::new(at.with_line(line_of(fov))),
                     field: format!("fov_video/{what}"),
                     value: format!("{low}..={high}"),
                     reason: "the video window must span a positive whole number of pixels".into(),
@@ -165,7 +168,10 @@ pub fn rig_from_qca_str(text: &str, file: &str) -> Result<CameraRig, CameraError
         rig.push(build_camera(raw, &at, &NAMES)?);
     }
     if rig.is_empty() {
-        return Err(CameraError::MissingField { at: Location::file(file), field: "cameras/camera".into() });
+        return Err(CameraError::MissingField {
+            at: Box::new(Location::file(file)),
+            field: "cameras/camera".into(),
+        });
     }
     Ok(CameraRig::new(rig))
 }
