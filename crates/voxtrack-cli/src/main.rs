@@ -17,6 +17,8 @@ struct Cli {
 enum Command {
     /// Run the stages that exist on the embedded default scene and print a summary.
     Demo(commands::demo::DemoArgs),
+    /// Read calibration files of any supported format, print the cameras, write calibration.toml.
+    Calibration(commands::calibration::CalibrationArgs),
     /// Compare a track with ground truth: MPJPE, PCK@50/100 mm, lost frames, per-joint error.
     Eval(commands::eval::EvalArgs),
 }
@@ -26,6 +28,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo(args) => commands::demo::run(&args),
         Command::Eval(args) => commands::eval::run(&args),
+        Command::Calibration(args) => commands::calibration::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,4 +1,5 @@
 //! One module per subcommand: arguments → library calls → printed report.
 
+pub mod calibration;
 pub mod demo;
 pub mod eval;
