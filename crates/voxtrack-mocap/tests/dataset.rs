@@ -7,13 +7,15 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use voxtrack_mocap::{ClipStats, Motion, SkeletonKind};
 
-/// Standing height bounds for every clip (metres; see the report in the test output for
-/// why running clips are allowed lower than the 1.4 m the issue names for standing).
-const MIN_HEIGHT_ANY_CLIP_M: f64 = 1.3;
-const MIN_HEIGHT_MEDIAN_M: f64 = 1.4;
+/// Standing height bounds, metres. Runners lean forward for the whole clip, so running
+/// clips ([`FLIGHT_CLIPS`]) never reach their standing height: they get a lower bound.
+const MIN_HEIGHT_M: f64 = 1.4;
+const MIN_HEIGHT_RUNNING_M: f64 = 1.3;
 const MAX_HEIGHT_M: f64 = 2.0;
 const FLOOR_TOLERANCE_M: f64 = 0.1;
 const BONE_TOLERANCE_M: f64 = 1e-9;
+/// Clips with flight phases (both feet off the floor): runs, the dash, CMU 131_03 (hop).
+const FLIGHT_CLIPS: [&str; 3] = ["_run_", "_dash_", "131_03"];
 /// FK checks on every frame (the whole test takes about a second).
 const FK_SAMPLES: usize = usize::MAX;
 
@@ -52,6 +54,8 @@ struct Clip {
     kind: SkeletonKind,
     joints: usize,
     stats: ClipStats,
+    /// Frames whose lowest foot joint is more than FLOOR_TOLERANCE_M from the floor.
+    frames_off_floor: usize,
 }
 
 fn dataset_of(dir: &Path, path: &Path) -> String {
@@ -94,7 +98,13 @@ fn every_clip_parses_and_is_plausible() {
                             let track = motion.canonical_track().unwrap();
                             assert_eq!(track.len(), frames);
                             assert!(track.iter().all(|p| p.is_finite()));
+                            let frames_off_floor = motion
+                                .lowest_foot_z_per_frame_m()
+                                .iter()
+                                .filter(|z| z.abs() > FLOOR_TOLERANCE_M)
+                                .count();
                             Clip {
+                                frames_off_floor,
                                 path: path.clone(),
                                 dataset: dataset_of(dir, path),
                                 kind: motion.skeleton_kind(),
@@ -117,7 +127,8 @@ fn every_clip_parses_and_is_plausible() {
     println!(
         "dataset clips | height_m min/median/max | lowest foot over clip min/max | \
          median per-frame lowest foot max | per-frame lowest foot max (airborne) | \
-         bone err | translated bone change | translated vs offset | left margin min"
+         bone err | translated bone change | translated vs offset | left margin min | \
+         frames with lowest foot beyond ±0.1 m / frames (clips)"
     );
     for (dataset, cs) in &by_dataset {
         let mut heights: Vec<f64> = cs.iter().map(|c| c.stats.standing_height_m).collect();
@@ -137,7 +148,7 @@ fn every_clip_parses_and_is_plausible() {
                 .unwrap()
         };
         println!(
-            "{dataset} {} | {:.3}/{:.3}/{:.3} | {:+.4}/{:+.4} | {:+.4} | {:+.4} ({}) | {:.1e} | {:.1e} | {:.1e} | {:+.3}",
+            "{dataset} {} | {:.3}/{:.3}/{:.3} | {:+.4}/{:+.4} | {:+.4} | {:+.4} ({}) | {:.1e} | {:.1e} | {:.1e} | {:+.3} | {}/{} ({})",
             cs.len(),
             heights[0],
             heights[heights.len() / 2],
@@ -151,9 +162,12 @@ fn every_clip_parses_and_is_plausible() {
             fold(&|s| s.max_translated_bone_change_m, true),
             fold(&|s| s.max_translated_bone_vs_offset_m, true),
             fold(&|s| s.left_hip_margin_median_m.unwrap_or(f64::NAN), false),
+            cs.iter().map(|c| c.frames_off_floor).sum::<usize>(),
+            cs.iter().map(|c| c.stats.frames).sum::<usize>(),
+            cs.iter().filter(|c| c.frames_off_floor > 0).count(),
         );
         assert!(
-            (MIN_HEIGHT_MEDIAN_M..=MAX_HEIGHT_M).contains(&heights[heights.len() / 2]),
+            (MIN_HEIGHT_M..=MAX_HEIGHT_M).contains(&heights[heights.len() / 2]),
             "{dataset}: median standing height {}",
             heights[heights.len() / 2]
         );
@@ -169,8 +183,11 @@ fn every_clip_parses_and_is_plausible() {
             }
             SkeletonKind::Unknown => panic!("{name}: skeleton not recognised"),
         }
+        let file = c.path.file_name().unwrap().to_string_lossy();
+        let flight = FLIGHT_CLIPS.iter().any(|k| file.contains(k));
+        let min_height_m = if flight { MIN_HEIGHT_RUNNING_M } else { MIN_HEIGHT_M };
         assert!(
-            (MIN_HEIGHT_ANY_CLIP_M..=MAX_HEIGHT_M).contains(&s.standing_height_m),
+            (min_height_m..=MAX_HEIGHT_M).contains(&s.standing_height_m),
             "{name}: standing height {} m",
             s.standing_height_m
         );
@@ -184,6 +201,16 @@ fn every_clip_parses_and_is_plausible() {
             "{name}: median per-frame lowest foot at {} m",
             s.lowest_foot_median_m
         );
+        // Per frame, the lowest foot stays near the floor except in the flight phases of
+        // running and hopping clips (both feet up), and then for under half the clip.
+        if c.frames_off_floor > 0 {
+            assert!(
+                flight && 2 * c.frames_off_floor < s.frames,
+                "{name}: lowest foot beyond ±{FLOOR_TOLERANCE_M} m in {} of {} frames",
+                c.frames_off_floor,
+                s.frames
+            );
+        }
         assert!(s.max_bone_error_m <= BONE_TOLERANCE_M, "{name}: bone error {}", s.max_bone_error_m);
         assert!(
             s.max_translated_bone_change_m <= BONE_TOLERANCE_M,
