@@ -29,7 +29,7 @@ fn main() {
         "file frames fps height_m head_top_max_m foot_min_m foot_median_m foot_max_m bone_err_m translated_bone_change_m left_hip_margin_median_m"
     );
     for f in &files {
-        match Motion::from_bvh_file(f).and_then(|m| Ok((m.clip_stats(200)?, m))) {
+        match Motion::from_bvh_file(f).and_then(|m| Ok((m.clip_stats(usize::MAX)?, m))) {
             Ok((s, m)) => println!(
                 "{} {} {:.3} {:.4} {:.4} {:+.4} {:+.4} {:+.4} {:.2e} {:.2e} {:+.4}",
                 f.strip_prefix(&dir).unwrap_or(f).display(),
