@@ -230,7 +230,7 @@ impl CanonicalMap {
     /// Resolves the table of `kind` against the joint names of `joints`.
     pub fn for_skeleton(kind: SkeletonKind, joints: &[BvhJoint]) -> Result<Self, MocapError> {
         let rules = kind.canonical_rules().ok_or_else(|| MocapError::NoCanonicalMap {
-            source_name: String::new(),
+            source_name: "skeleton".into(),
             why: format!("no table for skeleton kind {kind:?}"),
         })?;
         Self::from_rules(rules, joints)
@@ -245,7 +245,7 @@ impl CanonicalMap {
         for (k, rule) in rules.iter().enumerate() {
             sources[k] =
                 CanonicalSource::resolve(rule, joints).map_err(|why| MocapError::NoCanonicalMap {
-                    source_name: String::new(),
+                    source_name: "skeleton".into(),
                     why: format!("{}: {why}", CanonicalJoint::ALL[k].name()),
                 })?;
         }
