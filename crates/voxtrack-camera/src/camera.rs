@@ -100,6 +100,40 @@ impl Distortion {
         p
     }
 
+    /// d r_d / d r of the radial model at r² = `r2` (tangential terms left out): positive while
+    /// the lens model is one-to-one, ≤ 0 where it folds back.
+    pub fn radial_slope(&self, r2: f64) -> f64 {
+        1.0 + r2 * (3.0 * self.k1 + r2 * (5.0 * self.k2 + r2 * 7.0 * self.k3))
+    }
+
+    /// The undistorted r² (normalized units) at which the radial model first folds back (its
+    /// distorted radius stops growing), or `f64::INFINITY` if it never does. Past it, points
+    /// far outside the field of view would "project" back into the image. Costs a scan and a
+    /// bisection: compute it once per camera, not per point.
+    pub fn fold_radius2(&self) -> f64 {
+        const MAX_R2: f64 = 1e6;
+        const SCAN_STEPS: usize = 600;
+        const BISECTIONS: usize = 80;
+        let (mut low, mut high) = (0.0, f64::INFINITY);
+        let mut s = 1e-6;
+        for _ in 0..SCAN_STEPS {
+            if self.radial_slope(s) <= 0.0 {
+                high = s;
+                break;
+            }
+            low = s;
+            s *= (MAX_R2 / 1e-6_f64).powf(1.0 / SCAN_STEPS as f64);
+        }
+        if high.is_infinite() {
+            return f64::INFINITY;
+        }
+        for _ in 0..BISECTIONS {
+            let mid = 0.5 * (low + high);
+            if self.radial_slope(mid) <= 0.0 { high = mid } else { low = mid }
+        }
+        low
+    }
+
     /// Like [`Distortion::undistort`], but `None` where the iteration does not reach a point that
     /// distorts back to `distorted` (within [`UNDISTORT_RESIDUAL_TOLERANCE`]) on the side of the
     /// lens model where it is one-to-one (det of [`Distortion::jacobian`] > 0).
@@ -210,13 +244,23 @@ impl Camera {
     }
 
     /// Projects a world point to distorted pixel coordinates; `None` if it is behind the camera
-    /// (z ≤ 0 in the camera frame). The result may lie outside the image.
+    /// (z ≤ 0 in the camera frame) or where the lens model folds back
+    /// ([`Distortion::radial_slope`] ≤ 0: strong barrel models such as utrecht's would otherwise
+    /// map points far outside the field of view back into the image). The result may lie
+    /// outside the image.
+    ///
+    /// The fold test is local: a model whose slope turns positive again far out (two folds)
+    /// is not caught there; compare with [`Distortion::fold_radius2`] for the exact limit.
     pub fn project(&self, point_in_world: &Point3<f64>) -> Option<Point2<f64>> {
         let p = self.camera_from_world * point_in_world;
         if p.z <= 0.0 {
             return None;
         }
-        Some(self.pixel_from_normalized(self.distortion.distort(Vector2::new(p.x / p.z, p.y / p.z))))
+        let n = Vector2::new(p.x / p.z, p.y / p.z);
+        if self.distortion.radial_slope(n.norm_squared()) <= 0.0 {
+            return None;
+        }
+        Some(self.pixel_from_normalized(self.distortion.distort(n)))
     }
 
     /// Applies K to a (distorted) normalized point.
@@ -251,7 +295,7 @@ impl Camera {
         Some(Vector3::new(n.x, n.y, 1.0).normalize())
     }
 
-    /// Projects a world point like [`Camera::project`] and returns d pixel / d point_in_world
+    /// Projects a world point like [`Camera::project`] (same `None` cases) and returns d pixel / d point_in_world
     /// (2×3) with it, for Gauss–Newton refinement.
     pub fn project_with_jacobian(
         &self,
@@ -263,6 +307,9 @@ impl Camera {
         }
         let inv_z = 1.0 / p.z;
         let n = Vector2::new(p.x * inv_z, p.y * inv_z);
+        if self.distortion.radial_slope(n.norm_squared()) <= 0.0 {
+            return None;
+        }
         let pixel = self.pixel_from_normalized(self.distortion.distort(n));
         let k = &self.intrinsics;
         let d_pixel_d_distorted = Matrix2::new(k.fx_px, k.skew_px, 0.0, k.fy_px);

@@ -122,9 +122,10 @@ proptest! {
         let camera = utrecht_camera(index);
         let ray = Vector3::new(nx, ny, 1.0).normalize();
         let point = camera.world_from_camera() * Point3::from(ray * 3.3);
-        let pixel = camera.project(&point).unwrap();
-        let beyond_fold = (nx * nx + ny * ny).sqrt() > 1.15; // cam4's fold, the earliest
-        if camera.contains(&pixel) && !beyond_fold {
+        let past_fold = nx * nx + ny * ny > camera.distortion.fold_radius2();
+        let projected = camera.project(&point);
+        prop_assert_eq!(projected.is_none(), past_fold, "project must refuse exactly the rays past the fold");
+        if let Some(pixel) = projected.filter(|p| camera.contains(p)) {
             let back = camera.try_unproject(&pixel).unwrap();
             let back_pixel = camera.project(&(camera.world_from_camera() * Point3::from(back * 3.3))).unwrap();
             prop_assert!((back - ray).norm() < 1e-9, "ray {ray} came back as {back}");
@@ -208,4 +209,20 @@ fn projection_matrix_agrees_with_project_without_distortion() {
     let h = p * point.to_homogeneous();
     let from_matrix = Point2::new(h.x / h.z, h.y / h.z);
     assert!((from_matrix - camera.project(&point).unwrap()).norm() < 1e-9);
+}
+
+#[test]
+fn points_past_the_lens_fold_do_not_project() {
+    let camera = utrecht_camera(3); // cam4: folds at r ≈ 1.15
+    let fold_r = camera.distortion.fold_radius2().sqrt();
+    println!("utrecht cam4 lens fold at undistorted r = {fold_r:.4} (normalized)");
+    assert!((1.14..1.16).contains(&fold_r), "{fold_r}");
+    assert!(Distortion::default().fold_radius2().is_infinite());
+    let at = |r: f64| camera.world_from_camera() * Point3::new(r * 2.0, 0.0, 2.0);
+    assert!(camera.project(&at(0.99 * fold_r)).is_some());
+    assert!(camera.project(&at(1.01 * fold_r)).is_none());
+    // 60° off axis: without the guard this would land inside the image.
+    let far = at(1.8);
+    assert!(camera.project(&far).is_none());
+    assert!(camera.project_with_jacobian(&far).is_none());
 }
