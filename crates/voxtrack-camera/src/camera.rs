@@ -6,7 +6,7 @@ use nalgebra::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Pinhole intrinsics in pixels (OpenCV's camera matrix without skew).
+/// Pinhole intrinsics in pixels (OpenCV's camera matrix K, skew included).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
     /// Focal length along x, pixels.
@@ -202,10 +202,12 @@ impl Camera {
         up: &Vector3<f64>,
     ) -> Option<Self> {
         let forward = (target - eye).try_normalize(f64::MIN_POSITIVE)?;
-        let right = forward.cross(up).try_normalize(f64::MIN_POSITIVE)?;
-        if right.norm() == 0.0 || forward.cross(up).norm() < LOOK_AT_MIN_UP_ANGLE_RAD * up.norm() {
+        let side = forward.cross(up);
+        // |forward × up| = |up| sin(angle between them).
+        if side.norm() <= LOOK_AT_MIN_UP_ANGLE_RAD * up.norm() {
             return None;
         }
+        let right = side.normalize();
         let down = forward.cross(&right);
         let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[
             right.transpose(),
