@@ -369,3 +369,50 @@ fn unknown_formats_and_missing_files() {
     let e = refused(load_any("/nonexistent/calibration.toml"), &["/nonexistent/calibration.toml"]);
     assert!(matches!(e, CameraError::Io { .. }));
 }
+
+/// Every truncation and many single-byte corruptions of every example file are refused or
+/// read, never a panic.
+#[test]
+fn truncated_and_corrupted_files_never_panic() {
+    let yaml_fixture = std::fs::read_to_string(
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/utrecht_cam1.yml"),
+    )
+    .unwrap();
+    let texts = [NATIVE, OPENCV_XML, OPENCV_YAML, QCA, POSE2SIM, yaml_fixture.as_str()];
+    let mut refused_count = 0usize;
+    for text in texts {
+        for cut in (0..text.len()).filter(|i| text.is_char_boundary(*i)) {
+            if rig_from_any_str(&text[..cut], "cut", &ImportOptions::default()).is_err() {
+                refused_count += 1;
+            }
+        }
+        for (i, c) in text.char_indices().step_by(3) {
+            for replacement in ["", "x", "-", "]", "\n", "0", "e9999"] {
+                let corrupted = format!("{}{replacement}{}", &text[..i], &text[i + c.len_utf8()..]);
+                let _ = rig_from_any_str(&corrupted, "corrupted", &ImportOptions::default());
+            }
+        }
+    }
+    assert!(refused_count > 1000);
+}
+
+#[test]
+fn up_axes_are_proper_rotations_taking_up_to_z() {
+    use nalgebra::Vector3;
+    use voxtrack_camera::UpAxis;
+    use voxtrack_camera::calibration::world_new_from_world_old;
+    for (name, up) in [
+        ("x", Vector3::x()),
+        ("-x", -Vector3::x()),
+        ("+y", Vector3::y()),
+        ("-y", -Vector3::y()),
+        ("z", Vector3::z()),
+        ("-Z", -Vector3::z()),
+    ] {
+        let axis: UpAxis = name.parse().unwrap();
+        let m = world_new_from_world_old(axis).rotation.to_rotation_matrix();
+        assert!((m.matrix().determinant() - 1.0).abs() < 1e-12);
+        assert!((m * up - Vector3::z()).norm() < 1e-12, "{name}");
+    }
+    assert!("up".parse::<UpAxis>().is_err());
+}
