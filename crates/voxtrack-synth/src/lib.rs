@@ -1,1 +1,56 @@
-//! Synthetic multi-camera scenes rendered from motion capture, with ground truth.
+//! Synthetic multi-camera scenes rendered from motion capture, with exact ground truth.
+//!
+//! A motion clip (BVH through `voxtrack-mocap`, or the embedded [`demo_choreography`]) drives
+//! an avatar — by default the CC0 MakeHuman body, skinned with linear blend skinning
+//! ([`avatar`] explains the retargeting) — that is drawn by an in-house z-buffered CPU
+//! rasterizer ([`raster`]) into the views of a virtual camera rig ([`RigSpec`]) standing in
+//! a textured room ([`room`]). Each frame set comes with exact person masks (the pixels
+//! whose nearest surface is the person) and the 16 canonical joints.
+//!
+//! # Entry points
+//! - [`SceneRenderer::new`] + [`SceneRenderer::render`] / [`SceneRenderer::render_into`]:
+//!   frame sets in memory, no disk ([`SceneRenderer::frames`] iterates).
+//! - [`write_dataset`]: a dataset directory (`calibration.toml`, `camNN/NNNNNN.png`,
+//!   `background/camNN.png`, `masks/camNN/NNNNNN.png`, `truth.json`).
+//! - [`contact_sheet`]: all views and masks of one frame set in one image.
+//! - [`demo_choreography`]: a 24 s motion authored in code on a CMU-named skeleton.
+//!
+//! # Conventions
+//! - World: right-handed, metres, z up, floor at z = 0, room centred on the origin.
+//! - Cameras: OpenCV frame (x right, y down, z forward); pixel centres at integer
+//!   coordinates, origin top-left. Vertices are projected with exactly the formula of
+//!   [`voxtrack_camera::Camera::project`] (distortion included); triangle edges between
+//!   projected vertices are straight, which is accurate because mesh triangles span a few
+//!   pixels. Background rays are the exact inverse (Newton undistortion).
+//! - Geometry in `f64` for cameras and joints, `f32` for mesh vertices; colours 0–255 sRGB
+//!   values treated as linear (no gamma).
+//! - Randomness (sensor noise) is a pure function of (seed, frame, camera, pixel): frames are
+//!   identical whatever the order or thread count.
+//!
+//! # Image model
+//! pixel = clamp(gain(t) · surface + noise): `surface` is the person's shaded albedo
+//! (ambient + Lambert), the distractor box's, or the room's plate colour darkened by the
+//! person's cast shadow; `gain(t) = 1 + a sin(2π t / T)` (default ±20 %, T = 10 s); noise is
+//! additive Gaussian, σ = 2 levels by default, independent per pixel and channel.
+
+pub mod avatar;
+mod contact;
+mod dataset;
+mod error;
+mod motion;
+mod noise;
+pub mod raster;
+mod rig;
+pub mod room;
+mod scene;
+
+pub use avatar::{Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir};
+pub use contact::{contact_sheet, contact_sheet_with_joints};
+pub use dataset::{DatasetSummary, write_dataset, write_dataset_from_track};
+pub use error::SynthError;
+pub use motion::{clip_track_from_motion, demo_choreography};
+pub use rig::{CameraPlacement, RigSpec, camera_from_world_looking_at};
+pub use room::RoomSpec;
+pub use scene::{
+    AvatarChoice, ClipTrack, DistractorSpec, DriftSpec, LightSpec, RenderedFrame, SceneRenderer, ShadowSpec, SynthConfig,
+};

@@ -1,0 +1,14 @@
+//! Prints canonical joint heights of a clip (development aid).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+fn main() {
+    let path = std::env::args().nth(1).unwrap();
+    let m = voxtrack_mocap::Motion::from_bvh_file(&path).unwrap();
+    let t = voxtrack_synth::clip_track_from_motion(&m).unwrap();
+    let f = &t.frames[0];
+    for j in voxtrack_core::CanonicalJoint::ALL {
+        let p = f.joints.get(j);
+        println!("{:12} {:7.3} {:7.3} {:7.3}", j.name(), p.x, p.y, p.z);
+    }
+    println!("toes {:?} {:?}", f.left_toe, f.right_toe);
+    println!("frames {} dt {}", t.frames.len(), t.frame_time_secs);
+}

@@ -1,0 +1,774 @@
+//! The scene: configuration, the per-frame renderer and its outputs.
+
+use crate::SynthError;
+use crate::avatar::{Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir};
+use crate::noise::{NoiseTable, stream_key};
+use crate::raster::{Cull, ID_BACKGROUND, ID_DISTRACTOR, ID_PERSON, RasterTarget, ScreenVertex, draw_triangles};
+use crate::rig::RigSpec;
+use crate::room::{BackgroundPlate, RoomSpec, render_background};
+use nalgebra::{Point3, Vector2, Vector3};
+use rayon::prelude::*;
+use std::path::PathBuf;
+use voxtrack_camera::{Camera, CameraRig};
+use voxtrack_core::{FrameSet, JointPositions, Mask, RgbImage, Timestamp};
+
+/// Vertices nearer than this to a camera (along its axis, metres) are not drawn.
+pub const NEAR_PLANE_M: f64 = 0.05;
+/// Largest undistorted normalized radius ever accepted for a vertex (≈ 72° off axis).
+const MAX_NORMALIZED_RADIUS: f64 = 3.0;
+/// Floor shadow map cell, metres.
+const SHADOW_CELL_M: f64 = 0.015;
+/// Largest shadow map side, cells (the cell grows if a shadow is larger).
+const SHADOW_MAX_CELLS: usize = 512;
+/// Noise stream of the frames.
+const STREAM_FRAMES: u64 = 1;
+/// Noise stream of the background plates.
+const STREAM_PLATES: u64 = 2;
+
+/// Which body to draw.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AvatarChoice {
+    /// The skinned MakeHuman mesh from this folder; if it cannot be loaded the capsule avatar
+    /// is used and [`SceneRenderer::warnings`] says why.
+    MeshOrCapsules(PathBuf),
+    /// The skinned MakeHuman mesh from this folder; failing to load it is an error.
+    Mesh(PathBuf),
+    /// Capsules between the canonical joints (fast; close to a tracker's own body model).
+    Capsules,
+}
+
+impl Default for AvatarChoice {
+    fn default() -> Self {
+        AvatarChoice::MeshOrCapsules(default_makehuman_dir())
+    }
+}
+
+/// Slow global illumination drift: gain(t) = 1 + amplitude · sin(2π t / period).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriftSpec {
+    /// Relative amplitude (0.2 = ±20 %).
+    pub amplitude: f64,
+    /// Period, seconds.
+    pub period_secs: f64,
+}
+
+impl Default for DriftSpec {
+    fn default() -> Self {
+        Self { amplitude: 0.2, period_secs: 10.0 }
+    }
+}
+
+impl DriftSpec {
+    /// The gain at time `t_secs`.
+    pub fn gain(&self, t_secs: f64) -> f64 {
+        if self.period_secs > 0.0 && self.period_secs.is_finite() {
+            1.0 + self.amplitude * (std::f64::consts::TAU * t_secs / self.period_secs).sin()
+        } else {
+            1.0
+        }
+    }
+}
+
+/// The (directional) light shading the person and casting the floor shadow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LightSpec {
+    /// Direction towards the light (world; need not be unit; must point upwards).
+    pub direction_to_light: Vector3<f64>,
+    /// Ambient fraction of the albedo.
+    pub ambient: f64,
+    /// Diffuse (Lambert) fraction of the albedo.
+    pub diffuse: f64,
+}
+
+impl Default for LightSpec {
+    fn default() -> Self {
+        Self { direction_to_light: Vector3::new(0.35, 0.25, 1.0), ambient: 0.5, diffuse: 0.55 }
+    }
+}
+
+/// The person's cast shadow on the floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShadowSpec {
+    /// Fraction of the floor's light removed in full shadow (0–1).
+    pub strength: f64,
+}
+
+impl Default for ShadowSpec {
+    fn default() -> Self {
+        Self { strength: 0.4 }
+    }
+}
+
+/// A box that appears at a moment and stays (a bag put down, a chair moved in).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DistractorSpec {
+    /// Centre of the box's footprint on the floor, metres.
+    pub centre_m: Vector2<f64>,
+    /// Size along x, y, z, metres.
+    pub size_m: Vector3<f64>,
+    /// Rotation about the vertical, radians.
+    pub yaw_rad: f64,
+    /// When it appears, seconds from the first frame.
+    pub appear_at_secs: f64,
+    /// Albedo (0–255).
+    pub albedo: [f32; 3],
+}
+
+impl Default for DistractorSpec {
+    fn default() -> Self {
+        Self {
+            centre_m: Vector2::new(1.1, -1.2),
+            size_m: Vector3::new(0.5, 0.4, 0.6),
+            yaw_rad: 0.4,
+            appear_at_secs: 3.0,
+            albedo: [168.0, 74.0, 44.0],
+        }
+    }
+}
+
+/// Everything that defines a synthetic scene besides the motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthConfig {
+    /// The cameras.
+    pub rig: RigSpec,
+    /// The room.
+    pub room: RoomSpec,
+    /// The body drawn.
+    pub avatar: AvatarChoice,
+    /// Number of frame sets (`None`: the whole clip).
+    pub frames: Option<usize>,
+    /// Output frame rate (`None`: the clip's own); clip frames are sampled nearest in time.
+    pub fps: Option<f64>,
+    /// First clip frame used.
+    pub start_frame: usize,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Sensor noise standard deviation, 8-bit levels, per channel and pixel.
+    pub noise_sigma_levels: f64,
+    /// Illumination drift.
+    pub drift: DriftSpec,
+    /// Light.
+    pub light: LightSpec,
+    /// Cast shadow (`None`: no shadow).
+    pub shadow: Option<ShadowSpec>,
+    /// Distractor box (`None`: none).
+    pub distractor: Option<DistractorSpec>,
+    /// Move the clip horizontally so that the centre of its pelvis path (bounding box over the
+    /// frames rendered) is at the workspace centre (world x = y = 0). The truth moves with it.
+    pub recentre: bool,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        Self {
+            rig: RigSpec::default(),
+            room: RoomSpec::default(),
+            avatar: AvatarChoice::default(),
+            frames: None,
+            fps: None,
+            start_frame: 0,
+            seed: 0,
+            noise_sigma_levels: 2.0,
+            drift: DriftSpec::default(),
+            light: LightSpec::default(),
+            shadow: Some(ShadowSpec::default()),
+            distractor: None,
+            recentre: true,
+        }
+    }
+}
+
+/// The per-frame drive of a clip: what the renderer needs from a motion, precomputed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClipTrack {
+    /// The clip's name (for messages).
+    pub name: String,
+    /// Seconds between clip frames.
+    pub frame_time_secs: f64,
+    /// One drive frame per clip frame.
+    pub frames: Vec<DriveFrame>,
+}
+
+/// One rendered frame set with its ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderedFrame {
+    /// The images, one per camera, with index and timestamp.
+    pub frame_set: FrameSet,
+    /// Exact person masks, one per camera: pixels whose nearest surface is the person
+    /// (not the shadow, not the distractor).
+    pub masks: Vec<Mask>,
+    /// The canonical joints at this instant (world metres).
+    pub truth: JointPositions,
+    /// The clip frame drawn.
+    pub clip_frame: usize,
+}
+
+/// Per-camera constants and scratch buffers.
+#[derive(Debug, Clone)]
+struct CameraContext {
+    camera: Camera,
+    /// camera_from_world as a 3 × 4 row-major matrix (faster than the isometry per vertex).
+    matrix: [[f64; 4]; 3],
+    max_r2: f64,
+    plate: BackgroundPlate,
+    target: RasterTarget,
+    screen: Vec<ScreenVertex>,
+    box_screen: Vec<ScreenVertex>,
+}
+
+/// The largest r² (undistorted normalized radius squared) up to which the radial distortion
+/// r ↦ r (1 + k1 r² + k2 r⁴ + k3 r⁶) is increasing, so a projected vertex cannot fold back
+/// into the image from far outside it.
+fn monotonic_radius2(camera: &Camera) -> f64 {
+    const STEPS: usize = 3000;
+    let d = &camera.distortion;
+    let mut last = 0.0;
+    for i in 1..=STEPS {
+        let r = MAX_NORMALIZED_RADIUS * i as f64 / STEPS as f64;
+        let r2 = r * r;
+        let slope = 1.0 + 3.0 * d.k1 * r2 + 5.0 * d.k2 * r2 * r2 + 7.0 * d.k3 * r2 * r2 * r2;
+        if slope <= 0.0 {
+            break;
+        }
+        last = r2;
+    }
+    last
+}
+
+impl CameraContext {
+    /// Projects like [`Camera::project`] (same formula), also returning `1/z`;
+    /// `None` behind the near plane or outside the one-to-one range of the lens model.
+    #[inline]
+    fn project(&self, p: &Point3<f32>) -> Option<(f64, f64, f64)> {
+        let m = &self.matrix;
+        let (x, y, z) = (f64::from(p.x), f64::from(p.y), f64::from(p.z));
+        let cx = m[0][0] * x + m[0][1] * y + m[0][2] * z + m[0][3];
+        let cy = m[1][0] * x + m[1][1] * y + m[1][2] * z + m[1][3];
+        let cz = m[2][0] * x + m[2][1] * y + m[2][2] * z + m[2][3];
+        if cz <= NEAR_PLANE_M {
+            return None;
+        }
+        let n = Vector2::new(cx / cz, cy / cz);
+        if n.norm_squared() > self.max_r2 {
+            return None;
+        }
+        let px = self.camera.pixel_from_normalized(self.camera.distortion.distort(n));
+        Some((px.x, px.y, 1.0 / cz))
+    }
+
+    fn project_all(&self, positions: &[Point3<f32>], colours: &[[f32; 3]], out: &mut Vec<ScreenVertex>) {
+        out.clear();
+        out.extend(positions.iter().zip(colours).map(|(p, c)| match self.project(p) {
+            Some((x, y, iz)) => ScreenVertex { x_px: x as f32, y_px: y as f32, inv_depth: iz as f32, colour: *c, valid: true },
+            None => ScreenVertex::default(),
+        }));
+    }
+}
+
+/// The floor shadow of the person for one frame: coverage on a floor grid.
+#[derive(Debug, Clone, Default)]
+struct ShadowMap {
+    origin: [f64; 2],
+    cell_m: f64,
+    cols: usize,
+    rows: usize,
+    hits: Vec<u8>,
+    coverage: Vec<u8>,
+}
+
+impl ShadowMap {
+    /// Rasterizes the light-facing triangles of `mesh`, flattened onto z = 0 along the light.
+    fn build(&mut self, mesh: &PosedMesh, to_light: &Vector3<f64>) {
+        self.cols = 0;
+        self.rows = 0;
+        let l = to_light.cast::<f32>();
+        if l.z <= 1e-3 || mesh.positions.is_empty() {
+            return;
+        }
+        let flat = |p: &Point3<f32>| {
+            let h = p.z.max(0.0);
+            [p.x - l.x * h / l.z, p.y - l.y * h / l.z]
+        };
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for p in &mesh.positions {
+            let q = flat(p);
+            for k in 0..2 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+            }
+        }
+        if !(lo[0].is_finite() && lo[1].is_finite() && hi[0].is_finite() && hi[1].is_finite()) {
+            return;
+        }
+        let span = f64::from((hi[0] - lo[0]).max(hi[1] - lo[1]));
+        self.cell_m = SHADOW_CELL_M.max(span / (SHADOW_MAX_CELLS - 4) as f64);
+        self.origin = [f64::from(lo[0]) - 2.0 * self.cell_m, f64::from(lo[1]) - 2.0 * self.cell_m];
+        self.cols = ((f64::from(hi[0] - lo[0]) / self.cell_m) as usize + 5).min(SHADOW_MAX_CELLS);
+        self.rows = ((f64::from(hi[1] - lo[1]) / self.cell_m) as usize + 5).min(SHADOW_MAX_CELLS);
+        self.hits.clear();
+        self.hits.resize(self.cols * self.rows, 0);
+        let inv = 1.0 / self.cell_m as f32;
+        let (ox, oy) = (self.origin[0] as f32, self.origin[1] as f32);
+        for t in &mesh.triangles {
+            let [a, b, c] = t.map(|i| i as usize);
+            let (Some(pa), Some(pb), Some(pc)) = (mesh.positions.get(a), mesh.positions.get(b), mesh.positions.get(c)) else {
+                continue;
+            };
+            if (pb - pa).cross(&(pc - pa)).dot(&l) <= 0.0 {
+                continue; // faces away from the light: the front faces already cover its shadow
+            }
+            let v = [flat(pa), flat(pb), flat(pc)].map(|q| [(q[0] - ox) * inv - 0.5, (q[1] - oy) * inv - 0.5]);
+            let area = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[1][1] - v[0][1]) * (v[2][0] - v[0][0]);
+            if area.abs() < 1e-9 {
+                continue;
+            }
+            let x0 = v.iter().map(|q| q[0]).fold(f32::INFINITY, f32::min).ceil().max(0.0) as usize;
+            let x1 = (v.iter().map(|q| q[0]).fold(f32::NEG_INFINITY, f32::max).floor().max(0.0) as usize).min(self.cols - 1);
+            let y0 = v.iter().map(|q| q[1]).fold(f32::INFINITY, f32::min).ceil().max(0.0) as usize;
+            let y1 = (v.iter().map(|q| q[1]).fold(f32::NEG_INFINITY, f32::max).floor().max(0.0) as usize).min(self.rows - 1);
+            let e = |a: [f32; 2], b: [f32; 2], x: f32, y: f32| ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])) * area.signum();
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let (fx, fy) = (x as f32, y as f32);
+                    if e(v[1], v[2], fx, fy) >= 0.0 && e(v[2], v[0], fx, fy) >= 0.0 && e(v[0], v[1], fx, fy) >= 0.0 {
+                        self.hits[y * self.cols + x] = 1;
+                    }
+                }
+            }
+        }
+        // 3 × 3 box filter: a soft penumbra one cell wide.
+        self.coverage.clear();
+        self.coverage.resize(self.cols * self.rows, 0);
+        for y in 1..self.rows.saturating_sub(1) {
+            for x in 1..self.cols.saturating_sub(1) {
+                let mut n = 0u32;
+                for dy in 0..3 {
+                    let row = (y + dy - 1) * self.cols;
+                    n += u32::from(self.hits[row + x - 1]) + u32::from(self.hits[row + x]) + u32::from(self.hits[row + x + 1]);
+                }
+                self.coverage[y * self.cols + x] = (n * 255 / 9) as u8;
+            }
+        }
+    }
+
+    #[inline]
+    fn coverage_at(&self, xy: [f32; 2]) -> u8 {
+        if self.cols == 0 || xy[0].is_nan() {
+            return 0;
+        }
+        let gx = (f64::from(xy[0]) - self.origin[0]) / self.cell_m;
+        let gy = (f64::from(xy[1]) - self.origin[1]) / self.cell_m;
+        if gx < 0.0 || gy < 0.0 {
+            return 0;
+        }
+        let (x, y) = (gx as usize, gy as usize);
+        if x >= self.cols || y >= self.rows { 0 } else { self.coverage[y * self.cols + x] }
+    }
+}
+
+/// Writes the final image of one camera: background (shadowed) or drawn surfaces, times the
+/// illumination gain, plus sensor noise.
+fn composite(
+    ctx: &CameraContext,
+    gain: f64,
+    noise: &NoiseTable,
+    noise_key: u64,
+    shadow: Option<(&ShadowMap, f64)>,
+    out: &mut [u8],
+) {
+    const GAIN_ONE: i32 = 256;
+    let gain_q8 = (gain * f64::from(GAIN_ONE)).round().clamp(0.0, 16.0 * f64::from(GAIN_ONE)) as i32;
+    let target = &ctx.target;
+    for (i, px) in out.chunks_exact_mut(3).enumerate() {
+        let base = if target.id[i] == ID_BACKGROUND {
+            let bg = ctx.plate.colour[i];
+            match shadow {
+                Some((map, strength)) => {
+                    let c = map.coverage_at(ctx.plate.floor_xy_m[i]);
+                    if c == 0 {
+                        bg
+                    } else {
+                        let keep = 1.0 - strength * f64::from(c) / 255.0;
+                        bg.map(|v| (f64::from(v) * keep) as u8)
+                    }
+                }
+                None => bg,
+            }
+        } else {
+            target.colour[i]
+        };
+        let n = noise.rgb(noise_key, i as u64);
+        for k in 0..3 {
+            let v = ((i32::from(base[k]) * gain_q8 + GAIN_ONE / 2) >> 8) + i32::from(n[k]);
+            px[k] = v.clamp(0, 255) as u8;
+        }
+    }
+}
+
+fn mask_from_ids(ids: &[u8], width: usize, mask: &mut Mask) {
+    for (y, row) in ids.chunks_exact(width.max(1)).enumerate() {
+        let words = mask.row_mut(y);
+        words.fill(0);
+        for (x, id) in row.iter().enumerate() {
+            if *id == ID_PERSON {
+                words[x / 64] |= 1u64 << (x % 64);
+            }
+        }
+    }
+}
+
+/// The distractor box as 24 vertices (4 per face, flat-shaded) and 12 outward triangles.
+fn box_mesh(spec: &DistractorSpec) -> (Vec<Point3<f32>>, Vec<Vector3<f32>>, Vec<[u32; 3]>) {
+    let (c, s) = (spec.yaw_rad.cos(), spec.yaw_rad.sin());
+    let h = spec.size_m / 2.0;
+    let corner = |x: f64, y: f64, z: f64| {
+        let (lx, ly) = (x * h.x, y * h.y);
+        Point3::new(
+            (spec.centre_m.x + c * lx - s * ly) as f32,
+            (spec.centre_m.y + s * lx + c * ly) as f32,
+            ((z + 1.0) * h.z) as f32,
+        )
+    };
+    // Faces as (outward normal in box axes, 4 corners counter-clockwise seen from outside).
+    let faces: [([f64; 3], [[f64; 3]; 4]); 6] = [
+        ([1.0, 0.0, 0.0], [[1.0, -1.0, -1.0], [1.0, 1.0, -1.0], [1.0, 1.0, 1.0], [1.0, -1.0, 1.0]]),
+        ([-1.0, 0.0, 0.0], [[-1.0, 1.0, -1.0], [-1.0, -1.0, -1.0], [-1.0, -1.0, 1.0], [-1.0, 1.0, 1.0]]),
+        ([0.0, 1.0, 0.0], [[1.0, 1.0, -1.0], [-1.0, 1.0, -1.0], [-1.0, 1.0, 1.0], [1.0, 1.0, 1.0]]),
+        ([0.0, -1.0, 0.0], [[-1.0, -1.0, -1.0], [1.0, -1.0, -1.0], [1.0, -1.0, 1.0], [-1.0, -1.0, 1.0]]),
+        ([0.0, 0.0, 1.0], [[-1.0, -1.0, 1.0], [1.0, -1.0, 1.0], [1.0, 1.0, 1.0], [-1.0, 1.0, 1.0]]),
+        ([0.0, 0.0, -1.0], [[-1.0, 1.0, -1.0], [1.0, 1.0, -1.0], [1.0, -1.0, -1.0], [-1.0, -1.0, -1.0]]),
+    ];
+    let mut positions = Vec::with_capacity(24);
+    let mut normals = Vec::with_capacity(24);
+    let mut triangles = Vec::with_capacity(12);
+    for (n, quad) in faces {
+        let base = positions.len() as u32;
+        let normal = Vector3::new((c * n[0] - s * n[1]) as f32, (s * n[0] + c * n[1]) as f32, n[2] as f32);
+        for q in quad {
+            positions.push(corner(q[0], q[1], q[2]));
+            normals.push(normal);
+        }
+        triangles.push([base, base + 1, base + 2]);
+        triangles.push([base, base + 2, base + 3]);
+    }
+    (positions, normals, triangles)
+}
+
+fn shade(albedo: &[f32; 3], normal: &Vector3<f32>, to_light: &Vector3<f32>, light: &LightSpec) -> [f32; 3] {
+    let k = (light.ambient + light.diffuse * f64::from(normal.dot(to_light).max(0.0))) as f32;
+    albedo.map(|a| a * k)
+}
+
+/// Shifts a track horizontally so that the bounding box of its pelvis path over `frames` is
+/// centred on the origin.
+fn recentre(track: &mut ClipTrack, frames: &[usize]) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for &f in frames {
+        let p = track.frames[f].joints.get(voxtrack_core::CanonicalJoint::Pelvis);
+        lo = [lo[0].min(p.x), lo[1].min(p.y)];
+        hi = [hi[0].max(p.x), hi[1].max(p.y)];
+    }
+    if !(lo[0].is_finite() && hi[0].is_finite() && lo[1].is_finite() && hi[1].is_finite()) {
+        return;
+    }
+    let shift = Vector3::new(-(lo[0] + hi[0]) / 2.0, -(lo[1] + hi[1]) / 2.0, 0.0);
+    for d in &mut track.frames {
+        for p in &mut d.joints.positions {
+            *p += shift;
+        }
+        for toe in [&mut d.left_toe, &mut d.right_toe].into_iter().flatten() {
+            *toe += shift;
+        }
+    }
+}
+
+/// Renders a clip into frame sets with ground truth. Build it once; render frames in any order.
+#[derive(Debug)]
+pub struct SceneRenderer {
+    config: SynthConfig,
+    rig: CameraRig,
+    avatar: Avatar,
+    track: ClipTrack,
+    fit: AvatarFit,
+    frame_count: usize,
+    fps: f64,
+    noise: NoiseTable,
+    contexts: Vec<CameraContext>,
+    posed: PosedMesh,
+    colours: Vec<[f32; 3]>,
+    shadow: ShadowMap,
+    box_mesh: Option<(Vec<Point3<f32>>, Vec<[f32; 3]>, Vec<[u32; 3]>)>,
+    warnings: Vec<String>,
+}
+
+impl SceneRenderer {
+    /// Builds the scene: rig, room plates (ray-cast here, the slow part), avatar.
+    pub fn new(config: SynthConfig, mut track: ClipTrack) -> Result<Self, SynthError> {
+        if track.frames.is_empty() {
+            return Err(SynthError::Config { field: "motion", value: track.name.clone(), reason: "the clip has no frames" });
+        }
+        if !(track.frame_time_secs.is_finite() && track.frame_time_secs > 0.0) {
+            return Err(SynthError::Config {
+                field: "frame_time_secs",
+                value: track.frame_time_secs.to_string(),
+                reason: "must be positive",
+            });
+        }
+        if config.start_frame >= track.frames.len() {
+            return Err(SynthError::FrameOutOfRange { frame: config.start_frame, count: track.frames.len() });
+        }
+        let clip_fps = 1.0 / track.frame_time_secs;
+        let fps = match config.fps {
+            Some(f) if f.is_finite() && f > 0.0 => f,
+            Some(f) => return Err(SynthError::Config { field: "fps", value: f.to_string(), reason: "must be positive" }),
+            None => clip_fps,
+        };
+        let clip_secs = (track.frames.len() - 1 - config.start_frame) as f64 * track.frame_time_secs;
+        let available = (clip_secs * fps + 1e-6).floor() as usize + 1;
+        let frame_count = config.frames.map_or(available, |n| n.min(available));
+        if frame_count == 0 {
+            return Err(SynthError::Config { field: "frames", value: "0".into(), reason: "need at least one frame" });
+        }
+        let rig = config.rig.build()?;
+        let mut renderer_frames = Vec::with_capacity(frame_count);
+        for k in 0..frame_count {
+            let f = config.start_frame + (k as f64 / fps / track.frame_time_secs).round() as usize;
+            renderer_frames.push(f.min(track.frames.len() - 1));
+        }
+        if config.recentre {
+            recentre(&mut track, &renderer_frames);
+        }
+        let mut warnings = Vec::new();
+        let avatar = match &config.avatar {
+            AvatarChoice::Capsules => Avatar::Capsule(CapsuleAvatar::default()),
+            AvatarChoice::Mesh(dir) => Avatar::Mesh(Box::new(MeshAvatar::load(dir)?)),
+            AvatarChoice::MeshOrCapsules(dir) => match MeshAvatar::load(dir) {
+                Ok(m) => Avatar::Mesh(Box::new(m)),
+                Err(e) => {
+                    warnings.push(format!(
+                        "MakeHuman avatar not loaded ({e}); drawing the capsule avatar instead. \
+                         The mesh lives in ../shared/data/avatar/makehuman next to the repository."
+                    ));
+                    Avatar::Capsule(CapsuleAvatar::default())
+                }
+            },
+        };
+        let fit = avatar.fit(&track.frames[config.start_frame..]);
+        let contexts = rig
+            .cameras
+            .par_iter()
+            .map(|camera| {
+                let m = camera.camera_from_world.to_homogeneous();
+                let matrix = [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)]]);
+                CameraContext {
+                    camera: camera.clone(),
+                    matrix,
+                    max_r2: monotonic_radius2(camera),
+                    plate: render_background(camera, &config.room),
+                    target: RasterTarget::new(camera.width as usize, camera.height as usize),
+                    screen: Vec::new(),
+                    box_screen: Vec::new(),
+                }
+            })
+            .collect();
+        let to_light = config.light.direction_to_light.try_normalize(1e-9).unwrap_or(Vector3::z()).cast::<f32>();
+        let box_mesh = config.distractor.as_ref().map(|d| {
+            let (p, n, t) = box_mesh(d);
+            let colours = n.iter().map(|n| shade(&d.albedo, n, &to_light, &config.light)).collect();
+            (p, colours, t)
+        });
+        Ok(Self {
+            noise: NoiseTable::new(config.noise_sigma_levels),
+            config,
+            rig,
+            avatar,
+            track,
+            fit,
+            frame_count,
+            fps,
+            contexts,
+            posed: PosedMesh::default(),
+            colours: Vec::new(),
+            shadow: ShadowMap::default(),
+            box_mesh,
+            warnings,
+        })
+    }
+
+    /// The camera rig.
+    pub fn rig(&self) -> &CameraRig {
+        &self.rig
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SynthConfig {
+        &self.config
+    }
+
+    /// Number of frame sets.
+    pub fn frame_count(&self) -> usize {
+        self.frame_count
+    }
+
+    /// Output frame rate, frames per second.
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// Which avatar is drawn.
+    pub fn avatar(&self) -> &Avatar {
+        &self.avatar
+    }
+
+    /// How the avatar was fitted to the clip (body scale, neutral head direction).
+    pub fn avatar_fit(&self) -> &AvatarFit {
+        &self.fit
+    }
+
+    /// Messages for the user (e.g. the mesh avatar fell back to capsules).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Timestamp of frame set `index`.
+    pub fn timestamp(&self, index: usize) -> Timestamp {
+        Timestamp::from_secs(index as f64 / self.fps)
+    }
+
+    /// The clip frame shown at frame set `index` (nearest in time).
+    pub fn clip_frame(&self, index: usize) -> usize {
+        let f = self.config.start_frame + (index as f64 / self.fps / self.track.frame_time_secs).round() as usize;
+        f.min(self.track.frames.len() - 1)
+    }
+
+    /// Ground truth of frame set `index`.
+    pub fn truth(&self, index: usize) -> Result<JointPositions, SynthError> {
+        self.check(index)?;
+        Ok(self.track.frames[self.clip_frame(index)].joints)
+    }
+
+    fn check(&self, index: usize) -> Result<(), SynthError> {
+        if index >= self.frame_count {
+            return Err(SynthError::FrameOutOfRange { frame: index, count: self.frame_count });
+        }
+        Ok(())
+    }
+
+    /// A frame with buffers of the right sizes, to pass to [`Self::render_into`].
+    pub fn blank_frame(&self) -> RenderedFrame {
+        RenderedFrame {
+            frame_set: FrameSet {
+                index: 0,
+                timestamp: Timestamp::default(),
+                images: self.rig.cameras.iter().map(|c| RgbImage::new(c.width as usize, c.height as usize)).collect(),
+            },
+            masks: self.rig.cameras.iter().map(|c| Mask::new(c.width as usize, c.height as usize)).collect(),
+            truth: JointPositions::zeros(),
+            clip_frame: 0,
+        }
+    }
+
+    /// Renders frame set `index` into a new frame.
+    pub fn render(&mut self, index: usize) -> Result<RenderedFrame, SynthError> {
+        let mut frame = self.blank_frame();
+        self.render_into(index, &mut frame)?;
+        Ok(frame)
+    }
+
+    /// Renders frame set `index` into `frame`, reusing its buffers (see [`Self::blank_frame`]).
+    pub fn render_into(&mut self, index: usize, frame: &mut RenderedFrame) -> Result<(), SynthError> {
+        self.check(index)?;
+        let clip_frame = self.clip_frame(index);
+        let t_secs = index as f64 / self.fps;
+        let drive = self.track.frames[clip_frame];
+        self.avatar.pose(&drive, &self.fit, &mut self.posed);
+        let light = self.config.light;
+        let to_light = light.direction_to_light.try_normalize(1e-9).unwrap_or(Vector3::z());
+        let l32 = to_light.cast::<f32>();
+        self.colours.clear();
+        self.colours
+            .extend(self.posed.albedo.iter().zip(&self.posed.normals).map(|(a, n)| shade(a, n, &l32, &light)));
+        let shadow = match self.config.shadow {
+            Some(spec) => {
+                self.shadow.build(&self.posed, &to_light);
+                Some((&self.shadow, spec.strength.clamp(0.0, 1.0)))
+            }
+            None => None,
+        };
+        let distractor = match (&self.box_mesh, &self.config.distractor) {
+            (Some(m), Some(d)) if t_secs >= d.appear_at_secs => Some(m),
+            _ => None,
+        };
+        let gain = self.config.drift.gain(t_secs);
+        let cull = self.avatar.cull();
+        let (posed, colours, noise, seed) = (&self.posed, &self.colours, &self.noise, self.config.seed);
+        self.ensure_frame_shape(frame);
+        self.contexts
+            .par_iter_mut()
+            .zip(frame.frame_set.images.par_iter_mut().zip(frame.masks.par_iter_mut()))
+            .enumerate()
+            .for_each(|(cam, (ctx, (image, mask)))| {
+                let mut screen = std::mem::take(&mut ctx.screen);
+                ctx.project_all(&posed.positions, colours, &mut screen);
+                ctx.target.clear();
+                draw_triangles(&mut ctx.target, &screen, &posed.triangles, ID_PERSON, cull);
+                ctx.screen = screen;
+                if let Some((positions, box_colours, triangles)) = distractor {
+                    let mut screen = std::mem::take(&mut ctx.box_screen);
+                    ctx.project_all(positions, box_colours, &mut screen);
+                    draw_triangles(&mut ctx.target, &screen, triangles, ID_DISTRACTOR, Cull::BackFacesOfCcwMesh);
+                    ctx.box_screen = screen;
+                }
+                let key = stream_key(seed, STREAM_FRAMES, index as u64, cam as u64);
+                composite(ctx, gain, noise, key, shadow, image.as_raw_mut());
+                mask_from_ids(&ctx.target.id, ctx.target.width(), mask);
+            });
+        frame.frame_set.index = index;
+        frame.frame_set.timestamp = self.timestamp(index);
+        frame.truth = drive.joints;
+        frame.clip_frame = clip_frame;
+        Ok(())
+    }
+
+    fn ensure_frame_shape(&self, frame: &mut RenderedFrame) {
+        let ok = frame.frame_set.images.len() == self.rig.len()
+            && frame.masks.len() == self.rig.len()
+            && self.rig.cameras.iter().zip(&frame.frame_set.images).zip(&frame.masks).all(|((c, i), m)| {
+                i.width() == c.width as usize
+                    && i.height() == c.height as usize
+                    && m.width() == c.width as usize
+                    && m.height() == c.height as usize
+            });
+        if !ok {
+            *frame = self.blank_frame();
+        }
+    }
+
+    /// The empty-room plates, one per camera: the same lighting (gain at t = 0) and noise
+    /// model as the frames, with their own noise draw, no person, shadow or distractor.
+    pub fn background_plates(&mut self) -> Vec<RgbImage> {
+        let gain = self.config.drift.gain(0.0);
+        let (noise, seed) = (&self.noise, self.config.seed);
+        self.contexts
+            .par_iter_mut()
+            .enumerate()
+            .map(|(cam, ctx)| {
+                ctx.target.clear();
+                let mut image = RgbImage::new(ctx.target.width(), ctx.target.height());
+                composite(ctx, gain, noise, stream_key(seed, STREAM_PLATES, 0, cam as u64), None, image.as_raw_mut());
+                image
+            })
+            .collect()
+    }
+
+    /// The raw depth / id buffers of the last rendered frame for camera `cam` (for tests and
+    /// debugging).
+    pub fn raster_target(&self, cam: usize) -> Option<&RasterTarget> {
+        self.contexts.get(cam).map(|c| &c.target)
+    }
+
+    /// The last posed avatar mesh (world metres).
+    pub fn posed_mesh(&self) -> &PosedMesh {
+        &self.posed
+    }
+}
