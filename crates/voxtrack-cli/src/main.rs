@@ -19,6 +19,8 @@ enum Command {
     Demo(commands::demo::DemoArgs),
     /// Read calibration files of any supported format, print the cameras, write calibration.toml.
     Calibration(commands::calibration::CalibrationArgs),
+    /// Per-stage timings on synthetic input, each beside its baseline in the same run.
+    Bench(commands::bench::BenchArgs),
     /// Compare a track with ground truth: MPJPE, PCK@50/100 mm, lost frames, per-joint error.
     Eval(commands::eval::EvalArgs),
 }
@@ -28,6 +30,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo(args) => commands::demo::run(&args),
         Command::Eval(args) => commands::eval::run(&args),
+        Command::Bench(args) => commands::bench::run(&args),
         Command::Calibration(args) => commands::calibration::run(&args),
     };
     match result {

@@ -1,5 +1,6 @@
 //! One module per subcommand: arguments → library calls → printed report.
 
+pub mod bench;
 pub mod calibration;
 pub mod demo;
 pub mod eval;
