@@ -7,6 +7,7 @@
 //! # Conventions
 //! World frame right-handed, metres, z up, floor at z = 0; see each stage crate for its own.
 
+pub mod suite;
 mod tracker;
 
 pub use tracker::{
@@ -18,3 +19,4 @@ pub use voxtrack_camera as camera;
 pub use voxtrack_core as core;
 pub use voxtrack_hull as hull;
 pub use voxtrack_mocap as mocap;
+pub use voxtrack_synth as synth;

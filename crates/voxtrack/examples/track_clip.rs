@@ -1,0 +1,20 @@
+//! Renders one clip in memory, tracks it from the exact masks and prints the evaluation.
+//!
+//! `cargo run --release -p voxtrack --example track_clip -- CLIP.bvh [SECONDS]`
+
+use voxtrack::mocap::Motion;
+use voxtrack::suite::{SuiteConfig, run_motion};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let path = args.next().ok_or("usage: track_clip CLIP.bvh [SECONDS]")?;
+    let seconds: f64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(10.0);
+    let motion = Motion::from_bvh_file(&path)?;
+    let result = run_motion(&motion, &SuiteConfig { seconds, ..SuiteConfig::default() })?;
+    println!("{}", result.report);
+    println!(
+        "timings per frame: hull {:.2} ms, fit {:.2} ms → {:.1} fps",
+        result.mean_timings.hull_ms, result.mean_timings.fit_ms, result.fps
+    );
+    Ok(())
+}

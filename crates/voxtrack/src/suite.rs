@@ -1,0 +1,255 @@
+//! Rendering clips in memory, tracking them and evaluating the result (`voxtrack suite`,
+//! `voxtrack demo`).
+
+use crate::tracker::{StageTimings, Tracker, TrackerConfig, TrackerError};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use voxtrack_mocap::{EvalReport, MocapError, Motion, Track, TrackFrame, evaluate};
+use voxtrack_synth::{RigSpec, SceneRenderer, SynthConfig, SynthError, clip_track_from_motion};
+
+/// Errors of a suite run.
+#[derive(Debug, thiserror::Error)]
+pub enum SuiteError {
+    /// Rendering failed.
+    #[error("rendering {clip}: {source}")]
+    Synth {
+        /// The clip.
+        clip: String,
+        /// Why.
+        source: SynthError,
+    },
+    /// Tracking failed.
+    #[error("tracking {clip}: {source}")]
+    Tracker {
+        /// The clip.
+        clip: String,
+        /// Why.
+        source: TrackerError,
+    },
+    /// Loading or evaluating failed.
+    #[error("{0}")]
+    Mocap(#[from] MocapError),
+    /// Listing a directory failed.
+    #[error("reading directory {path}: {source}")]
+    Io {
+        /// The directory.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// Nothing to run.
+    #[error("no .bvh file under {0}")]
+    NoClips(PathBuf),
+}
+
+/// Where the tracker's silhouettes come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MaskSource {
+    /// The renderer's exact masks (isolates hull + fit from background subtraction).
+    Truth,
+}
+
+/// Options of a suite run (defaults: first 10 s, 4 VGA cameras, 128³, every frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuiteConfig {
+    /// Seconds of each clip (from its start).
+    pub seconds: f64,
+    /// Cameras in the ring.
+    pub cameras: usize,
+    /// Image width.
+    pub width_px: u32,
+    /// Image height.
+    pub height_px: u32,
+    /// Voxels per axis.
+    pub resolution: usize,
+    /// Track every K-th frame.
+    pub every: usize,
+    /// Motion prediction on.
+    pub predict: bool,
+    /// Silhouette source.
+    pub masks: MaskSource,
+    /// Sensor noise seed.
+    pub seed: u64,
+}
+
+impl Default for SuiteConfig {
+    fn default() -> Self {
+        Self {
+            seconds: 10.0,
+            cameras: 4,
+            width_px: 640,
+            height_px: 480,
+            resolution: 128,
+            every: 1,
+            predict: true,
+            masks: MaskSource::Truth,
+            seed: 1,
+        }
+    }
+}
+
+/// One clip's result.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClipResult {
+    /// Clip name.
+    pub name: String,
+    /// Frames tracked.
+    pub frames: usize,
+    /// Mean per-joint error (mm).
+    pub mpjpe_mm: Option<f64>,
+    /// Fraction of joints within 50 mm.
+    pub pck50: Option<f64>,
+    /// Frames lost or over 150 mm.
+    pub lost_frames: usize,
+    /// Tracker frames per second (silhouettes + hull + fit, not rendering).
+    pub fps: f64,
+    /// Mean ms per stage.
+    #[serde(skip)]
+    pub mean_timings: StageTimings,
+    /// The full evaluation.
+    #[serde(skip)]
+    pub report: EvalReport,
+    /// The track written.
+    #[serde(skip)]
+    pub track: Track,
+    /// The truth of the tracked frames.
+    #[serde(skip)]
+    pub truth: Track,
+}
+
+/// Renders `motion` (in memory), tracks it and evaluates it.
+pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, SuiteError> {
+    let name = motion.source_name().to_string();
+    let synth_err = |source| SuiteError::Synth { clip: name.clone(), source };
+    let clip = clip_track_from_motion(motion).map_err(synth_err)?;
+    let fps = motion.fps();
+    let frames = ((config.seconds * fps).round() as usize).clamp(1, motion.frame_count().max(1));
+    let synth = SynthConfig {
+        rig: RigSpec {
+            camera_count: config.cameras,
+            width_px: config.width_px,
+            height_px: config.height_px,
+            ..RigSpec::default()
+        },
+        frames: Some(frames),
+        seed: config.seed,
+        ..SynthConfig::default()
+    };
+    let mut renderer = SceneRenderer::new(synth, clip).map_err(synth_err)?;
+    let tracker_err = |source| SuiteError::Tracker { clip: name.clone(), source };
+    let mut tracker_config = TrackerConfig::with_resolution(config.resolution).map_err(tracker_err)?;
+    tracker_config.predict = config.predict;
+    let mut tracker = Tracker::new(renderer.rig(), tracker_config).map_err(tracker_err)?;
+    let mut rendered = renderer.blank_frame();
+    let mut truth_frames = Vec::new();
+    let mut track_frames = Vec::new();
+    let mut total = StageTimings::default();
+    let every = config.every.max(1);
+    let count = renderer.frame_count();
+    for index in (0..count).step_by(every) {
+        renderer.render_into(index, &mut rendered).map_err(synth_err)?;
+        let timestamp = rendered.frame_set.timestamp;
+        let state = tracker.step_masks(index, timestamp, &rendered.masks).map_err(tracker_err)?;
+        total.silhouette_ms += state.timings.silhouette_ms;
+        total.hull_ms += state.timings.hull_ms;
+        total.fit_ms += state.timings.fit_ms;
+        truth_frames.push(TrackFrame {
+            index,
+            time_s: timestamp.secs,
+            lost: false,
+            positions: Some(rendered.truth),
+        });
+        track_frames.push(TrackFrame {
+            index,
+            time_s: timestamp.secs,
+            lost: state.lost,
+            positions: state.joints,
+        });
+    }
+    let tracked = track_frames.len().max(1) as f64;
+    let mean_timings = StageTimings {
+        silhouette_ms: total.silhouette_ms / tracked,
+        hull_ms: total.hull_ms / tracked,
+        fit_ms: total.fit_ms / tracked,
+    };
+    let tracker_fps = 1000.0 / mean_timings.total_ms().max(1e-9);
+    let truth =
+        Track { fps: renderer.fps(), tracker_fps: None, source: Some(name.clone()), frames: truth_frames };
+    let track = Track {
+        fps: renderer.fps(),
+        tracker_fps: Some(tracker_fps),
+        source: Some(name.clone()),
+        frames: track_frames,
+    };
+    let report = evaluate(&truth, &track)?;
+    Ok(ClipResult {
+        name,
+        frames: report.frames,
+        mpjpe_mm: report.mpjpe_mm,
+        pck50: report.pck50,
+        lost_frames: report.lost_frames,
+        fps: tracker_fps,
+        mean_timings,
+        report,
+        track,
+        truth,
+    })
+}
+
+/// Every `.bvh` file under `dir`, recursively, sorted.
+pub fn bvh_files(dir: &Path) -> Result<Vec<PathBuf>, SuiteError> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let entries = std::fs::read_dir(&d).map_err(|source| SuiteError::Io { path: d.clone(), source })?;
+        for entry in entries {
+            let path = entry.map_err(|source| SuiteError::Io { path: d.clone(), source })?.path();
+            if path.is_dir() {
+                stack.push(path);
+            } else if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+                out.push(path);
+            }
+        }
+    }
+    out.sort();
+    if out.is_empty() {
+        return Err(SuiteError::NoClips(dir.to_path_buf()));
+    }
+    Ok(out)
+}
+
+/// Overall figures of a suite, weighted by frames.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Overall {
+    /// Frames over all clips.
+    pub frames: usize,
+    /// Frame-weighted mean MPJPE (mm) over frames with output.
+    pub mpjpe_mm: Option<f64>,
+    /// Frame-weighted PCK@50.
+    pub pck50: Option<f64>,
+    /// Lost frames over all clips.
+    pub lost_frames: usize,
+    /// Tracker fps over all frames.
+    pub fps: f64,
+}
+
+/// Combines clip results.
+pub fn overall(results: &[ClipResult]) -> Overall {
+    let frames: usize = results.iter().map(|r| r.frames).sum();
+    let with_output: Vec<(f64, &ClipResult)> =
+        results.iter().map(|r| (r.report.frames_with_output as f64, r)).filter(|(w, _)| *w > 0.0).collect();
+    let weight: f64 = with_output.iter().map(|(w, _)| w).sum();
+    let mean = |f: &dyn Fn(&ClipResult) -> Option<f64>| {
+        (weight > 0.0).then(|| with_output.iter().map(|(w, r)| w * f(r).unwrap_or(0.0)).sum::<f64>() / weight)
+    };
+    let total_ms: f64 = results.iter().map(|r| r.mean_timings.total_ms() * r.track.frames.len() as f64).sum();
+    let tracked: usize = results.iter().map(|r| r.track.frames.len()).sum();
+    Overall {
+        frames,
+        mpjpe_mm: mean(&|r| r.mpjpe_mm),
+        pck50: mean(&|r| r.pck50),
+        lost_frames: results.iter().map(|r| r.lost_frames).sum(),
+        fps: if total_ms > 0.0 { 1000.0 * tracked as f64 / total_ms } else { 0.0 },
+    }
+}
