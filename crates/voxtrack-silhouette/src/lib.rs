@@ -1,1 +1,66 @@
-//! Background subtraction and silhouette clean-up.
+//! Background subtraction and silhouette clean-up (thesis §2.2.2, §4.1).
+//!
+//! # Entry points
+//! - [`BackgroundModel`]: `learn(&plate)`, `apply(&image, &mut mask)`, `reset()`; two
+//!   models: [`RunningAverage`] (eq. 2.1 with a per-pixel k-sigma threshold) and
+//!   [`Mixture`] (Stauffer–Grimson / Zivkovic mixture with shadow detection, selective
+//!   update and absorption of newly static objects).
+//! - [`Cleaner`] / [`cleanup`]: isolated pixels, closing, components, on bit-packed masks.
+//! - [`SilhouetteExtractor`]: every camera of a [`FrameSet`](voxtrack_core::FrameSet) in
+//!   parallel into pre-allocated masks.
+//! - [`quality`] / [`QualityAccumulator`] / [`QualityReport`]: precision, recall, F.
+//! - [`bench`]: timings for `voxtrack bench`; [`synthetic`]: a seeded test scene.
+//!
+//! # Conventions
+//! - Images are 8-bit RGB, row-major, origin top-left ([`voxtrack_core::RgbImage`]); masks
+//!   are [`voxtrack_core::Mask`], bit set = foreground (the person), shadow pixels clear.
+//! - Model state is f32 in structure-of-arrays planes; colours in levels (0–255), variances
+//!   in level² summed over the three channels (as OpenCV MOG2).
+//! - Each model is single-threaded; parallelism is across cameras.
+//! - Every fast path has a plain reference (`reference` modules) and a property test that
+//!   they agree bit for bit.
+//!
+//! # Bad input
+//! Empty images, size changes mid-stream ([`SilhouetteError::SizeChanged`]; recover with
+//! `reset()`), channel-count changes of raw streams ([`StreamGuard`],
+//! [`SilhouetteError::ChannelsChanged`]) and all-white or all-black plates
+//! ([`SilhouetteError::DegeneratePlate`]; the model then learns from the first frames) are
+//! errors, never panics.
+//!
+//! ```
+//! use voxtrack_core::{Mask, RgbImage};
+//! use voxtrack_silhouette::{BackgroundModel, Mixture, MixtureConfig};
+//!
+//! let mut model = Mixture::new(MixtureConfig::default())?;
+//! let plate = RgbImage::from_raw(2, 1, vec![100, 100, 100, 100, 100, 100])?;
+//! model.learn(&plate)?;
+//! let frame = RgbImage::from_raw(2, 1, vec![100, 100, 100, 250, 10, 10])?;
+//! let mut mask = Mask::new(2, 1);
+//! model.apply(&frame, &mut mask)?;
+//! assert!(!mask.get(0, 0) && mask.get(1, 0));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+// Parallel arrays indexed by mode and channel read more clearly with an index.
+#![allow(clippy::needless_range_loop)]
+
+pub mod bench;
+pub mod cleanup;
+mod error;
+mod extractor;
+pub mod mixture;
+mod model;
+pub mod quality;
+pub mod running_average;
+pub mod synthetic;
+
+pub use cleanup::{Cleaner, CleanupConfig, ComponentStats};
+pub use error::SilhouetteError;
+pub use extractor::SilhouetteExtractor;
+pub use mixture::{Label, Mixture, MixtureConfig};
+pub use model::{
+    BLACK_LEVEL, BackgroundModel, DEGENERATE_PLATE_FRACTION, FrameFormat, SATURATED_LEVEL, StreamGuard,
+    rgb_from_raw, validate_plate,
+};
+pub use quality::{CameraQuality, Quality, QualityAccumulator, QualityCounts, QualityReport, quality};
+pub use running_average::{RunningAverage, RunningAverageConfig};

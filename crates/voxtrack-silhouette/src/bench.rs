@@ -1,0 +1,81 @@
+//! Timings on a seeded synthetic VGA frame, for `voxtrack bench` (criterion benches hold
+//! the detailed figures). Each function times single-threaded calls on the calling thread
+//! and returns the mean milliseconds per frame.
+
+use crate::SilhouetteError;
+use crate::mixture::{Mixture, MixtureConfig};
+use crate::model::BackgroundModel;
+use crate::running_average::{RunningAverage, RunningAverageConfig};
+use crate::synthetic::{SceneConfig, SyntheticScene};
+use std::time::Instant;
+use voxtrack_core::{Mask, RgbImage};
+
+/// Seed of the benchmark scene.
+pub const BENCH_SEED: u64 = 42;
+/// Frames applied before timing starts.
+pub const WARMUP_FRAMES: usize = 10;
+
+/// A VGA plate and a few frames with a person, noise, drift, shadow.
+pub fn vga_frames(frames: usize) -> (RgbImage, Vec<RgbImage>) {
+    let mut config = SceneConfig::hard(640, 480, BENCH_SEED);
+    config.distractor_frame = None;
+    let scene = SyntheticScene::new(config, 0);
+    let plate = scene.background_plate(1);
+    let mut truth = Mask::new(0, 0);
+    let images = (0..frames.max(1))
+        .map(|f| {
+            let mut image = RgbImage::new(0, 0);
+            scene.render(f * 5, &mut image, &mut truth);
+            image
+        })
+        .collect();
+    (plate, images)
+}
+
+fn time_model<M: BackgroundModel>(model: &mut M, iterations: usize) -> Result<f64, SilhouetteError> {
+    let (plate, images) = vga_frames(4);
+    model.learn(&plate)?;
+    let mut mask = Mask::new(plate.width(), plate.height());
+    for i in 0..WARMUP_FRAMES {
+        model.apply(&images[i % images.len()], &mut mask)?;
+    }
+    let start = Instant::now();
+    for i in 0..iterations.max(1) {
+        model.apply(&images[i % images.len()], &mut mask)?;
+    }
+    Ok(start.elapsed().as_secs_f64() * 1e3 / iterations.max(1) as f64)
+}
+
+/// `silhouette_running_average_vga_ms`: running average (default settings) per VGA frame.
+pub fn time_running_average_vga_ms(iterations: usize) -> Result<f64, SilhouetteError> {
+    time_model(&mut RunningAverage::new(RunningAverageConfig::default())?, iterations)
+}
+
+/// `silhouette_mixture_vga_ms`: Gaussian mixture (default settings) per VGA frame.
+pub fn time_mixture_vga_ms(iterations: usize) -> Result<f64, SilhouetteError> {
+    time_model(&mut Mixture::new(MixtureConfig::default())?, iterations)
+}
+
+/// Baseline: the naive per-pixel `|I − B|₁ > T` threshold against a fixed plate.
+pub fn time_abs_diff_baseline_vga_ms(iterations: usize) -> f64 {
+    let (plate, images) = vga_frames(4);
+    let mut mask = Mask::new(plate.width(), plate.height());
+    let start = Instant::now();
+    for i in 0..iterations.max(1) {
+        abs_diff_threshold(&images[i % images.len()], &plate, ABS_DIFF_THRESHOLD, &mut mask);
+    }
+    start.elapsed().as_secs_f64() * 1e3 / iterations.max(1) as f64
+}
+
+/// Default threshold of the baseline, levels summed over channels.
+pub const ABS_DIFF_THRESHOLD: u32 = 60;
+
+/// The naive baseline: pixel set where `Σ_c |I_c − B_c| > threshold` (per-pixel `set`).
+/// Sizes must agree (pixels outside either are ignored).
+pub fn abs_diff_threshold(image: &RgbImage, background: &RgbImage, threshold: u32, mask: &mut Mask) {
+    let width = image.width();
+    for (i, (a, b)) in image.as_raw().chunks_exact(3).zip(background.as_raw().chunks_exact(3)).enumerate() {
+        let d: u32 = a.iter().zip(b).map(|(&p, &q)| u32::from(p.abs_diff(q))).sum();
+        mask.set(i % width, i / width, d > threshold);
+    }
+}

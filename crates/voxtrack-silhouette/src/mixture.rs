@@ -1,0 +1,1009 @@
+//! Per-pixel Gaussian mixture background (Stauffer–Grimson, with Zivkovic's adaptive number
+//! of components, as OpenCV's MOG2), with shadow detection, selective update and absorption
+//! of newly static objects.
+//!
+//! # Per pixel
+//! Up to [`MAX_MODES`] modes, each a weight `w`, an RGB mean `μ` and one variance `σ²`
+//! (level², compared with the squared distance summed over channels, as MOG2). Modes are
+//! kept sorted by decreasing weight; a mode with `w = 0` is unused (Zivkovic: modes whose
+//! weight the prior `−α·c_T` drives below zero are dropped, so the number of live modes
+//! adapts per pixel). With `d²ₖ = |I − μₖ|²`:
+//! - **background** iff some mode `k` with `Σ_{j<k} w_j < T_B` has `d²ₖ < T_b·σ²ₖ`;
+//! - the **matched** mode is the first (heaviest) with `d²ₖ < T_g·σ²ₖ`;
+//! - **shadow** (only tested when not background): for a background mode, with brightness
+//!   ratio `a = I·μ / μ·μ ∈ [τ, 1]`, the chromaticity distortion `|I − aμ|² < T_b·σ²·a²`
+//!   (MOG2's test, after Horprasert et al.); evaluated without divisions as
+//!   `(|I|²·μ·μ − (I·μ)²)·μ·μ < T_b·σ²·(I·μ)²`;
+//! - **update, background pixels only** (selective update): `wₖ ← (1−α)wₖ − α·c_T (+α if
+//!   matched)`, clipped at 0, renormalized; the matched mode's mean and variance move with
+//!   rate `α / w`; no match → a new mode `(w = α, μ = I, σ² = σ²_init)` replaces the weakest;
+//! - **foreground pixels are not learned**. Instead each pixel tracks a candidate colour
+//!   and for how many consecutive frames the foreground stayed close to it. When that count
+//!   reaches `absorb_frames`, the candidate becomes a mode of weight [`ABSORBED_WEIGHT`]
+//!   (the heaviest, so background), the others keep the rest: a newly static object is
+//!   absorbed after a configurable time, while a moving person is not.
+//!
+//! Shadow pixels are not foreground in the output mask and are not learned.
+//!
+//! **Illumination compensation** (on by default): before each frame a per-channel gain
+//! `g_c = Σμ₀,c / ΣI_c` is estimated over a 1-in-16 subsample of the pixels whose heaviest
+//! mode matches, and the frame is scaled by it, so a global drift of the light is absorbed
+//! at once instead of leaking into the foreground while the means catch up.
+//!
+//! # Fast path
+//! State is structure-of-arrays f32 in blocks of 64 pixels (one mask word; a block holds
+//! each field of its 64 pixels contiguously, so every loop has a fixed length and
+//! vectorizes). A first branch-free pass handles the common case, "the heaviest mode
+//! matches" (which implies background and needs no re-sorting). For the other pixels a
+//! second branch-free pass classifies them and handles plain foreground (candidate
+//! tracking) and shadow; the rare rest (a lighter mode matches, a new mode, absorption)
+//! runs the plain per-pixel step ([`PixelMixture::step`]). The passes perform the same f32
+//! operations in the same order as the plain step, so [`reference::PlainMixture`] gives
+//! bit-identical states and masks (checked by a property test).
+
+use crate::SilhouetteError;
+use crate::model::{BackgroundModel, check_sizes, validate_plate};
+use voxtrack_core::{Mask, RgbImage};
+use wide::f32x8;
+
+/// Modes per pixel.
+pub const MAX_MODES: usize = 3;
+/// Weight given to an absorbed object's mode (the other modes share the rest).
+pub const ABSORBED_WEIGHT: f32 = 0.5;
+/// The candidate colour of a foreground pixel follows a running mean over at most this
+/// many frames.
+pub const CANDIDATE_WINDOW_FRAMES: u32 = 16;
+/// Illumination gain is estimated on every `GAIN_STRIDE_PX`-th pixel of every
+/// `GAIN_STRIDE_PX`-th row.
+pub const GAIN_STRIDE_PX: usize = 4;
+/// The gain is updated only when at least this fraction of the samples match the
+/// background.
+pub const GAIN_MIN_MATCHED_FRACTION: f64 = 0.05;
+/// Range of the illumination gain.
+pub const GAIN_RANGE: (f32, f32) = (0.25, 4.0);
+
+/// Settings of the [`Mixture`] model (defaults follow MOG2 where they exist).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MixtureConfig {
+    /// Learning rate `α` (default 0.02; MOG2 uses 1/history = 0.002, but our selective
+    /// update keeps a still person out of the background, so the model can follow the
+    /// light faster).
+    pub learning_rate: f32,
+    /// Background test `d² < T_b·σ²` (MOG2 `varThreshold`, default 16).
+    pub var_threshold: f32,
+    /// Match test `d² < T_g·σ²` for updating a mode (MOG2 `varThresholdGen`, default 9);
+    /// must not exceed `var_threshold`.
+    pub var_threshold_gen: f32,
+    /// Background weight ratio `T_B` (MOG2 `backgroundRatio`, default 0.9).
+    pub background_ratio: f32,
+    /// Variance of a new mode (default 15).
+    pub var_init: f32,
+    /// Lower bound of a mode's variance (default 4).
+    pub var_min: f32,
+    /// Upper bound of a mode's variance (default 75).
+    pub var_max: f32,
+    /// Complexity reduction prior `c_T` (Zivkovic; default 0.05).
+    pub complexity_reduction: f32,
+    /// Detect shadows (default true).
+    pub detect_shadows: bool,
+    /// Darkest brightness ratio still taken as shadow `τ` (default 0.5).
+    pub shadow_tau: f32,
+    /// Frames a foreground pixel must keep one colour before it is absorbed into the
+    /// background; 0 disables absorption (default 150).
+    pub absorb_frames: u32,
+    /// Estimate and remove a global per-channel illumination gain each frame (default true).
+    pub compensate_illumination: bool,
+}
+
+impl Default for MixtureConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 0.02,
+            var_threshold: 16.0,
+            var_threshold_gen: 9.0,
+            background_ratio: 0.9,
+            var_init: 15.0,
+            var_min: 4.0,
+            var_max: 75.0,
+            complexity_reduction: 0.05,
+            detect_shadows: true,
+            shadow_tau: 0.5,
+            absorb_frames: 150,
+            compensate_illumination: true,
+        }
+    }
+}
+
+impl MixtureConfig {
+    /// Checks the ranges of the settings.
+    pub fn validate(&self) -> Result<(), SilhouetteError> {
+        let check = |field, value: f32, ok: bool, reason| {
+            if ok {
+                Ok(())
+            } else {
+                Err(SilhouetteError::InvalidConfig { field, value: f64::from(value), reason })
+            }
+        };
+        check(
+            "learning_rate",
+            self.learning_rate,
+            self.learning_rate > 0.0 && self.learning_rate <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check(
+            "var_threshold",
+            self.var_threshold,
+            self.var_threshold > 0.0 && self.var_threshold.is_finite(),
+            "must be > 0",
+        )?;
+        check(
+            "var_threshold_gen",
+            self.var_threshold_gen,
+            self.var_threshold_gen > 0.0 && self.var_threshold_gen <= self.var_threshold,
+            "must be in (0, var_threshold]",
+        )?;
+        check(
+            "background_ratio",
+            self.background_ratio,
+            self.background_ratio > 0.0 && self.background_ratio <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check("var_min", self.var_min, self.var_min > 0.0, "must be > 0")?;
+        check(
+            "var_max",
+            self.var_max,
+            self.var_max >= self.var_min && self.var_max.is_finite(),
+            "must be >= var_min",
+        )?;
+        check(
+            "var_init",
+            self.var_init,
+            self.var_init >= self.var_min && self.var_init <= self.var_max,
+            "must be in [var_min, var_max]",
+        )?;
+        check(
+            "complexity_reduction",
+            self.complexity_reduction,
+            (0.0..1.0).contains(&self.complexity_reduction),
+            "must be in [0, 1)",
+        )?;
+        check(
+            "shadow_tau",
+            self.shadow_tau,
+            self.shadow_tau > 0.0 && self.shadow_tau <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        Ok(())
+    }
+}
+
+/// Per-frame constants of one step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MixtureStep {
+    alpha: f32,
+    /// `1 − α`.
+    keep: f32,
+    /// `−α·c_T`.
+    prune: f32,
+    tb: f32,
+    tg: f32,
+    background_ratio: f32,
+    var_init: f32,
+    var_min: f32,
+    var_max: f32,
+    detect_shadows: bool,
+    tau: f32,
+    absorb_frames: u32,
+    /// Plate learning: every pixel is background.
+    force_background: bool,
+    /// This frame's number (for "consecutive foreground" stamps).
+    now: u32,
+}
+
+impl MixtureStep {
+    fn new(config: &MixtureConfig, frames: u64, force_background: bool) -> Self {
+        let warm = 1.0 / (frames as f32 + 1.0);
+        let alpha = if warm > config.learning_rate { warm } else { config.learning_rate };
+        Self {
+            alpha,
+            keep: 1.0 - alpha,
+            prune: -alpha * config.complexity_reduction,
+            tb: config.var_threshold,
+            tg: config.var_threshold_gen,
+            background_ratio: config.background_ratio,
+            var_init: config.var_init,
+            var_min: config.var_min,
+            var_max: config.var_max,
+            detect_shadows: config.detect_shadows,
+            tau: config.shadow_tau,
+            absorb_frames: config.absorb_frames,
+            force_background,
+            // Frame numbers wrap after 2³² frames; only equality with `now − 1` matters.
+            now: frames as u32,
+        }
+    }
+}
+
+/// What a pixel was classified as.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Label {
+    /// Matches the background.
+    Background,
+    /// Darker than the background with the same chromaticity.
+    Shadow,
+    /// Foreground.
+    Foreground,
+}
+
+#[inline(always)]
+fn clip_weight(w: f32) -> f32 {
+    if w < 0.0 { 0.0 } else { w }
+}
+
+#[inline(always)]
+fn clamp_var(v: f32, lo: f32, hi: f32) -> f32 {
+    if v < lo {
+        lo
+    } else if v > hi {
+        hi
+    } else {
+        v
+    }
+}
+
+/// Follows the candidate colour of a foreground pixel (running mean over consecutive
+/// frames that stay close to it); returns whether it has been stable long enough to be
+/// absorbed.
+#[inline(always)]
+fn update_candidate(
+    candidate: &mut [f32; 3],
+    frames: &mut u32,
+    stamp: &mut u32,
+    px: [f32; 3],
+    s: &MixtureStep,
+) -> bool {
+    let dr = px[0] - candidate[0];
+    let dg = px[1] - candidate[1];
+    let db = px[2] - candidate[2];
+    let d2 = dr * dr + dg * dg + db * db;
+    let close = *stamp == s.now.wrapping_sub(1) && d2 < s.tg * s.var_init;
+    let count = if close { frames.saturating_add(1) } else { 1 };
+    let window = if count < CANDIDATE_WINDOW_FRAMES { count } else { CANDIDATE_WINDOW_FRAMES };
+    let rate = 1.0 / window as f32;
+    *candidate = if close {
+        [candidate[0] + rate * dr, candidate[1] + rate * dg, candidate[2] + rate * db]
+    } else {
+        px
+    };
+    *frames = count;
+    *stamp = s.now;
+    s.absorb_frames > 0 && count >= s.absorb_frames
+}
+
+/// One pixel of the mixture model (array-of-structs form; the plain reference).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PixelMixture {
+    /// Mode weights, decreasing; 0 = unused.
+    pub weight: [f32; MAX_MODES],
+    /// Mode variances (level², summed over channels).
+    pub variance: [f32; MAX_MODES],
+    /// Mode means (levels).
+    pub mean: [[f32; 3]; MAX_MODES],
+    /// Candidate colour of a persistent foreground.
+    pub candidate: [f32; 3],
+    /// Consecutive foreground frames close to `candidate`.
+    pub candidate_frames: u32,
+    /// Frame number of the last candidate update.
+    pub candidate_stamp: u32,
+}
+
+impl PixelMixture {
+    /// Classifies `px` (already scaled by the illumination gain) and updates the pixel:
+    /// the plain per-pixel algorithm.
+    pub(crate) fn step(&mut self, px: [f32; 3], s: &MixtureStep) -> Label {
+        let mut d2 = [0f32; MAX_MODES];
+        for (k, d) in d2.iter_mut().enumerate() {
+            let dr = px[0] - self.mean[k][0];
+            let dg = px[1] - self.mean[k][1];
+            let db = px[2] - self.mean[k][2];
+            *d = dr * dr + dg * dg + db * db;
+        }
+        let mut background = s.force_background;
+        let mut cumulative = 0f32;
+        let mut matched = None;
+        for k in 0..MAX_MODES {
+            if self.weight[k] <= 0.0 {
+                break;
+            }
+            if cumulative < s.background_ratio && d2[k] < s.tb * self.variance[k] {
+                background = true;
+            }
+            if matched.is_none() && d2[k] < s.tg * self.variance[k] {
+                matched = Some(k);
+            }
+            cumulative += self.weight[k];
+        }
+        if !background {
+            if s.detect_shadows && self.is_shadow(px, s) {
+                return Label::Shadow;
+            }
+            self.track_candidate(px, s);
+            return Label::Foreground;
+        }
+        match matched {
+            Some(m) => {
+                let mut w = [0f32; MAX_MODES];
+                for (k, wk) in w.iter_mut().enumerate() {
+                    let mut v = s.keep * self.weight[k] + s.prune;
+                    if k == m {
+                        v += s.alpha;
+                    }
+                    *wk = clip_weight(v);
+                }
+                let sum = w[0] + w[1] + w[2];
+                let inv = 1.0 / sum;
+                for k in 0..MAX_MODES {
+                    self.weight[k] = w[k] * inv;
+                }
+                let rate = s.alpha / self.weight[m];
+                for c in 0..3 {
+                    self.mean[m][c] += rate * (px[c] - self.mean[m][c]);
+                }
+                let v = self.variance[m] + rate * (d2[m] - self.variance[m]);
+                self.variance[m] = clamp_var(v, s.var_min, s.var_max);
+                self.sort_up(m);
+            }
+            None => self.add_mode(px, s),
+        }
+        Label::Background
+    }
+
+    fn is_shadow(&self, px: [f32; 3], s: &MixtureStep) -> bool {
+        let norm2 = px[0] * px[0] + px[1] * px[1] + px[2] * px[2];
+        let mut cumulative = 0f32;
+        for k in 0..MAX_MODES {
+            if self.weight[k] <= 0.0 || cumulative >= s.background_ratio {
+                break;
+            }
+            let m = self.mean[k];
+            let dot = px[0] * m[0] + px[1] * m[1] + px[2] * m[2];
+            let den = m[0] * m[0] + m[1] * m[1] + m[2] * m[2];
+            if den > 0.0
+                && dot <= den
+                && dot >= s.tau * den
+                && (norm2 * den - dot * dot) * den < s.tb * self.variance[k] * dot * dot
+            {
+                return true;
+            }
+            cumulative += self.weight[k];
+        }
+        false
+    }
+
+    fn track_candidate(&mut self, px: [f32; 3], s: &MixtureStep) {
+        if update_candidate(&mut self.candidate, &mut self.candidate_frames, &mut self.candidate_stamp, px, s)
+        {
+            self.absorb(s);
+        }
+    }
+
+    /// Absorbs the candidate: it becomes the heaviest mode; the weakest mode is dropped.
+    fn absorb(&mut self, s: &MixtureStep) {
+        for k in (1..MAX_MODES).rev() {
+            self.weight[k] = self.weight[k - 1] * (1.0 - ABSORBED_WEIGHT);
+            self.variance[k] = self.variance[k - 1];
+            self.mean[k] = self.mean[k - 1];
+        }
+        self.weight[0] = ABSORBED_WEIGHT;
+        self.variance[0] = s.var_init;
+        self.mean[0] = self.candidate;
+        let sum = self.weight[0] + self.weight[1] + self.weight[2];
+        let inv = 1.0 / sum;
+        for wk in &mut self.weight {
+            *wk *= inv;
+        }
+        self.sort_up(0);
+        self.candidate_frames = 0;
+    }
+
+    fn add_mode(&mut self, px: [f32; 3], s: &MixtureStep) {
+        let mut slot = MAX_MODES - 1;
+        for k in 0..MAX_MODES {
+            self.weight[k] = clip_weight(s.keep * self.weight[k] + s.prune);
+        }
+        for k in 0..MAX_MODES {
+            if self.weight[k] <= 0.0 {
+                slot = k;
+                break;
+            }
+        }
+        self.weight[slot] = s.alpha;
+        self.mean[slot] = px;
+        self.variance[slot] = s.var_init;
+        let sum = self.weight[0] + self.weight[1] + self.weight[2];
+        let inv = 1.0 / sum;
+        for wk in &mut self.weight {
+            *wk *= inv;
+        }
+        self.sort_up(slot);
+    }
+
+    /// Moves mode `k` up while it is heavier than its predecessor.
+    fn sort_up(&mut self, mut k: usize) {
+        while k > 0 && self.weight[k] > self.weight[k - 1] {
+            self.weight.swap(k, k - 1);
+            self.variance.swap(k, k - 1);
+            self.mean.swap(k, k - 1);
+            k -= 1;
+        }
+    }
+}
+
+const _: () = assert!(MAX_MODES == 3, "the fast passes are written for three modes");
+
+/// Pixels per block: one mask word.
+const LANES: usize = 64;
+/// SIMD vectors per block.
+const VECS: usize = LANES / 8;
+
+/// Eight lanes of a block field.
+type Lanes = [f32x8; VECS];
+
+#[inline(always)]
+fn lane(v: &Lanes, l: usize) -> f32 {
+    v[l / 8].as_array()[l % 8]
+}
+
+#[inline(always)]
+fn set_lane(v: &mut Lanes, l: usize, x: f32) {
+    v[l / 8].as_mut_array()[l % 8] = x;
+}
+
+/// The fields of 64 pixels that the first pass reads and writes (streamed every frame).
+#[derive(Debug, Clone)]
+struct Hot {
+    weight: [Lanes; MAX_MODES],
+    variance0: Lanes,
+    mean0: [Lanes; 3],
+}
+
+/// The fields of 64 pixels that only the slow lanes touch.
+#[derive(Debug, Clone)]
+struct Cold {
+    /// Variances of modes 1.. .
+    variance: [Lanes; MAX_MODES - 1],
+    /// Means of modes 1.. .
+    mean: [[Lanes; 3]; MAX_MODES - 1],
+    candidate: [[f32; 3]; LANES],
+    candidate_frames: [u32; LANES],
+    candidate_stamp: [u32; LANES],
+}
+
+impl Default for Hot {
+    fn default() -> Self {
+        let zero = [f32x8::ZERO; VECS];
+        Self { weight: [zero; MAX_MODES], variance0: zero, mean0: [zero; 3] }
+    }
+}
+
+impl Default for Cold {
+    fn default() -> Self {
+        let zero = [f32x8::ZERO; VECS];
+        Self {
+            variance: [zero; MAX_MODES - 1],
+            mean: [[zero; 3]; MAX_MODES - 1],
+            candidate: [[0.0; 3]; LANES],
+            candidate_frames: [0; LANES],
+            // Never "the previous frame" of a real frame number before wrapping.
+            candidate_stamp: [u32::MAX - 1; LANES],
+        }
+    }
+}
+
+/// Mode `k`'s variance lanes.
+#[inline(always)]
+fn variance_of<'a>(hot: &'a Hot, cold: &'a Cold, k: usize) -> &'a Lanes {
+    if k == 0 { &hot.variance0 } else { &cold.variance[k - 1] }
+}
+
+/// Mode `k`'s mean lanes.
+#[inline(always)]
+fn mean_of<'a>(hot: &'a Hot, cold: &'a Cold, k: usize) -> &'a [Lanes; 3] {
+    if k == 0 { &hot.mean0 } else { &cold.mean[k - 1] }
+}
+
+fn get_pixel(hot: &Hot, cold: &Cold, l: usize) -> PixelMixture {
+    let mut p = PixelMixture::default();
+    for k in 0..MAX_MODES {
+        p.weight[k] = lane(&hot.weight[k], l);
+        p.variance[k] = lane(variance_of(hot, cold, k), l);
+        let mean = mean_of(hot, cold, k);
+        for c in 0..3 {
+            p.mean[k][c] = lane(&mean[c], l);
+        }
+    }
+    p.candidate = cold.candidate[l];
+    p.candidate_frames = cold.candidate_frames[l];
+    p.candidate_stamp = cold.candidate_stamp[l];
+    p
+}
+
+fn put_pixel(hot: &mut Hot, cold: &mut Cold, l: usize, p: &PixelMixture) {
+    for k in 0..MAX_MODES {
+        set_lane(&mut hot.weight[k], l, p.weight[k]);
+        let (variance, mean) = if k == 0 {
+            (&mut hot.variance0, &mut hot.mean0)
+        } else {
+            (&mut cold.variance[k - 1], &mut cold.mean[k - 1])
+        };
+        set_lane(variance, l, p.variance[k]);
+        for c in 0..3 {
+            set_lane(&mut mean[c], l, p.mean[k][c]);
+        }
+    }
+    cold.candidate[l] = p.candidate;
+    cold.candidate_frames[l] = p.candidate_frames;
+    cold.candidate_stamp[l] = p.candidate_stamp;
+}
+
+/// A new pixel state as the plain model starts it.
+pub(crate) fn initial_pixel() -> PixelMixture {
+    PixelMixture { candidate_stamp: u32::MAX - 1, ..PixelMixture::default() }
+}
+
+/// Gaussian-mixture background model with shadows, selective update and absorption.
+#[derive(Debug, Clone)]
+pub struct Mixture {
+    config: MixtureConfig,
+    size: Option<(usize, usize)>,
+    words_per_row: usize,
+    frames: u64,
+    hot: Vec<Hot>,
+    cold: Vec<Cold>,
+    gain: [f32; 3],
+    shadow_pixels: usize,
+    slow_pixels: usize,
+    plain_pixels: usize,
+}
+
+/// Pixel `px` (u8) scaled by the gain, as every path computes it.
+#[inline(always)]
+fn scaled(px: &[u8], gain: &[f32; 3]) -> [f32; 3] {
+    [f32::from(px[0]) * gain[0], f32::from(px[1]) * gain[1], f32::from(px[2]) * gain[2]]
+}
+
+/// New per-channel gain from sums over matched samples (shared by both implementations).
+pub(crate) fn gain_from_sums(
+    old: [f32; 3],
+    sum_image: [f64; 3],
+    sum_mean: [f64; 3],
+    matched: usize,
+    samples: usize,
+) -> [f32; 3] {
+    if samples == 0 || (matched as f64) < GAIN_MIN_MATCHED_FRACTION * samples as f64 {
+        return old;
+    }
+    let mut gain = old;
+    for c in 0..3 {
+        if sum_image[c] > 0.0 {
+            gain[c] = ((sum_mean[c] / sum_image[c]) as f32).clamp(GAIN_RANGE.0, GAIN_RANGE.1);
+        }
+    }
+    gain
+}
+
+/// Whether a pixel's heaviest mode matches (the fast path's and the gain's test).
+#[inline(always)]
+fn first_mode_matches(p: &PixelMixture, px: [f32; 3], tg: f32) -> bool {
+    let dr = px[0] - p.mean[0][0];
+    let dg = px[1] - p.mean[0][1];
+    let db = px[2] - p.mean[0][2];
+    p.weight[0] > 0.0 && dr * dr + dg * dg + db * db < tg * p.variance[0]
+}
+
+impl Mixture {
+    /// A model with the given settings (checked).
+    pub fn new(config: MixtureConfig) -> Result<Self, SilhouetteError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            size: None,
+            words_per_row: 0,
+            frames: 0,
+            hot: Vec::new(),
+            cold: Vec::new(),
+            gain: [1.0; 3],
+            shadow_pixels: 0,
+            slow_pixels: 0,
+            plain_pixels: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &MixtureConfig {
+        &self.config
+    }
+
+    /// The state of pixel (x, y), if learned.
+    pub fn pixel(&self, x: usize, y: usize) -> Option<PixelMixture> {
+        let (w, h) = self.size?;
+        let b = y * self.words_per_row + x / LANES;
+        (x < w && y < h).then(|| get_pixel(&self.hot[b], &self.cold[b], x % LANES))
+    }
+
+    /// The current per-channel illumination gain (1 = the learned light).
+    pub fn gain(&self) -> [f32; 3] {
+        self.gain
+    }
+
+    /// Pixels classified as shadow in the last frame.
+    pub fn shadow_pixels(&self) -> usize {
+        self.shadow_pixels
+    }
+
+    /// Pixels that left the first fast pass in the last frame.
+    pub fn slow_pixels(&self) -> usize {
+        self.slow_pixels
+    }
+
+    /// Pixels that ran the plain per-pixel step in the last frame.
+    pub fn plain_pixels(&self) -> usize {
+        self.plain_pixels
+    }
+
+    fn ensure_size(&mut self, image: &RgbImage) {
+        if self.size.is_none() {
+            self.words_per_row = image.width().div_ceil(LANES);
+            let blocks = self.words_per_row * image.height();
+            self.hot.clear();
+            self.hot.resize(blocks, Hot::default());
+            self.cold.clear();
+            self.cold.resize(blocks, Cold::default());
+            self.size = Some((image.width(), image.height()));
+            self.frames = 0;
+            self.gain = [1.0; 3];
+        }
+    }
+
+    /// Runs the plain step on every pixel (plates, first frame).
+    fn plain_pass(&mut self, image: &RgbImage, step: &MixtureStep) {
+        let width = image.width();
+        for (i, px) in image.as_raw().chunks_exact(3).enumerate() {
+            let (x, y) = (i % width, i / width);
+            let b = y * self.words_per_row + x / LANES;
+            let mut p = get_pixel(&self.hot[b], &self.cold[b], x % LANES);
+            p.step(scaled(px, &self.gain), step);
+            put_pixel(&mut self.hot[b], &mut self.cold[b], x % LANES, &p);
+        }
+    }
+
+    /// Re-estimates the illumination gain on a subsample (same order as the reference).
+    fn estimate_gain(&mut self, image: &RgbImage) {
+        let width = image.width();
+        let raw = image.as_raw();
+        let (mut sum_image, mut sum_mean) = ([0f64; 3], [0f64; 3]);
+        let (mut matched, mut samples) = (0usize, 0usize);
+        for y in (0..image.height()).step_by(GAIN_STRIDE_PX) {
+            for x in (0..width).step_by(GAIN_STRIDE_PX) {
+                let i = y * width + x;
+                let px = &raw[3 * i..3 * i + 3];
+                let block = &self.hot[y * self.words_per_row + x / LANES];
+                let l = x % LANES;
+                samples += 1;
+                let mean0 = [lane(&block.mean0[0], l), lane(&block.mean0[1], l), lane(&block.mean0[2], l)];
+                let s = scaled(px, &self.gain);
+                let (dr, dg, db) = (s[0] - mean0[0], s[1] - mean0[1], s[2] - mean0[2]);
+                if lane(&block.weight[0], l) > 0.0
+                    && dr * dr + dg * dg + db * db < self.config.var_threshold_gen * lane(&block.variance0, l)
+                {
+                    matched += 1;
+                    for c in 0..3 {
+                        sum_image[c] += f64::from(px[c]);
+                        sum_mean[c] += f64::from(mean0[c]);
+                    }
+                }
+            }
+        }
+        self.gain = gain_from_sums(self.gain, sum_image, sum_mean, matched, samples);
+    }
+}
+
+impl BackgroundModel for Mixture {
+    fn learn(&mut self, plate: &RgbImage) -> Result<(), SilhouetteError> {
+        validate_plate(plate)?;
+        let scratch = Mask::new(plate.width(), plate.height());
+        check_sizes(self.size, plate, &scratch)?;
+        self.ensure_size(plate);
+        let step = MixtureStep::new(&self.config, self.frames, true);
+        self.plain_pass(plate, &step);
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn apply(&mut self, image: &RgbImage, mask: &mut Mask) -> Result<(), SilhouetteError> {
+        check_sizes(self.size, image, mask)?;
+        self.ensure_size(image);
+        if self.frames == 0 {
+            let step = MixtureStep::new(&self.config, 0, true);
+            self.plain_pass(image, &step);
+            mask.clear();
+            self.frames = 1;
+            return Ok(());
+        }
+        if self.config.compensate_illumination {
+            self.estimate_gain(image);
+        }
+        let step = MixtureStep::new(&self.config, self.frames, false);
+        let width = image.width();
+        let raw = image.as_raw();
+        let gain = self.gain;
+        self.shadow_pixels = 0;
+        self.slow_pixels = 0;
+        self.plain_pixels = 0;
+        let mut px: [Lanes; 3] = [[f32x8::ZERO; VECS]; 3];
+        for y in 0..image.height() {
+            for j in 0..self.words_per_row {
+                let x0 = j * LANES;
+                let n = LANES.min(width - x0);
+                let i0 = y * width + x0;
+                let rgb = &raw[3 * i0..3 * (i0 + n)];
+                deinterleave(rgb, &gain, &mut px);
+                let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
+                let b = y * self.words_per_row + j;
+                let (hot, cold) = (&mut self.hot[b], &mut self.cold[b]);
+                let slow = fast_pass(&px, hot, &step) & valid;
+                let mut foreground = 0u64;
+                if slow != 0 {
+                    self.slow_pixels += slow.count_ones() as usize;
+                    let (background, shadow) = classify_pass(&px, hot, cold, &step, slow);
+                    self.shadow_pixels += (slow & shadow).count_ones() as usize;
+                    let mut plain = slow & background;
+                    self.plain_pixels += plain.count_ones() as usize;
+                    // Plain foreground: candidate tracking only (absorption is rare).
+                    let mut fg = slow & !background & !shadow;
+                    foreground = fg;
+                    while fg != 0 {
+                        let l = fg.trailing_zeros() as usize;
+                        fg &= fg - 1;
+                        let p = [lane(&px[0], l), lane(&px[1], l), lane(&px[2], l)];
+                        if update_candidate(
+                            &mut cold.candidate[l],
+                            &mut cold.candidate_frames[l],
+                            &mut cold.candidate_stamp[l],
+                            p,
+                            &step,
+                        ) {
+                            let mut state = get_pixel(hot, cold, l);
+                            state.absorb(&step);
+                            put_pixel(hot, cold, l, &state);
+                            self.plain_pixels += 1;
+                        }
+                    }
+                    while plain != 0 {
+                        let l = plain.trailing_zeros() as usize;
+                        plain &= plain - 1;
+                        let mut state = get_pixel(hot, cold, l);
+                        let label = state.step([lane(&px[0], l), lane(&px[1], l), lane(&px[2], l)], &step);
+                        put_pixel(hot, cold, l, &state);
+                        match label {
+                            Label::Foreground => foreground |= 1 << l,
+                            Label::Shadow => self.shadow_pixels += 1,
+                            Label::Background => {}
+                        }
+                    }
+                }
+                mask.row_mut(y)[j] = foreground;
+            }
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn reset(&mut self) {
+        self.size = None;
+        self.frames = 0;
+        self.words_per_row = 0;
+        self.hot.clear();
+        self.cold.clear();
+        self.gain = [1.0; 3];
+    }
+
+    fn frames_learned(&self) -> u64 {
+        self.frames
+    }
+
+    fn size(&self) -> Option<(usize, usize)> {
+        self.size
+    }
+}
+
+/// Up to 64 RGB pixels into three lane arrays, scaled by the gain (lanes past the end keep
+/// their old values).
+#[inline(always)]
+fn deinterleave(rgb: &[u8], gain: &[f32; 3], px: &mut [Lanes; 3]) {
+    let gain = [f32x8::splat(gain[0]), f32x8::splat(gain[1]), f32x8::splat(gain[2])];
+    for (v, chunk) in rgb.chunks(24).enumerate().take(VECS) {
+        let mut planes = [[0f32; 8]; 3];
+        for (l, p) in chunk.chunks_exact(3).enumerate() {
+            planes[0][l] = f32::from(p[0]);
+            planes[1][l] = f32::from(p[1]);
+            planes[2][l] = f32::from(p[2]);
+        }
+        for c in 0..3 {
+            px[c][v] = f32x8::new(planes[c]) * gain[c];
+        }
+    }
+}
+
+#[inline(always)]
+fn clip_weights(w: f32x8) -> f32x8 {
+    w.simd_lt(f32x8::ZERO).bitselect(f32x8::ZERO, w)
+}
+
+#[inline(always)]
+fn clamp_vars(v: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
+    v.simd_lt(lo).bitselect(lo, v.simd_gt(hi).bitselect(hi, v))
+}
+
+/// Pass 1, branch-free over 64 lanes (8 × f32x8): updates the lanes whose heaviest mode
+/// matches, exactly as the plain step would, and returns the bits of the others.
+#[inline(always)]
+fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
+    let (keep, prune, alpha) = (f32x8::splat(s.keep), f32x8::splat(s.prune), f32x8::splat(s.alpha));
+    let (tg, var_min, var_max) = (f32x8::splat(s.tg), f32x8::splat(s.var_min), f32x8::splat(s.var_max));
+    let one = f32x8::ONE;
+    let mut slow = 0u64;
+    for v in 0..VECS {
+        let (w0, w1, w2) = (block.weight[0][v], block.weight[1][v], block.weight[2][v]);
+        let v0 = block.variance0[v];
+        let (m0r, m0g, m0b) = (block.mean0[0][v], block.mean0[1][v], block.mean0[2][v]);
+        let dr = px[0][v] - m0r;
+        let dg = px[1][v] - m0g;
+        let db = px[2][v] - m0b;
+        let d2 = dr * dr + dg * dg + db * db;
+        let fast = w0.simd_gt(f32x8::ZERO) & d2.simd_lt(tg * v0);
+        let a0 = clip_weights(keep * w0 + prune + alpha);
+        let a1 = clip_weights(keep * w1 + prune);
+        let a2 = clip_weights(keep * w2 + prune);
+        let sum = a0 + a1 + a2;
+        let inv = one / sum;
+        let nw0 = a0 * inv;
+        let rate = alpha / nw0;
+        let nv = clamp_vars(v0 + rate * (d2 - v0), var_min, var_max);
+        block.weight[0][v] = fast.bitselect(nw0, w0);
+        block.weight[1][v] = fast.bitselect(a1 * inv, w1);
+        block.weight[2][v] = fast.bitselect(a2 * inv, w2);
+        block.mean0[0][v] = fast.bitselect(m0r + rate * dr, m0r);
+        block.mean0[1][v] = fast.bitselect(m0g + rate * dg, m0g);
+        block.mean0[2][v] = fast.bitselect(m0b + rate * db, m0b);
+        block.variance0[v] = fast.bitselect(nv, v0);
+        slow |= u64::from(!fast.to_bitmask() & 0xFF) << (8 * v);
+    }
+    slow
+}
+
+/// Pass 2, branch-free over the 8-lane groups holding slow lanes: the plain step's
+/// background and shadow tests for every lane; returns (background, shadow) bits.
+#[inline(always)]
+fn classify_pass(px: &[Lanes; 3], hot: &Hot, cold: &Cold, s: &MixtureStep, slow: u64) -> (u64, u64) {
+    let (tb, tau, ratio) = (f32x8::splat(s.tb), f32x8::splat(s.tau), f32x8::splat(s.background_ratio));
+    let zero = f32x8::ZERO;
+    let (mut background_bits, mut shadow_bits) = (0u64, 0u64);
+    for v in 0..VECS {
+        if (slow >> (8 * v)) & 0xFF == 0 {
+            continue;
+        }
+        let (x0, x1, x2) = (px[0][v], px[1][v], px[2][v]);
+        let norm2 = x0 * x0 + x1 * x1 + x2 * x2;
+        let mut background = zero.simd_gt(zero);
+        let mut shadow = background;
+        let mut cumulative = zero;
+        for k in 0..MAX_MODES {
+            let mean = mean_of(hot, cold, k);
+            let (mr, mg, mb) = (mean[0][v], mean[1][v], mean[2][v]);
+            let (w, var) = (hot.weight[k][v], variance_of(hot, cold, k)[v]);
+            let dr = x0 - mr;
+            let dg = x1 - mg;
+            let db = x2 - mb;
+            let d2 = dr * dr + dg * dg + db * db;
+            // Modes are sorted and unused ones last, so "live and before T_B" is the
+            // plain loop's condition.
+            let candidate_mode = w.simd_gt(zero) & cumulative.simd_lt(ratio);
+            background |= candidate_mode & d2.simd_lt(tb * var);
+            let dot = x0 * mr + x1 * mg + x2 * mb;
+            let den = mr * mr + mg * mg + mb * mb;
+            shadow |= candidate_mode
+                & den.simd_gt(zero)
+                & dot.simd_le(den)
+                & dot.simd_ge(tau * den)
+                & ((norm2 * den - dot * dot) * den).simd_lt(tb * var * dot * dot);
+            cumulative += w;
+        }
+        background_bits |= u64::from(background.to_bitmask() & 0xFF) << (8 * v);
+        shadow_bits |= u64::from(shadow.to_bitmask() & 0xFF) << (8 * v);
+    }
+    if !s.detect_shadows {
+        shadow_bits = 0;
+    }
+    (background_bits, shadow_bits & !background_bits)
+}
+
+pub mod reference {
+    //! Plain per-pixel mixture model, array-of-structs: the reference for the fast passes.
+
+    use super::{
+        GAIN_STRIDE_PX, Label, MixtureConfig, MixtureStep, PixelMixture, gain_from_sums, initial_pixel,
+        scaled,
+    };
+    use voxtrack_core::{Mask, RgbImage};
+
+    /// The plain model: a `Vec<PixelMixture>` and a per-pixel loop.
+    #[derive(Debug, Clone)]
+    pub struct PlainMixture {
+        config: MixtureConfig,
+        frames: u64,
+        gain: [f32; 3],
+        /// Pixel states, row-major.
+        pub pixels: Vec<PixelMixture>,
+    }
+
+    impl PlainMixture {
+        /// An empty model.
+        pub fn new(config: MixtureConfig) -> Self {
+            Self { config, frames: 0, gain: [1.0; 3], pixels: Vec::new() }
+        }
+
+        /// The current illumination gain.
+        pub fn gain(&self) -> [f32; 3] {
+            self.gain
+        }
+
+        /// Learns a plate (every pixel background). Sizes are the caller's responsibility.
+        pub fn learn(&mut self, plate: &RgbImage) {
+            self.run(plate, true, None);
+        }
+
+        /// Classifies and updates; the first frame is learned as a plate (empty mask).
+        pub fn apply(&mut self, image: &RgbImage, mask: &mut Mask) {
+            mask.clear();
+            let force = self.frames == 0;
+            self.run(image, force, if force { None } else { Some(mask) });
+        }
+
+        fn run(&mut self, image: &RgbImage, force: bool, mut mask: Option<&mut Mask>) {
+            if self.pixels.len() != image.width() * image.height() {
+                self.pixels = vec![initial_pixel(); image.width() * image.height()];
+            }
+            let width = image.width();
+            if !force && self.config.compensate_illumination {
+                let (mut sum_image, mut sum_mean) = ([0f64; 3], [0f64; 3]);
+                let (mut matched, mut samples) = (0usize, 0usize);
+                for y in (0..image.height()).step_by(GAIN_STRIDE_PX) {
+                    for x in (0..width).step_by(GAIN_STRIDE_PX) {
+                        let i = y * width + x;
+                        let px = &image.as_raw()[3 * i..3 * i + 3];
+                        let p = &self.pixels[i];
+                        samples += 1;
+                        if super::first_mode_matches(p, scaled(px, &self.gain), self.config.var_threshold_gen)
+                        {
+                            matched += 1;
+                            for c in 0..3 {
+                                sum_image[c] += f64::from(px[c]);
+                                sum_mean[c] += f64::from(p.mean[0][c]);
+                            }
+                        }
+                    }
+                }
+                self.gain = gain_from_sums(self.gain, sum_image, sum_mean, matched, samples);
+            }
+            let step = MixtureStep::new(&self.config, self.frames, force);
+            for (i, (p, px)) in self.pixels.iter_mut().zip(image.as_raw().chunks_exact(3)).enumerate() {
+                let label = p.step(scaled(px, &self.gain), &step);
+                if let Some(mask) = mask.as_deref_mut() {
+                    mask.set(i % width, i / width, label == Label::Foreground);
+                }
+            }
+            self.frames += 1;
+        }
+    }
+}
