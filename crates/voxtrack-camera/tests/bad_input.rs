@@ -66,7 +66,7 @@ fn the_native_example_itself_is_fine() {
 fn native_missing_field() {
     let e = refused(native(&native_with("fx_px", "")), &["calibration.toml", "cam00", "fx_px"]);
     assert!(matches!(e, CameraError::MissingField { ref field, .. } if field == "fx_px"));
-    let e = refused(native(&native_with("rotation", "")), &["cam00", "rotation"]);
+    let e = refused(native(&native_with("rotation", "")), &["calibration.toml:4", "cam00", "rotation"]);
     assert!(matches!(e, CameraError::MissingField { .. }));
     let e = refused(native(&native_with("name", "")), &["calibration.toml", "#0", "name"]);
     assert!(matches!(e, CameraError::MissingField { .. }));
@@ -78,7 +78,10 @@ fn native_missing_field() {
 
 #[test]
 fn native_non_positive_focal_length() {
-    let e = refused(native(&native_with("fx_px", "fx_px = -500.0")), &["cam00", "fx_px", "-500"]);
+    let e = refused(
+        native(&native_with("fx_px", "fx_px = -500.0")),
+        &["calibration.toml:8", "cam00", "fx_px", "-500"],
+    );
     assert!(matches!(e, CameraError::InvalidValue { .. }));
     let e = refused(native(&native_with("fy_px", "fy_px = 0")), &["cam00", "fy_px", "0"]);
     assert!(matches!(e, CameraError::InvalidValue { .. }));
@@ -353,7 +356,7 @@ fn pose2sim_refusals() {
         p(&POSE2SIM.replace("[ -0.053, 0.151, -0.0001, 0.00065]", "[ -0.053, 0.151, -0.0001]")),
         &["distortions", "3 values", "expected 4 or 5"],
     );
-    refused(p(&POSE2SIM.replace("1671.5", "-1671.5")), &["cam01", "matrix", "-1671.5"]);
+    refused(p(&POSE2SIM.replace("1671.5", "-1671.5")), &["Calib.toml:5", "cam01", "matrix", "-1671.5"]);
     refused(p(&POSE2SIM.replace("1088.0", "nan")), &["cam01", "size", "nan"]);
     refused(p(&POSE2SIM.replace("[ 0.0, 0.0, 1.0]]", "[ 0.0, 0.0, 1.0, 0.0]]")), &["matrix", "expected 3x3"]);
     refused(p(&POSE2SIM[..POSE2SIM.find("distortions").unwrap() + 20]), &["Calib.toml:", "syntax error"]);

@@ -21,20 +21,81 @@ pub(crate) fn line_of_offset(text: &str, offset: usize) -> usize {
     text.as_bytes().iter().take(offset).filter(|b| **b == b'\n').count() + 1
 }
 
+/// The lines of one TOML table in the source text (from its `[header]` to the next one), to
+/// give errors a line number: `toml::Table` keeps no positions.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct TextBlock<'a> {
+    /// 1-based line of the header (0 for the top level before any header).
+    pub header_line: usize,
+    /// The header as written, trimmed (`[[cameras]]`, `[cam_01]`).
+    pub header: &'a str,
+    /// (1-based line, text) of the block's lines.
+    pub lines: Vec<(usize, &'a str)>,
+}
+
+impl TextBlock<'_> {
+    /// The line where `key = ...` is written in this block.
+    fn line_of_key(&self, key: &str) -> Option<usize> {
+        self.lines.iter().find_map(|(n, l)| {
+            let rest = l.trim_start().strip_prefix(key)?;
+            rest.trim_start().starts_with('=').then_some(*n)
+        })
+    }
+}
+
+/// Splits TOML text into blocks at each `[table]` / `[[array]]` header line.
+pub(crate) fn text_blocks(text: &str) -> Vec<TextBlock<'_>> {
+    let mut blocks = vec![TextBlock::default()];
+    for (i, line) in text.lines().enumerate() {
+        let trimmed = line.trim();
+        if trimmed.starts_with('[') {
+            blocks.push(TextBlock { header_line: i + 1, header: trimmed, lines: Vec::new() });
+        } else if let Some(block) = blocks.last_mut() {
+            block.lines.push((i + 1, line));
+        }
+    }
+    blocks
+}
+
+/// The table name of a `[name]` header (quotes and comments removed).
+pub(crate) fn header_name(header: &str) -> Option<&str> {
+    let inner = header.strip_prefix('[')?.split(']').next()?.trim();
+    Some(inner.trim_matches('"').trim_matches('\''))
+}
+
 /// A TOML table seen as one camera's (or the file's) fields.
 pub(crate) struct Fields<'a> {
     pub table: &'a Table,
     pub at: Location,
+    block: Option<TextBlock<'a>>,
 }
 
 impl<'a> Fields<'a> {
     pub fn new(table: &'a Table, at: Location) -> Self {
-        Self { table, at }
+        Self { table, at, block: None }
+    }
+
+    /// Errors will carry line numbers from `block`.
+    pub fn with_block(mut self, block: Option<TextBlock<'a>>) -> Self {
+        self.block = block;
+        self
+    }
+
+    /// Where `field` is written (or the table's header line, or no line).
+    pub fn locate(&self, field: &str) -> Location {
+        match &self.block {
+            Some(block) => match block.line_of_key(field) {
+                Some(line) => self.at.with_line(line),
+                None if block.header_line > 0 => self.at.with_line(block.header_line),
+                None => self.at.clone(),
+            },
+            None => self.at.clone(),
+        }
     }
 
     fn invalid(&self, field: &str, value: &Value, reason: &str) -> CameraError {
         CameraError::InvalidValue {
-            at: Box::new(self.at.clone()),
+            at: Box::new(self.locate(field)),
             field: field.into(),
             value: value.to_string(),
             reason: reason.into(),
@@ -45,7 +106,7 @@ impl<'a> Fields<'a> {
     pub fn deny_unknown(&self, allowed: &[&str]) -> Result<(), CameraError> {
         match self.table.iter().find(|(k, _)| !allowed.contains(&k.as_str())) {
             Some((key, value)) => Err(CameraError::InvalidValue {
-                at: Box::new(self.at.clone()),
+                at: Box::new(self.locate(key)),
                 field: key.clone(),
                 value: value.to_string(),
                 reason: format!("unknown field (expected one of {})", allowed.join(", ")),
@@ -55,9 +116,10 @@ impl<'a> Fields<'a> {
     }
 
     pub fn get(&self, field: &str) -> Result<&'a Value, CameraError> {
-        self.table
-            .get(field)
-            .ok_or_else(|| CameraError::MissingField { at: Box::new(self.at.clone()), field: field.into() })
+        self.table.get(field).ok_or_else(|| CameraError::MissingField {
+            at: Box::new(self.locate(field)),
+            field: field.into(),
+        })
     }
 
     pub fn string(&self, field: &str) -> Result<String, CameraError> {
@@ -113,7 +175,7 @@ impl<'a> Fields<'a> {
             value.as_array().ok_or_else(|| self.invalid(field, value, "expected an array of numbers"))?;
         if !lengths.contains(&array.len()) {
             return Err(CameraError::WrongSize {
-                at: Box::new(self.at.clone()),
+                at: Box::new(self.locate(field)),
                 field: field.into(),
                 expected: lengths.iter().map(usize::to_string).collect::<Vec<_>>().join(" or "),
                 actual: array.len(),
@@ -133,7 +195,7 @@ impl<'a> Fields<'a> {
         let rows =
             value.as_array().ok_or_else(|| self.invalid(field, value, "expected 3 rows of 3 numbers"))?;
         let wrong_size = |actual: usize| CameraError::WrongSize {
-            at: Box::new(self.at.clone()),
+            at: Box::new(self.locate(field)),
             field: field.into(),
             expected: "3x3".into(),
             actual,

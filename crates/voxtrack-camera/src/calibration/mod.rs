@@ -319,13 +319,14 @@ pub(crate) struct FieldNames<'a> {
 }
 
 /// Validates and assembles a camera (the one place every importer goes through).
+/// `locate` gives the location of a field (file, line where known, camera).
 pub(crate) fn build_camera(
     raw: RawCamera,
-    at: &Location,
+    locate: &dyn Fn(&str) -> Location,
     names: &FieldNames<'_>,
 ) -> Result<Camera, CameraError> {
     let invalid = |field: &str, value: String, reason: &str| CameraError::InvalidValue {
-        at: Box::new(at.clone()),
+        at: Box::new(locate(field)),
         field: field.into(),
         value,
         reason: reason.into(),
@@ -353,7 +354,7 @@ pub(crate) fn build_camera(
     if let Some(c) = raw.translation_m.iter().find(|c| !c.is_finite()) {
         return Err(invalid(names.translation, c.to_string(), "translation must be finite"));
     }
-    let rotation = rotation_from_matrix(&raw.rotation, at, names.rotation)?;
+    let rotation = rotation_from_matrix(&raw.rotation, &locate(names.rotation), names.rotation)?;
     Ok(Camera {
         name: raw.name,
         width: raw.width_px,

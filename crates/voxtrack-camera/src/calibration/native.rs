@@ -5,7 +5,9 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::fields::{Fields, parse_toml, toml_float, toml_floats, toml_matrix3, toml_string};
+use super::fields::{
+    Fields, TextBlock, parse_toml, text_blocks, toml_float, toml_floats, toml_matrix3, toml_string,
+};
 use super::{FieldNames, RawCamera, build_camera, read_text, write_text};
 use crate::camera::{Camera, CameraRig, Distortion, Intrinsics};
 use crate::error::{CameraError, Location};
@@ -59,19 +61,22 @@ pub fn rig_from_toml_str(text: &str) -> Result<CameraRig, CameraError> {
 
 pub(crate) fn rig_from_toml_str_in(text: &str, file: &str) -> Result<CameraRig, CameraError> {
     let table = parse_toml(text, file)?;
-    let top = Fields::new(&table, Location::file(file));
+    let mut blocks = text_blocks(text);
+    let camera_blocks: Vec<TextBlock<'_>> =
+        blocks.iter().filter(|b| b.header == "[[cameras]]").cloned().collect();
+    let top = Fields::new(&table, Location::file(file)).with_block(Some(blocks.swap_remove(0)));
     top.deny_unknown(&["version", "cameras", "comment"])?;
     if let Some(version) = table.get("version")
         && version.as_integer() != Some(FORMAT_VERSION)
     {
         return Err(CameraError::Unsupported {
-            at: Box::new(top.at.clone()),
+            at: Box::new(top.locate("version")),
             what: format!("calibration.toml version {version} (this build reads version {FORMAT_VERSION})"),
         });
     }
     let cameras = top.get("cameras")?;
     let entries = cameras.as_array().ok_or_else(|| CameraError::InvalidValue {
-        at: Box::new(top.at.clone()),
+        at: Box::new(top.locate("cameras")),
         field: "cameras".into(),
         value: cameras.to_string(),
         reason: "expected an array of tables ([[cameras]])".into(),
@@ -81,7 +86,11 @@ pub(crate) fn rig_from_toml_str_in(text: &str, file: &str) -> Result<CameraRig, 
     }
     let mut rig = Vec::with_capacity(entries.len());
     for (index, entry) in entries.iter().enumerate() {
-        let camera_at = Location::file(file).with_camera(format!("#{index}"));
+        let block = camera_blocks.get(index).cloned();
+        let mut camera_at = Location::file(file).with_camera(format!("#{index}"));
+        if let Some(b) = &block {
+            camera_at = camera_at.with_line(b.header_line);
+        }
         let Some(table) = entry.as_table() else {
             return Err(CameraError::InvalidValue {
                 at: Box::new(camera_at),
@@ -90,10 +99,10 @@ pub(crate) fn rig_from_toml_str_in(text: &str, file: &str) -> Result<CameraRig, 
                 reason: "each camera must be a table".into(),
             });
         };
-        let camera = camera_from_table(table, camera_at)?;
+        let camera = camera_from_table(table, camera_at.clone(), block)?;
         if rig.iter().any(|c: &Camera| c.name == camera.name) {
             return Err(CameraError::InvalidValue {
-                at: Box::new(Location::file(file).with_camera(camera.name.clone())),
+                at: Box::new(camera_at.with_camera(camera.name.clone())),
                 field: "name".into(),
                 value: toml_string(&camera.name),
                 reason: "camera names must be unique".into(),
@@ -104,8 +113,12 @@ pub(crate) fn rig_from_toml_str_in(text: &str, file: &str) -> Result<CameraRig, 
     Ok(CameraRig::new(rig))
 }
 
-fn camera_from_table(table: &toml::Table, at: Location) -> Result<Camera, CameraError> {
-    let mut fields = Fields::new(table, at);
+fn camera_from_table(
+    table: &toml::Table,
+    at: Location,
+    block: Option<TextBlock<'_>>,
+) -> Result<Camera, CameraError> {
+    let mut fields = Fields::new(table, at).with_block(block);
     let name = fields.string("name")?;
     fields.at = fields.at.with_camera(name.clone());
     fields.deny_unknown(&CAMERA_KEYS)?;
@@ -134,7 +147,7 @@ fn camera_from_table(table: &toml::Table, at: Location) -> Result<Camera, Camera
         rotation: fields.matrix3("rotation")?,
         translation_m: fields.vector3("translation_m")?,
     };
-    build_camera(raw, &fields.at, &NAMES)
+    build_camera(raw, &|field| fields.locate(field), &NAMES)
 }
 
 /// The native `calibration.toml` text of a rig.

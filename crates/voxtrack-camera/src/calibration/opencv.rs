@@ -371,5 +371,5 @@ fn camera_from_entries(
     } else {
         FieldNames { rotation: "rotation_matrix", ..NAMES }
     };
-    build_camera(raw, &at, &names)
+    build_camera(raw, &|_| at.clone(), &names)
 }

@@ -128,7 +128,7 @@ fn camera_from_projection_matrix_at(
         rotation: "camera",
         translation: "camera",
     };
-    build_camera(raw, at, &names)
+    build_camera(raw, &|_| at.clone(), &names)
 }
 
 /// Reads a projection-matrix XML file (`<camera>` holding 12 numbers, row-major). The name

@@ -21,7 +21,9 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::fields::{Fields, parse_toml, toml_float, toml_floats, toml_string};
+use super::fields::{
+    Fields, TextBlock, header_name, parse_toml, text_blocks, toml_float, toml_floats, toml_string,
+};
 use super::{FieldNames, RawCamera, build_camera, read_text, rodrigues_from_rotation, write_text};
 use crate::camera::{Camera, CameraRig, Distortion, Intrinsics};
 use crate::error::{CameraError, Location};
@@ -51,12 +53,17 @@ pub fn read_pose2sim_toml(path: impl AsRef<Path>) -> Result<CameraRig, CameraErr
 /// Parses Pose2Sim / Anipose `Calib.toml` text; `file` names it in errors.
 pub fn rig_from_pose2sim_str(text: &str, file: &str) -> Result<CameraRig, CameraError> {
     let table = parse_toml(text, file)?;
+    let blocks = text_blocks(text);
     let mut cameras = Vec::new();
     for (key, value) in &table {
         if key == "metadata" {
             continue;
         }
-        let at = Location::file(file).with_camera(key.clone());
+        let block = blocks.iter().find(|b| header_name(b.header) == Some(key.as_str())).cloned();
+        let mut at = Location::file(file).with_camera(key.clone());
+        if let Some(b) = &block {
+            at = at.with_line(b.header_line);
+        }
         let Some(section) = value.as_table() else {
             return Err(CameraError::InvalidValue {
                 at: Box::new(at),
@@ -65,7 +72,7 @@ pub fn rig_from_pose2sim_str(text: &str, file: &str) -> Result<CameraRig, Camera
                 reason: "expected a camera table".into(),
             });
         };
-        cameras.push(camera_from_section(key, section, at)?);
+        cameras.push(camera_from_section(key, section, at, block)?);
     }
     if cameras.is_empty() {
         return Err(CameraError::MissingField {
@@ -76,8 +83,13 @@ pub fn rig_from_pose2sim_str(text: &str, file: &str) -> Result<CameraRig, Camera
     Ok(CameraRig::new(cameras))
 }
 
-fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result<Camera, CameraError> {
-    let mut fields = Fields::new(section, at);
+fn camera_from_section(
+    key: &str,
+    section: &toml::Table,
+    at: Location,
+    block: Option<TextBlock<'_>>,
+) -> Result<Camera, CameraError> {
+    let mut fields = Fields::new(section, at).with_block(block);
     let name = match section.get("name") {
         Some(_) => fields.string("name")?,
         None => key.to_string(),
@@ -85,7 +97,7 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
     fields.at = fields.at.with_camera(name.clone());
     if fields.bool_or("fisheye", false)? {
         return Err(CameraError::Unsupported {
-            at: Box::new(fields.at.clone()),
+            at: Box::new(fields.locate("fisheye")),
             what: "fisheye = true (only the pinhole + OpenCV k1 k2 p1 p2 k3 model is supported)".into(),
         });
     }
@@ -93,7 +105,12 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
     fields.numbers("size", &[2])?;
     let (width_px, height_px) = match fields.get("size")?.as_array().map(Vec::as_slice) {
         Some([w, h]) => (fields.dimension("size", w)?, fields.dimension("size", h)?),
-        _ => return Err(CameraError::MissingField { at: Box::new(fields.at.clone()), field: "size".into() }),
+        _ => {
+            return Err(CameraError::MissingField {
+                at: Box::new(fields.locate("size")),
+                field: "size".into(),
+            });
+        }
     };
 
     let k = fields.matrix3("matrix")?;
@@ -101,7 +118,7 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
         let value: f64 = k[(i, j)];
         if (value - expected).abs() > CAMERA_MATRIX_TOLERANCE {
             return Err(CameraError::InvalidValue {
-                at: Box::new(fields.at.clone()),
+                at: Box::new(fields.locate("matrix")),
                 field: "matrix".into(),
                 value: format!("[{i}][{j}] = {value}"),
                 reason: format!("a camera matrix has {expected} there"),
@@ -128,7 +145,7 @@ fn camera_from_section(key: &str, section: &toml::Table, at: Location) -> Result
         rotation,
         translation_m: fields.vector3("translation")?,
     };
-    build_camera(raw, &fields.at, &NAMES)
+    build_camera(raw, &|field| fields.locate(field), &NAMES)
 }
 
 /// Writes a Pose2Sim `Calib.toml` (overwriting `path`).

@@ -165,7 +165,7 @@ pub fn rig_from_qca_str(text: &str, file: &str) -> Result<CameraRig, CameraError
             rotation,
             translation_m: -(rotation * centre_in_world_m),
         };
-        rig.push(build_camera(raw, &at, &NAMES)?);
+        rig.push(build_camera(raw, &|_| at.clone(), &NAMES)?);
     }
     if rig.is_empty() {
         return Err(CameraError::MissingField {
