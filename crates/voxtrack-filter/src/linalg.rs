@@ -1,0 +1,129 @@
+//! Symmetric positive definite helpers: symmetrize, check, repair, solve with fallback.
+
+use crate::FilterError;
+use nalgebra::{Cholesky, DMatrix, SymmetricEigen};
+
+/// Convergence tolerance of the symmetric eigen decomposition used by the fallbacks.
+const EIGEN_EPS: f64 = 1e-14;
+/// Iteration cap of the symmetric eigen decomposition (it converges in a few dozen sweeps;
+/// the cap only guards against a pathological input looping forever).
+const EIGEN_MAX_ITER: usize = 10_000;
+
+/// How a linear system with the innovation covariance `S` was solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveMethod {
+    /// `S` was positive definite: Cholesky.
+    Cholesky,
+    /// Cholesky failed (near-singular or slightly indefinite `S`): the symmetric eigen
+    /// decomposition with eigenvalues floored (see [`crate::EkfConfig::innovation_rel_eigen_floor`]).
+    EigenClamped,
+}
+
+/// `(M + Mᵀ) / 2` in place.
+pub(crate) fn symmetrize(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    for j in 0..n {
+        for i in (j + 1)..n {
+            let mean = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = mean;
+            m[(j, i)] = mean;
+        }
+    }
+}
+
+/// First non-finite entry of a matrix, as an error about `what`.
+pub(crate) fn check_finite_matrix(what: &'static str, m: &DMatrix<f64>) -> Result<(), FilterError> {
+    match m.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(FilterError::NonFinite {
+            what,
+            index,
+            value: m.as_slice()[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Eigen decomposition of a symmetric matrix with all eigenvalues floored at
+/// `max(abs_floor, rel_floor · λ_max)`. Fails when the decomposition does not converge or
+/// no eigenvalue is positive.
+fn clamped_eigen(
+    what: &'static str,
+    m: &DMatrix<f64>,
+    rel_floor: f64,
+    abs_floor: f64,
+) -> Result<SymmetricEigen<f64, nalgebra::Dyn>, FilterError> {
+    let mut eig = m
+        .clone()
+        .try_symmetric_eigen(EIGEN_EPS, EIGEN_MAX_ITER)
+        .ok_or(FilterError::NotPositiveDefinite {
+            what,
+            reason: "the symmetric eigen decomposition did not converge",
+        })?;
+    let lambda_max = eig.eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let floor = abs_floor.max(rel_floor * lambda_max);
+    if !(floor > 0.0 && floor.is_finite()) {
+        return Err(FilterError::NotPositiveDefinite {
+            what,
+            reason: "no positive eigenvalue",
+        });
+    }
+    for l in eig.eigenvalues.iter_mut() {
+        *l = l.max(floor);
+    }
+    Ok(eig)
+}
+
+/// Solve `S X = B` for symmetric `S`: Cholesky, else eigen decomposition with floored
+/// eigenvalues (`λ ← max(λ, rel_floor · λ_max)`), which solves the nearest well-conditioned
+/// SPD system instead of failing or blowing up as LU would on an indefinite `S`.
+pub(crate) fn solve_symmetric(
+    s: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    rel_floor: f64,
+) -> Result<(DMatrix<f64>, SolveMethod), FilterError> {
+    check_finite_matrix("innovation covariance S", s)?;
+    if let Some(chol) = Cholesky::new(s.clone()) {
+        let x = chol.solve(b);
+        if x.iter().all(|v| v.is_finite()) {
+            return Ok((x, SolveMethod::Cholesky));
+        }
+    }
+    let mut sym = s.clone();
+    symmetrize(&mut sym);
+    let eig = clamped_eigen("innovation covariance S", &sym, rel_floor, 0.0)?;
+    // X = V Λ⁻¹ Vᵀ B
+    let mut vt_b = eig.eigenvectors.tr_mul(b);
+    for (i, l) in eig.eigenvalues.iter().enumerate() {
+        let mut row = vt_b.row_mut(i);
+        row /= *l;
+    }
+    Ok((&eig.eigenvectors * vt_b, SolveMethod::EigenClamped))
+}
+
+/// Make a covariance symmetric positive definite: symmetrize, then if Cholesky fails (or
+/// `verify` is false and the diagonal is not positive) floor its eigenvalues at
+/// `max(abs_floor, rel_floor · λ_max)`. Returns whether the eigenvalues had to be floored.
+pub(crate) fn repair_covariance(
+    what: &'static str,
+    p: &mut DMatrix<f64>,
+    verify: bool,
+    rel_floor: f64,
+    abs_floor: f64,
+) -> Result<bool, FilterError> {
+    check_finite_matrix(what, p)?;
+    symmetrize(p);
+    let diagonal_ok = p.diagonal().iter().all(|d| *d > 0.0);
+    let ok = if verify {
+        diagonal_ok && Cholesky::new(p.clone()).is_some()
+    } else {
+        diagonal_ok
+    };
+    if ok {
+        return Ok(false);
+    }
+    let eig = clamped_eigen(what, p, rel_floor, abs_floor)?;
+    let mut repaired = eig.recompose();
+    symmetrize(&mut repaired);
+    *p = repaired;
+    Ok(true)
+}
