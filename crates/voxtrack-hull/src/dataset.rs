@@ -1,1 +1,465 @@
-pub fn _stub() {}
+//! Multi-view silhouette datasets and the `voxtrack hull` outputs.
+//!
+//! Layout read today (that of `../shared/data/multiview/dancer-8view`):
+//! `calibration/camNN.xml` holding a 3×4 projection matrix (12 numbers, row-major, inside
+//! `<camera>`), and `silhouettes/*camNN*.pbm`, one PBM per camera per frame; files with the same
+//! name once `camNN` is removed form one frame. Silhouettes are white (PBM 0) on black.
+//!
+//! The projection matrices are decomposed here (`P = K [R | t]`, RQ by Gram–Schmidt from the
+//! last row) — a local adapter until `voxtrack-camera` ships its importer.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use voxtrack_camera::{Camera, CameraRig, Distortion, Intrinsics};
+use voxtrack_core::Mask;
+
+use crate::{
+    HullError, Mesh, Occupancy, OctreeCarver, PbmForeground, ViewPolicy, VoxelGrid, largest_component, read_pbm_mask,
+    write_preview_png,
+};
+
+/// Default voxels along the longest side of the fitted workspace for `voxtrack hull`.
+pub const DEFAULT_RESOLUTION: usize = 128;
+/// Voxels along the longest side of the search box used to find the subject.
+const SEARCH_RESOLUTION: usize = 96;
+/// The search box is the cameras' bounding box grown by this fraction of its longest side on
+/// every face (the subject can be below the cameras).
+const SEARCH_BOX_GROWTH: f64 = 0.5;
+/// The second search box grows the first find by this fraction of its size on every face.
+const REFIT_GROWTH_FRACTION: f64 = 0.3;
+/// Margin around the subject's bounding box in the fitted workspace, fraction of its size.
+const FIT_MARGIN_FRACTION: f64 = 0.08;
+/// While searching, a voxel must fall inside this fraction of the silhouettes (so that regions
+/// seen by only two cameras do not pass for the subject).
+const SEARCH_MIN_VIEW_FRACTION: f64 = 0.75;
+/// Preview pixels per voxel.
+const PREVIEW_SCALE: u32 = 2;
+
+/// One time instant: one mask per camera, rig order.
+#[derive(Debug, Clone)]
+pub struct SilhouetteFrame {
+    /// The frame's name (the silhouette file name without its camera part and extension).
+    pub name: String,
+    /// One mask per camera.
+    pub masks: Vec<Mask>,
+}
+
+/// A calibrated rig and its silhouette frames.
+#[derive(Debug, Clone)]
+pub struct SilhouetteSet {
+    /// The cameras (`cam00`, `cam01`, … in name order).
+    pub rig: CameraRig,
+    /// The frames, sorted by name.
+    pub frames: Vec<SilhouetteFrame>,
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> HullError + '_ {
+    move |source| HullError::Io { path: path.to_path_buf(), source }
+}
+
+/// A camera from a 3×4 projection matrix `P` (row-major), for an image of `width × height`.
+///
+/// `P` is scaled so that `K[2][2] = 1` with a positive diagonal of K and det R = +1; the world
+/// unit is whatever `P` uses (dancer-8view: metres). No distortion.
+pub fn camera_from_projection(name: &str, p: &[f64; 12], width: u32, height: u32, path: &Path) -> Result<Camera, HullError> {
+    let bad = |reason: String| HullError::Calibration { path: path.to_path_buf(), reason };
+    let mut m = Matrix3::new(p[0], p[1], p[2], p[4], p[5], p[6], p[8], p[9], p[10]);
+    let mut p4 = Vector3::new(p[3], p[7], p[11]);
+    if m.determinant() < 0.0 {
+        m = -m;
+        p4 = -p4;
+    }
+    if !(m.determinant().abs() > f64::EPSILON) {
+        return Err(bad("projection matrix has a singular left 3×3 block".into()));
+    }
+    // RQ: M = K R, K upper triangular, R orthonormal, from the last row up.
+    let (m1, m2, m3) = (m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose());
+    let k33 = m3.norm();
+    let r3 = m3 / k33;
+    let k23 = m2.dot(&r3);
+    let r2u = m2 - r3 * k23;
+    let k22 = r2u.norm();
+    let r2 = r2u / k22;
+    let k13 = m1.dot(&r3);
+    let k12 = m1.dot(&r2);
+    let r1u = m1 - r3 * k13 - r2 * k12;
+    let k11 = r1u.norm();
+    let r1 = r1u / k11;
+    let k = Matrix3::new(k11, k12, k13, 0.0, k22, k23, 0.0, 0.0, k33);
+    let r = Matrix3::from_rows(&[r1.transpose(), r2.transpose(), r3.transpose()]);
+    let k_inv = k.try_inverse().ok_or_else(|| bad("intrinsic matrix is singular".into()))?;
+    let t = k_inv * p4;
+    let kn = k / k33;
+    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
+    Ok(Camera {
+        name: name.to_string(),
+        width,
+        height,
+        intrinsics: Intrinsics { fx_px: kn[(0, 0)], fy_px: kn[(1, 1)], cx_px: kn[(0, 2)], cy_px: kn[(1, 2)], skew_px: kn[(0, 1)] },
+        distortion: Distortion::default(),
+        camera_from_world: Isometry3::from_parts(Translation3::from(t), rotation),
+    })
+}
+
+/// The 12 numbers of a `<camera>…</camera>` projection-matrix file.
+fn read_projection_xml(path: &Path) -> Result<[f64; 12], HullError> {
+    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
+    let bad = |reason: String| HullError::Calibration { path: path.to_path_buf(), reason };
+    let start = text.find("<camera>").ok_or_else(|| bad("no <camera> element".into()))? + "<camera>".len();
+    let end = text[start..].find("</camera>").ok_or_else(|| bad("no </camera>".into()))? + start;
+    let numbers: Vec<f64> = text[start..end]
+        .split_whitespace()
+        .map(|t| t.parse::<f64>().map_err(|e| bad(format!("{t:?}: {e}"))))
+        .collect::<Result<_, _>>()?;
+    numbers.try_into().map_err(|v: Vec<f64>| bad(format!("{} numbers, expected 12", v.len())))
+}
+
+/// The camera tag (`cam00`) in a file name, if any.
+fn camera_tag(name: &str) -> Option<String> {
+    let at = name.find("cam")?;
+    let digits: String = name[at + 3..].chars().take_while(char::is_ascii_digit).collect();
+    (!digits.is_empty()).then(|| format!("cam{digits}"))
+}
+
+/// Loads a dataset in the layout described in the module docs.
+pub fn load_silhouette_set(dir: &Path) -> Result<SilhouetteSet, HullError> {
+    let missing = |what: &str, path: PathBuf| HullError::Dataset { path, reason: format!("no {what}") };
+    let calib_dir = dir.join("calibration");
+    let silh_dir = dir.join("silhouettes");
+    if !calib_dir.is_dir() {
+        return Err(missing("calibration/ folder", dir.to_path_buf()));
+    }
+    if !silh_dir.is_dir() {
+        return Err(missing("silhouettes/ folder", dir.to_path_buf()));
+    }
+    let list = |d: &Path, ext: &str| -> Result<Vec<PathBuf>, HullError> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .map_err(io_error(d))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case(ext)))
+            .collect();
+        v.sort();
+        Ok(v)
+    };
+    let calibrations: BTreeMap<String, PathBuf> = list(&calib_dir, "xml")?
+        .into_iter()
+        .filter_map(|p| Some((camera_tag(&p.file_name()?.to_string_lossy())?, p)))
+        .collect();
+    if calibrations.is_empty() {
+        return Err(missing("calibration/camNN.xml files", calib_dir));
+    }
+    // frame name → camera tag → mask file
+    let mut frames: BTreeMap<String, BTreeMap<String, PathBuf>> = BTreeMap::new();
+    for p in list(&silh_dir, "pbm")? {
+        let Some(stem) = p.file_stem().map(|s| s.to_string_lossy().into_owned()) else { continue };
+        let Some(tag) = camera_tag(&stem) else { continue };
+        let frame = stem.replacen(&tag, "", 1).replace("__", "_").trim_matches(|c| c == '_' || c == '-').to_string();
+        frames.entry(frame).or_default().insert(tag, p);
+    }
+    if frames.is_empty() {
+        return Err(missing("silhouettes/*camNN*.pbm files", silh_dir));
+    }
+    let mut cameras: Vec<Camera> = Vec::new();
+    let mut out_frames = Vec::new();
+    for (name, files) in frames {
+        let mut masks = Vec::with_capacity(calibrations.len());
+        for tag in calibrations.keys() {
+            let file = files.get(tag).ok_or_else(|| HullError::Dataset {
+                path: silh_dir.clone(),
+                reason: format!("frame {name:?} has no silhouette for {tag}"),
+            })?;
+            masks.push(read_pbm_mask(file, PbmForeground::White)?);
+        }
+        if cameras.is_empty() {
+            for ((tag, path), mask) in calibrations.iter().zip(&masks) {
+                let p = read_projection_xml(path)?;
+                cameras.push(camera_from_projection(tag, &p, mask.width() as u32, mask.height() as u32, path)?);
+            }
+        }
+        out_frames.push(SilhouetteFrame { name, masks });
+    }
+    Ok(SilhouetteSet { rig: CameraRig::new(cameras), frames: out_frames })
+}
+
+/// The world axis (0 = x, 1 = y, 2 = z) closest to the cameras' mean "up" direction (their
+/// −y image axis), with its sign (+1 or −1).
+pub fn up_axis(rig: &CameraRig) -> (usize, f64) {
+    let mut up = Vector3::zeros();
+    for cam in &rig.cameras {
+        up -= cam.world_from_camera().rotation * Vector3::y();
+    }
+    let axis = (0..3).max_by(|&a, &b| up[a].abs().total_cmp(&up[b].abs())).unwrap_or(2);
+    (axis, if up[axis] < 0.0 { -1.0 } else { 1.0 })
+}
+
+/// Finds the subject: carves a coarse grid over a box around the cameras with a strict policy,
+/// keeps the largest component, carves again around it with `final_policy`, and returns a grid
+/// over that component's bounding box plus a margin, with cubic voxels and `resolution` voxels
+/// along the longest side.
+pub fn fit_workspace(rig: &CameraRig, masks: &[Mask], resolution: usize, final_policy: ViewPolicy) -> Result<VoxelGrid, HullError> {
+    let mut lo = Point3::from(Vector3::repeat(f64::INFINITY));
+    let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
+    for cam in &rig.cameras {
+        let c = cam.centre();
+        lo = lo.inf(&c);
+        hi = hi.sup(&c);
+    }
+    let grow = (hi - lo).max() * SEARCH_BOX_GROWTH;
+    let search = cubic_grid(lo - Vector3::repeat(grow), hi + Vector3::repeat(grow), SEARCH_RESOLUTION)?;
+    let policy = ViewPolicy {
+        min_views: ((rig.len() as f64 * SEARCH_MIN_VIEW_FRACTION).ceil() as usize).max(2),
+        max_misses: 0,
+    };
+    let mut occ = Occupancy::new(&search);
+    OctreeCarver::new(&search, rig, policy)?.carve(masks, &mut occ)?;
+    let body = largest_component(&occ);
+    let Some((blo, bhi)) = bounds(&search, &body) else {
+        return Err(HullError::Dataset { path: PathBuf::new(), reason: "no subject found: the hull is empty".into() });
+    };
+    // The strict search policy can clip limbs that some silhouettes miss: carve again with the
+    // caller's policy over a generous box around what was found, then fit to that.
+    let grow = (bhi - blo) * REFIT_GROWTH_FRACTION + search.voxel_size_m() * 2.0;
+    let refit = cubic_grid(blo - grow, bhi + grow, SEARCH_RESOLUTION)?;
+    let mut occ = Occupancy::new(&refit);
+    OctreeCarver::new(&refit, rig, final_policy)?.carve(masks, &mut occ)?;
+    let (blo, bhi) = bounds(&refit, &largest_component(&occ)).unwrap_or((blo, bhi));
+    let margin = (bhi - blo) * FIT_MARGIN_FRACTION + refit.voxel_size_m();
+    cubic_grid(blo - margin, bhi + margin, resolution)
+}
+
+/// A grid over at least `[lo, hi]` with cubic voxels, `resolution` along the longest side.
+fn cubic_grid(lo: Point3<f64>, hi: Point3<f64>, resolution: usize) -> Result<VoxelGrid, HullError> {
+    let edge = (hi - lo).max() / resolution.max(1) as f64;
+    let n = (hi - lo).map(|e| ((e / edge).ceil() as usize).max(1));
+    let hi = lo + Vector3::new(n.x as f64, n.y as f64, n.z as f64) * edge;
+    VoxelGrid::new(lo, hi, [n.x, n.y, n.z])
+}
+
+/// World bounding box (voxel boundaries) of the full voxels, if any.
+pub fn bounds(grid: &VoxelGrid, occ: &Occupancy) -> Option<(Point3<f64>, Point3<f64>)> {
+    let mut lo = [usize::MAX; 3];
+    let mut hi = [0usize; 3];
+    for v in occ.iter() {
+        for a in 0..3 {
+            lo[a] = lo[a].min(v[a]);
+            hi[a] = hi[a].max(v[a] + 1);
+        }
+    }
+    if lo[0] == usize::MAX {
+        return None;
+    }
+    let s = grid.voxel_size_m();
+    let at = |v: [usize; 3]| grid.min_m() + Vector3::new(v[0] as f64 * s.x, v[1] as f64 * s.y, v[2] as f64 * s.z);
+    Some((at(lo), at(hi)))
+}
+
+/// Fraction of the silhouette's pixels whose centre ray passes through a full voxel (3D DDA,
+/// Amanatides & Woo). 1 when the silhouette is empty.
+pub fn reprojection_coverage(grid: &VoxelGrid, occ: &Occupancy, camera: &Camera, mask: &Mask) -> f64 {
+    let (mut covered, mut total) = (0usize, 0usize);
+    let world_from_camera = camera.world_from_camera();
+    let origin = camera.centre();
+    for y in 0..mask.height() {
+        for x in 0..mask.width() {
+            if !mask.get(x, y) {
+                continue;
+            }
+            total += 1;
+            let dir = world_from_camera * camera.unproject(&Point2::new(x as f64, y as f64));
+            if ray_hits(grid, occ, &origin, &dir) {
+                covered += 1;
+            }
+        }
+    }
+    if total == 0 { 1.0 } else { covered as f64 / total as f64 }
+}
+
+/// The largest 8-connected component of a mask's set pixels.
+pub fn largest_mask_component(mask: &Mask) -> Mask {
+    let (w, h) = (mask.width(), mask.height());
+    let mut seen = Mask::new(w, h);
+    let mut best: Vec<(usize, usize)> = Vec::new();
+    let mut stack = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if !mask.get(x, y) || seen.get(x, y) {
+                continue;
+            }
+            let mut component = Vec::new();
+            seen.set(x, y, true);
+            stack.push((x, y));
+            while let Some((px, py)) = stack.pop() {
+                component.push((px, py));
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
+                        let (nx, ny) = (px as i64 + dx, py as i64 + dy);
+                        if nx < 0 || ny < 0 {
+                            continue;
+                        }
+                        let (nx, ny) = (nx as usize, ny as usize);
+                        if mask.get(nx, ny) && !seen.get(nx, ny) {
+                            seen.set(nx, ny, true);
+                            stack.push((nx, ny));
+                        }
+                    }
+                }
+            }
+            if component.len() > best.len() {
+                best = component;
+            }
+        }
+    }
+    let mut out = Mask::new(w, h);
+    for (x, y) in best {
+        out.set(x, y, true);
+    }
+    out
+}
+
+/// A picture of [`reprojection_coverage`]: silhouette pixels whose ray hits the hull in green,
+/// silhouette pixels it misses in red, hull-only pixels in blue, background black.
+pub fn coverage_image(grid: &VoxelGrid, occ: &Occupancy, camera: &Camera, mask: &Mask) -> image::RgbImage {
+    let world_from_camera = camera.world_from_camera();
+    let origin = camera.centre();
+    image::RgbImage::from_fn(mask.width() as u32, mask.height() as u32, |x, y| {
+        let dir = world_from_camera * camera.unproject(&Point2::new(f64::from(x), f64::from(y)));
+        let hit = ray_hits(grid, occ, &origin, &dir);
+        match (mask.get(x as usize, y as usize), hit) {
+            (true, true) => image::Rgb([60, 200, 60]),
+            (true, false) => image::Rgb([230, 40, 40]),
+            (false, true) => image::Rgb([60, 90, 230]),
+            (false, false) => image::Rgb([0, 0, 0]),
+        }
+    })
+}
+
+/// Whether the ray `origin + s·dir`, s ≥ 0, passes through a full voxel.
+fn ray_hits(grid: &VoxelGrid, occ: &Occupancy, origin: &Point3<f64>, dir: &Vector3<f64>) -> bool {
+    let (lo, hi, size) = (grid.min_m(), grid.max_m(), grid.voxel_size_m());
+    // Slab test for the entry and exit parameters.
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for a in 0..3 {
+        if dir[a].abs() < 1e-15 {
+            if origin[a] < lo[a] || origin[a] > hi[a] {
+                return false;
+            }
+            continue;
+        }
+        let (ta, tb) = ((lo[a] - origin[a]) / dir[a], (hi[a] - origin[a]) / dir[a]);
+        t0 = t0.max(ta.min(tb));
+        t1 = t1.min(ta.max(tb));
+    }
+    if t0 > t1 {
+        return false;
+    }
+    let res = grid.resolution();
+    let entry = origin + dir * (t0 + 1e-12);
+    let mut v = [0i64; 3];
+    let mut step = [0i64; 3];
+    let mut t_max = [f64::INFINITY; 3];
+    let mut t_delta = [f64::INFINITY; 3];
+    for a in 0..3 {
+        let f = ((entry[a] - lo[a]) / size[a]).floor() as i64;
+        v[a] = f.clamp(0, res[a] as i64 - 1);
+        if dir[a] > 0.0 {
+            step[a] = 1;
+            t_max[a] = (lo[a] + (v[a] + 1) as f64 * size[a] - origin[a]) / dir[a];
+            t_delta[a] = size[a] / dir[a];
+        } else if dir[a] < 0.0 {
+            step[a] = -1;
+            t_max[a] = (lo[a] + v[a] as f64 * size[a] - origin[a]) / dir[a];
+            t_delta[a] = -size[a] / dir[a];
+        }
+    }
+    loop {
+        if occ.get(v[0] as usize, v[1] as usize, v[2] as usize) {
+            return true;
+        }
+        let a = if t_max[0] < t_max[1] { if t_max[0] < t_max[2] { 0 } else { 2 } } else if t_max[1] < t_max[2] { 1 } else { 2 };
+        if t_max[a] > t1 {
+            return false;
+        }
+        v[a] += step[a];
+        if v[a] < 0 || v[a] >= res[a] as i64 {
+            return false;
+        }
+        t_max[a] += t_delta[a];
+    }
+}
+
+/// What `voxtrack hull` found for one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameHull {
+    /// Frame name.
+    pub name: String,
+    /// The grid fitted to the subject.
+    pub grid: VoxelGrid,
+    /// Full voxels (largest component).
+    pub voxels: usize,
+    /// Extent of the hull along the up axis, world units (metres).
+    pub height_m: f64,
+    /// Per camera: fraction of silhouette pixels covered by the hull's reprojection.
+    pub coverage: Vec<f64>,
+    /// Per camera: the same over the silhouette's largest 8-connected component only (the
+    /// person, without detached specks and strands such as dancer-8view's cable).
+    pub body_coverage: Vec<f64>,
+    /// Written mesh.
+    pub ply: PathBuf,
+    /// Written preview.
+    pub png: PathBuf,
+}
+
+/// Settings of [`hull_dataset`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HullConfig {
+    /// Voxels along the longest side of the fitted workspace.
+    pub resolution: usize,
+    /// The carving rule.
+    pub policy: ViewPolicy,
+}
+
+impl Default for HullConfig {
+    fn default() -> Self {
+        Self { resolution: DEFAULT_RESOLUTION, policy: ViewPolicy::default() }
+    }
+}
+
+/// Carves one frame: fits the workspace, carves, keeps the largest component.
+pub fn carve_frame(rig: &CameraRig, masks: &[Mask], config: &HullConfig) -> Result<(VoxelGrid, Occupancy), HullError> {
+    let grid = fit_workspace(rig, masks, config.resolution, config.policy)?;
+    let mut occ = Occupancy::new(&grid);
+    OctreeCarver::new(&grid, rig, config.policy)?.carve(masks, &mut occ)?;
+    Ok((grid, largest_component(&occ)))
+}
+
+/// `voxtrack hull DATASET --out DIR [--resolution R]`: for every frame writes `DIR/NAME.ply`
+/// (marching-tetrahedra mesh of the hull, binary PLY, world units) and `DIR/NAME.png`
+/// (front / side / top depth views), and returns what it measured.
+pub fn hull_dataset(dataset: &Path, out_dir: &Path, config: &HullConfig) -> Result<Vec<FrameHull>, HullError> {
+    let set = load_silhouette_set(dataset)?;
+    std::fs::create_dir_all(out_dir).map_err(io_error(out_dir))?;
+    let (up, _) = up_axis(&set.rig);
+    let mut report = Vec::new();
+    for frame in &set.frames {
+        let (grid, occ) = carve_frame(&set.rig, &frame.masks, config)?;
+        let name = if frame.name.is_empty() { "frame".to_string() } else { frame.name.clone() };
+        let ply = out_dir.join(format!("{name}.ply"));
+        Mesh::from_occupancy(&grid, &occ).write_ply(&ply)?;
+        let png = out_dir.join(format!("{name}.png"));
+        write_preview_png(&occ, PREVIEW_SCALE, &png)?;
+        let height_m = bounds(&grid, &occ).map_or(0.0, |(lo, hi)| hi[up] - lo[up]);
+        let coverage =
+            set.rig.cameras.iter().zip(&frame.masks).map(|(c, m)| reprojection_coverage(&grid, &occ, c, m)).collect();
+        let body_coverage = set
+            .rig
+            .cameras
+            .iter()
+            .zip(&frame.masks)
+            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m)))
+            .collect();
+        report.push(FrameHull { name, grid, voxels: occ.count_ones(), height_m, coverage, body_coverage, ply, png });
+    }
+    Ok(report)
+}

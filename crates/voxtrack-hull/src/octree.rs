@@ -6,7 +6,7 @@ use voxtrack_camera::CameraRig;
 use voxtrack_core::Mask;
 
 use crate::project::{PixelRect, Projector};
-use crate::reference::{ViewPolicy, check_masks};
+use crate::reference::{ViewPolicy, check_masks, pixel_of};
 use crate::sat::IntegralImage;
 use crate::{HullError, Occupancy, VoxelGrid};
 
@@ -55,7 +55,42 @@ pub struct OctreeCarver {
     grid: VoxelGrid,
     policy: ViewPolicy,
     projectors: Vec<Projector>,
+    /// Per camera, voxel centres in work space are `origin + i·step[0] + j·step[1] + k·step[2]`.
+    affine: Vec<GridAffine>,
     sats: Vec<IntegralImage>,
+}
+
+/// Work-space coordinates (see `Projector::work_from_camera`) of voxel centres as an affine
+/// function of the voxel index.
+#[derive(Debug, Clone, Copy)]
+struct GridAffine {
+    origin: [f64; 3],
+    step: [[f64; 3]; 3],
+}
+
+impl GridAffine {
+    fn new(p: &Projector, grid: &VoxelGrid) -> Self {
+        let c0 = grid.centre(0, 0, 0);
+        let origin = p.work_from_camera(p.to_camera([c0.x, c0.y, c0.z]));
+        let s = grid.voxel_size_m();
+        let step = std::array::from_fn(|axis| {
+            let mut d = [0.0; 3];
+            d[axis] = s[axis];
+            p.work_from_camera(p.rotate(d))
+        });
+        Self { origin, step }
+    }
+
+    #[inline(always)]
+    fn at(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
+        let (i, j, k) = (i as f64, j as f64, k as f64);
+        let (o, s) = (&self.origin, &self.step);
+        [
+            o[0] + i * s[0][0] + j * s[1][0] + k * s[2][0],
+            o[1] + i * s[0][1] + j * s[1][1] + k * s[2][1],
+            o[2] + i * s[0][2] + j * s[1][2] + k * s[2][2],
+        ]
+    }
 }
 
 impl OctreeCarver {
@@ -67,6 +102,7 @@ impl OctreeCarver {
         Ok(Self {
             grid: *grid,
             policy,
+            affine: rig.cameras.iter().map(|c| GridAffine::new(&Projector::new(c), grid)).collect(),
             projectors: rig.cameras.iter().map(Projector::new).collect(),
             sats: rig.cameras.iter().map(|c| IntegralImage::with_capacity(c.width as usize, c.height as usize)).collect(),
         })
@@ -109,7 +145,7 @@ impl OctreeCarver {
             slab.fill(0);
             let k0 = s * TOP_EDGE;
             let k1 = (k0 + TOP_EDGE).min(nz);
-            let mut ctx = Ctx { carver: this, masks, slab, wpr, ny, k_base: k0 };
+            let mut ctx = Ctx { carver: this, masks, slab, wpr, ny, k_base: k0, last_reject: 0 };
             for j0 in (0..ny).step_by(TOP_EDGE) {
                 for i0 in (0..nx).step_by(TOP_EDGE) {
                     let node = Node { lo: [i0, j0, k0], hi: [(i0 + TOP_EDGE).min(nx), (j0 + TOP_EDGE).min(ny), k1] };
@@ -129,6 +165,8 @@ struct Ctx<'a> {
     wpr: usize,
     ny: usize,
     k_base: usize,
+    /// The camera whose silhouette last emptied a node.
+    last_reject: u8,
 }
 
 impl Ctx<'_> {
@@ -143,12 +181,22 @@ impl Ctx<'_> {
 
     /// What the centres of `node` can be in camera `cam`.
     #[inline]
-    fn classify(&self, cam: usize, corners: &[[f64; 3]; 8]) -> u8 {
+    fn classify(&self, cam: usize, node: &Node) -> u8 {
         let p = &self.carver.projectors[cam];
-        let mut cc = [[0.0; 3]; 8];
-        for (c, w) in cc.iter_mut().zip(corners) {
-            *c = p.to_camera(*w);
-        }
+        let g = &self.carver.affine[cam];
+        let (a, b) = (node.lo, node.hi);
+        let base = g.at(a[0], a[1], a[2]);
+        let span = |axis: usize| -> [f64; 3] {
+            let n = (b[axis] - a[axis] - 1) as f64;
+            let s = g.step[axis];
+            [s[0] * n, s[1] * n, s[2] * n]
+        };
+        let (dx, dy, dz) = (span(0), span(1), span(2));
+        let add = |p: [f64; 3], d: [f64; 3]| [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+        let c1 = add(base, dx);
+        let c2 = add(base, dy);
+        let c3 = add(c1, dy);
+        let cc = [base, c1, c2, c3, add(base, dz), add(c1, dz), add(c2, dz), add(c3, dz)];
         let rect = match p.footprint(&cc) {
             Ok(r) => r,
             Err(true) => return UNSEEN,
@@ -173,18 +221,15 @@ impl Ctx<'_> {
 
     fn visit(&mut self, node: Node, parent: &CamStates) {
         let policy = self.carver.policy;
-        let grid = &self.carver.grid;
         let (a, b) = (node.lo, node.hi);
-        let lo_c = grid.centre(a[0], a[1], a[2]);
-        let hi_c = grid.centre(b[0] - 1, b[1] - 1, b[2] - 1);
-        let mut corners = [[0.0; 3]; 8];
-        for (n, c) in corners.iter_mut().enumerate() {
-            *c = [
-                if n & 1 == 0 { lo_c.x } else { hi_c.x },
-                if n & 2 == 0 { lo_c.y } else { hi_c.y },
-                if n & 4 == 0 { lo_c.z } else { hi_c.z },
-            ];
+        // Try first the camera that rejected the previous node: neighbours tend to fall outside
+        // the same silhouette, and one rejection ends the node.
+        let mut order = *parent;
+        if let Some(p) = order.ids[..order.n].iter().position(|&c| c == self.last_reject) {
+            order.ids.swap(0, p);
+            order.sets.swap(0, p);
         }
+        let parent = &order;
         let mut st = CamStates { ids: [0; MAX_CAMERAS], sets: [0; MAX_CAMERAS], n: 0, hits: parent.hits, misses: parent.misses };
         // Hits still possible from cameras not yet classified at this node.
         let mut rest_hit = parent.sets[..parent.n].iter().filter(|s| *s & HIT != 0).count();
@@ -196,7 +241,7 @@ impl Ctx<'_> {
                 rest_hit -= 1;
             }
             // A child's centres are a subset of its parent's.
-            let set = match self.classify(cam, &corners) & pset {
+            let set = match self.classify(cam, &node) & pset {
                 0 => pset,
                 s => s,
             };
@@ -213,6 +258,9 @@ impl Ctx<'_> {
                 }
             }
             if st.misses > policy.max_misses || st.hits + open_hit + rest_hit < policy.min_views {
+                if set == MISS {
+                    self.last_reject = cam as u8;
+                }
                 return; // empty whatever the other cameras say
             }
         }
@@ -246,16 +294,18 @@ impl Ctx<'_> {
     /// Decides each voxel of a small node by projecting its centre into the open cameras.
     fn leaf(&mut self, node: &Node, st: &CamStates) {
         let policy = self.carver.policy;
-        let grid = &self.carver.grid;
         for k in node.lo[2]..node.hi[2] {
             for j in node.lo[1]..node.hi[1] {
                 let row = (k - self.k_base) * self.ny + j;
                 for i in node.lo[0]..node.hi[0] {
-                    let c = grid.centre(i, j, k);
                     let (mut hits, mut misses) = (st.hits, st.misses);
                     for &cam in &st.ids[..st.n] {
                         let cam = cam as usize;
-                        if let Some((x, y)) = self.carver.projectors[cam].observe([c.x, c.y, c.z]) {
+                        let p = &self.carver.projectors[cam];
+                        let seen = p.pixel_from_work(self.carver.affine[cam].at(i, j, k)).and_then(|(px, py)| {
+                            Some((pixel_of(px, p.width)?, pixel_of(py, p.height)?))
+                        });
+                        if let Some((x, y)) = seen {
                             if self.masks[cam].get(x as usize, y as usize) {
                                 hits += 1;
                             } else {
@@ -287,3 +337,4 @@ pub fn carve_octree(
     check_masks(rig, masks)?;
     OctreeCarver::new(grid, rig, policy)?.carve(masks, out)
 }
+

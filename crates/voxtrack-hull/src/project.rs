@@ -3,7 +3,7 @@
 use nalgebra::{Point2, Vector2};
 use voxtrack_camera::Camera;
 
-use crate::reference::pixel_of;
+use crate::reference::{floor_i64, pixel_of};
 
 /// Points closer than this to the camera plane (metres, camera z) are not classified
 /// wholesale: the cube straddles or touches the plane and is subdivided.
@@ -114,6 +114,38 @@ impl Projector {
         (self.fx * x + self.skew * y + self.cx, self.fy * y + self.cy)
     }
 
+    /// World direction → camera frame (rotation only).
+    #[inline(always)]
+    pub(crate) fn rotate(&self, d: [f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        std::array::from_fn(|c| r[c][0] * d[0] + r[c][1] * d[1] + r[c][2] * d[2])
+    }
+
+    /// Camera-frame point → the space the carvers work in: `K · p` (homogeneous pixels) for a
+    /// camera without distortion, so a pixel is two divisions away; the camera frame itself
+    /// otherwise. Linear, so it maps steps as well as points.
+    #[inline(always)]
+    pub(crate) fn work_from_camera(&self, p: [f64; 3]) -> [f64; 3] {
+        if self.distorted {
+            p
+        } else {
+            [self.fx * p[0] + self.skew * p[1] + self.cx * p[2], self.fy * p[1] + self.cy * p[2], p[2]]
+        }
+    }
+
+    /// Distorted pixel of a point in work space (see [`Projector::work_from_camera`]).
+    #[inline(always)]
+    pub(crate) fn pixel_from_work(&self, q: [f64; 3]) -> Option<(f64, f64)> {
+        if self.distorted {
+            return self.pixel_from_camera(q);
+        }
+        if q[2] <= 0.0 {
+            return None;
+        }
+        let inv = 1.0 / q[2];
+        Some((q[0] * inv, q[1] * inv))
+    }
+
     /// Distorted pixel of a camera-frame point, `None` behind the camera (same rule as
     /// [`Camera::project`]).
     #[inline(always)]
@@ -133,7 +165,8 @@ impl Projector {
         Some((pixel_of(px, self.width)?, pixel_of(py, self.height)?))
     }
 
-    /// Footprint of the convex hull of 8 world points (the centres of a cube's corner voxels):
+    /// Footprint of the convex hull of 8 points in work space (the centres of a cube's corner
+    /// voxels):
     /// a pixel rectangle that contains the pixel of every point of the hull, or
     /// `Err(all_behind)` when it cannot be bounded (`true`: every point is behind the camera,
     /// so none is seen).
@@ -146,7 +179,8 @@ impl Projector {
     /// is sampled at [`EDGE_SAMPLES`] points per edge and padded by `M h² / 8` (`M`: the
     /// sampled second-derivative bound times [`CURVATURE_SAFETY`], `h`: sample spacing).
     #[inline]
-    pub(crate) fn footprint(&self, corners_cam: &[[f64; 3]; 8]) -> Result<PixelRect, bool> {
+    pub(crate) fn footprint(&self, corners_work: &[[f64; 3]; 8]) -> Result<PixelRect, bool> {
+        let corners_cam = corners_work;
         let mut behind = 0;
         for c in corners_cam {
             if c[2] <= MIN_DEPTH_M {
@@ -164,13 +198,22 @@ impl Projector {
             x1 = f64::NEG_INFINITY;
             y0 = f64::INFINITY;
             y1 = f64::NEG_INFINITY;
-            for c in corners_cam {
+            // Work space is K · p here: pixels are two divisions away.
+            for c in corners_work {
                 let inv = 1.0 / c[2];
-                let (px, py) = self.pixel_from_normalized(c[0] * inv, c[1] * inv);
-                x0 = x0.min(px);
-                x1 = x1.max(px);
-                y0 = y0.min(py);
-                y1 = y1.max(py);
+                let (px, py) = (c[0] * inv, c[1] * inv);
+                if px < x0 {
+                    x0 = px;
+                }
+                if px > x1 {
+                    x1 = px;
+                }
+                if py < y0 {
+                    y0 = py;
+                }
+                if py > y1 {
+                    y1 = py;
+                }
             }
         } else {
             let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -219,10 +262,10 @@ impl Projector {
             return Err(false);
         }
         Ok(PixelRect {
-            x0: (x0 + 0.5 - FOOTPRINT_SLACK_PX).floor() as i64,
-            x1: (x1 + 0.5 + FOOTPRINT_SLACK_PX).floor() as i64,
-            y0: (y0 + 0.5 - FOOTPRINT_SLACK_PX).floor() as i64,
-            y1: (y1 + 0.5 + FOOTPRINT_SLACK_PX).floor() as i64,
+            x0: floor_i64(x0 + 0.5 - FOOTPRINT_SLACK_PX),
+            x1: floor_i64(x1 + 0.5 + FOOTPRINT_SLACK_PX),
+            y0: floor_i64(y0 + 0.5 - FOOTPRINT_SLACK_PX),
+            y1: floor_i64(y1 + 0.5 + FOOTPRINT_SLACK_PX),
         })
     }
 

@@ -45,8 +45,19 @@ impl ViewPolicy {
 /// test as [`Camera::contains`].
 #[inline]
 pub(crate) fn pixel_of(pixel: f64, size: u32) -> Option<u32> {
-    let p = (pixel + 0.5).floor();
+    let p = pixel + 0.5;
+    // For p ≥ 0 truncation is floor (and avoids a libm call); NaN fails the test.
     if p >= 0.0 && p < f64::from(size) { Some(p as u32) } else { None }
+}
+
+/// Offset that makes [`floor_i64`] a truncation of a positive number.
+const FLOOR_OFFSET: f64 = (1u64 << 31) as f64;
+
+/// `floor(x)` for `x ≥ −2³¹`, without a libm call. Below that it returns `ceil(x)`, which is
+/// still below −2³¹ + 1: far outside any image, which is all the footprint code needs.
+#[inline(always)]
+pub(crate) fn floor_i64(x: f64) -> i64 {
+    (x + FLOOR_OFFSET) as i64 - FLOOR_OFFSET as i64
 }
 
 /// The visibility of one voxel centre in one camera, by the plain camera model.

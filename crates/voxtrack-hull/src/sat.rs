@@ -15,13 +15,15 @@ pub(crate) struct IntegralImage {
     h: i64,
     /// `data[(y + 1) * (w + 1) + x + 1]` = set pixels in crop columns `0..=x`, rows `0..=y`.
     data: Vec<u32>,
+    /// Scratch: prefix counts of one row.
+    row_sum: Vec<u32>,
 }
 
 impl IntegralImage {
     /// A table with room for a mask of this size, so that [`IntegralImage::rebuild`] never
     /// allocates.
     pub(crate) fn with_capacity(width: usize, height: usize) -> Self {
-        Self { data: Vec::with_capacity((width + 1) * (height + 1)), ..Self::default() }
+        Self { data: Vec::with_capacity((width + 1) * (height + 1)), row_sum: Vec::with_capacity(width), ..Self::default() }
     }
 
     /// Recomputes the table for `mask`.
@@ -39,7 +41,6 @@ impl IntegralImage {
                 }
             }
         }
-        self.data.clear();
         if ymin == usize::MAX || wpr == 0 {
             self.w = 0;
             self.h = 0;
@@ -60,17 +61,34 @@ impl IntegralImage {
         self.w = w as i64;
         self.h = h as i64;
         let stride = w + 1;
+        // Row 0 and column 0 are the zero border; every other entry is written below, so the
+        // table is not cleared (that memset cost as much as the sums).
         self.data.resize(stride * (h + 1), 0);
+        self.data[..stride].fill(0);
+        self.row_sum.clear();
+        self.row_sum.resize(w, 0);
         for y in 0..h {
             let row = mask.row(ymin + y);
-            let (prev, cur) = self.data.split_at_mut((y + 1) * stride);
-            let prev = &prev[y * stride..];
-            let cur = &mut cur[..stride];
+            // Prefix counts of the row, a word at a time, then one vectorizable add per pixel.
             let mut running = 0u32;
-            for x in 0..w {
-                let px = xmin + x;
-                running += ((row[px / 64] >> (px % 64)) & 1) as u32;
-                cur[x + 1] = prev[x + 1] + running;
+            let (mut x, mut px) = (0, xmin);
+            while x < w {
+                let n = (64 - px % 64).min(w - x);
+                let mut bits = row[px / 64] >> (px % 64);
+                for s in &mut self.row_sum[x..x + n] {
+                    running += (bits & 1) as u32;
+                    bits >>= 1;
+                    *s = running;
+                }
+                x += n;
+                px += n;
+            }
+            let (prev, cur) = self.data.split_at_mut((y + 1) * stride);
+            let prev = &prev[y * stride + 1..y * stride + stride];
+            cur[0] = 0;
+            let cur = &mut cur[1..stride];
+            for ((c, p), s) in cur.iter_mut().zip(prev).zip(&self.row_sum) {
+                *c = p + s;
             }
         }
     }
