@@ -246,14 +246,25 @@ impl Camera {
     }
 
     /// Projects a world point to distorted pixel coordinates; `None` if it is behind the camera
-    /// (z ≤ 0 in the camera frame) or where the lens model folds back
-    /// ([`Distortion::radial_slope`] ≤ 0: strong barrel models such as utrecht's would otherwise
-    /// map points far outside the field of view back into the image). The result may lie
-    /// outside the image.
+    /// (z ≤ 0 in the camera frame). The result may lie outside the image.
     ///
-    /// The fold test is local: a model whose slope turns positive again far out (two folds)
-    /// is not caught there; compare with [`Distortion::fold_radius2`] for the exact limit.
+    /// Like OpenCV's `projectPoints`, this applies the lens polynomial everywhere: with strong
+    /// barrel distortion (the utrecht cameras) points far outside the field of view, past the
+    /// model's fold ([`Distortion::fold_radius2`]), land back inside the image.
+    /// [`Camera::project_checked`] refuses those.
     pub fn project(&self, point_in_world: &Point3<f64>) -> Option<Point2<f64>> {
+        let p = self.camera_from_world * point_in_world;
+        if p.z <= 0.0 {
+            return None;
+        }
+        Some(self.pixel_from_normalized(self.distortion.distort(Vector2::new(p.x / p.z, p.y / p.z))))
+    }
+
+    /// [`Camera::project`], but also `None` where the lens model folds back
+    /// ([`Distortion::radial_slope`] ≤ 0 at the point). The test is local: a model whose slope
+    /// turns positive again far out (a second fold) is not caught there; compare the point's
+    /// r² with [`Distortion::fold_radius2`] (computed once) for the exact limit.
+    pub fn project_checked(&self, point_in_world: &Point3<f64>) -> Option<Point2<f64>> {
         let p = self.camera_from_world * point_in_world;
         if p.z <= 0.0 {
             return None;
@@ -297,7 +308,7 @@ impl Camera {
         Some(Vector3::new(n.x, n.y, 1.0).normalize())
     }
 
-    /// Projects a world point like [`Camera::project`] (same `None` cases) and returns d pixel / d point_in_world
+    /// Projects a world point like [`Camera::project`] and returns d pixel / d point_in_world
     /// (2×3) with it, for Gauss–Newton refinement.
     pub fn project_with_jacobian(
         &self,
@@ -309,9 +320,6 @@ impl Camera {
         }
         let inv_z = 1.0 / p.z;
         let n = Vector2::new(p.x * inv_z, p.y * inv_z);
-        if self.distortion.radial_slope(n.norm_squared()) <= 0.0 {
-            return None;
-        }
         let pixel = self.pixel_from_normalized(self.distortion.distort(n));
         let k = &self.intrinsics;
         let d_pixel_d_distorted = Matrix2::new(k.fx_px, k.skew_px, 0.0, k.fy_px);

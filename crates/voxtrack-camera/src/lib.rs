@@ -14,8 +14,9 @@
 //! - `camera_from_world` maps world points into the camera frame; `world_from_camera` is its inverse.
 //! - Pixels: origin top-left, pixel centres at integer coordinates.
 //! - Distortion: OpenCV's k1 k2 p1 p2 k3 applied to normalized coordinates (x/z, y/z).
-//!   [`Camera::project`] returns `None` behind the camera and where a strong barrel model
-//!   folds back ([`Distortion::fold_radius2`]); [`Camera::unproject`] inverts it by Newton's
+//!   [`Camera::project`] returns `None` behind the camera; [`Camera::project_checked`] also
+//!   where a strong barrel model folds back ([`Distortion::fold_radius2`]), past which points
+//!   far outside the field of view would wrap into the image; [`Camera::unproject`] inverts it by Newton's
 //!   method (round trip < 1e-10 px over the utrecht images), [`Camera::try_unproject`] says
 //!   when a pixel has no undistorted point (the extreme corners of utrecht cam4).
 //! - All geometry in `f64`.

@@ -123,8 +123,8 @@ proptest! {
         let ray = Vector3::new(nx, ny, 1.0).normalize();
         let point = camera.world_from_camera() * Point3::from(ray * 3.3);
         let past_fold = nx * nx + ny * ny > camera.distortion.fold_radius2();
-        let projected = camera.project(&point);
-        prop_assert_eq!(projected.is_none(), past_fold, "project must refuse exactly the rays past the fold");
+        let projected = camera.project_checked(&point);
+        prop_assert_eq!(projected.is_none(), past_fold, "project_checked must refuse exactly the rays past the fold");
         if let Some(pixel) = projected.filter(|p| camera.contains(p)) {
             let back = camera.try_unproject(&pixel).unwrap();
             let back_pixel = camera.project(&(camera.world_from_camera() * Point3::from(back * 3.3))).unwrap();
@@ -212,17 +212,18 @@ fn projection_matrix_agrees_with_project_without_distortion() {
 }
 
 #[test]
-fn points_past_the_lens_fold_do_not_project() {
+fn points_past_the_lens_fold_wrap_in_project_and_are_refused_by_project_checked() {
     let camera = utrecht_camera(3); // cam4: folds at r ≈ 1.15
     let fold_r = camera.distortion.fold_radius2().sqrt();
     println!("utrecht cam4 lens fold at undistorted r = {fold_r:.4} (normalized)");
     assert!((1.14..1.16).contains(&fold_r), "{fold_r}");
     assert!(Distortion::default().fold_radius2().is_infinite());
     let at = |r: f64| camera.world_from_camera() * Point3::new(r * 2.0, 0.0, 2.0);
-    assert!(camera.project(&at(0.99 * fold_r)).is_some());
-    assert!(camera.project(&at(1.01 * fold_r)).is_none());
-    // 60° off axis: without the guard this would land inside the image.
-    let far = at(1.8);
-    assert!(camera.project(&far).is_none());
-    assert!(camera.project_with_jacobian(&far).is_none());
+    assert!(camera.project_checked(&at(0.99 * fold_r)).is_some());
+    assert!(camera.project_checked(&at(1.01 * fold_r)).is_none());
+    // 55° off axis (the image's half-width is 35°): `project` wraps it into the image,
+    // `project_checked` refuses it.
+    let far = at(-1.45);
+    assert!(camera.contains(&camera.project(&far).unwrap()));
+    assert!(camera.project_checked(&far).is_none());
 }
