@@ -123,7 +123,7 @@ pub fn chi_square_cdf(x: f64, dof: usize) -> Result<f64, FilterError> {
 /// Chi-square quantile: the `x` with `chi_square_cdf(x, dof) = probability`.
 ///
 /// `probability` must lie in (0, 1); `dof` at least 1. Accurate to about 1e-12 relative.
-/// Examples (tables): `dof = 1, p = 0.997` → 8.807; `dof = 3, p = 0.997` → 14.16;
+/// Examples: `dof = 1, p = 0.997` → 8.807; `dof = 3, p = 0.997` → 13.93;
 /// `dof = 3, p = 0.95` → 7.815.
 pub fn chi_square_quantile(probability: f64, dof: usize) -> Result<f64, FilterError> {
     if !(probability > 0.0 && probability < 1.0) {

@@ -8,7 +8,7 @@ use crate::FilterError;
 use nalgebra::{DMatrix, DVector};
 
 /// Default gate: keep 99.7 % of consistent measurement blocks (the two-sided 3σ mass of a
-/// 1-D Gaussian). Thresholds: 8.81 (1-D), 11.6 (2-D), 14.2 (3-D).
+/// 1-D Gaussian). Thresholds: 8.81 (1-D), 11.62 (2-D), 13.93 (3-D).
 pub const DEFAULT_GATE_PROBABILITY: f64 = 0.997;
 /// Default relative eigenvalue floor for a covariance being repaired (`λ ≥ 1e-12 · λ_max`).
 pub const DEFAULT_COVARIANCE_REL_EIGEN_FLOOR: f64 = 1e-12;

@@ -1,0 +1,142 @@
+//! Analytic Jacobians vs the finite-difference defaults; structured covariance propagation vs
+//! the dense product.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::arm::ArmEndPoint;
+use common::{max_abs_diff, random_spd, rng};
+use nalgebra::{DMatrix, DVector};
+use proptest::prelude::*;
+use voxtrack_filter::{
+    ConstantVelocity, ControlInput, MeasurementModel, ProcessModel, numerical_measurement_jacobian,
+    numerical_process_jacobian,
+};
+
+/// Damped pendulum per coordinate, `θ'' = −(g/l) sin θ − c ω`, explicit Euler step:
+/// a nonlinear process model with an analytic `A`.
+struct Pendulum {
+    n: usize,
+    g_over_l: f64,
+    damping: f64,
+    analytic: bool,
+}
+
+impl ProcessModel for Pendulum {
+    fn state_dim(&self) -> usize {
+        2 * self.n
+    }
+    fn predict(&self, x: &DVector<f64>, _u: Option<&DVector<f64>>, dt: f64) -> DVector<f64> {
+        let n = self.n;
+        let mut out = x.clone();
+        for i in 0..n {
+            let (th, w) = (x[i], x[n + i]);
+            out[i] = th + w * dt;
+            out[n + i] = w + dt * (-self.g_over_l * th.sin() - self.damping * w);
+        }
+        out
+    }
+    fn jacobian(&self, x: &DVector<f64>, u: Option<&DVector<f64>>, dt: f64) -> DMatrix<f64> {
+        if !self.analytic {
+            return numerical_process_jacobian(self, x, u, dt);
+        }
+        let n = self.n;
+        let mut a = DMatrix::identity(2 * n, 2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = dt;
+            a[(n + i, i)] = -dt * self.g_over_l * x[i].cos();
+            a[(n + i, n + i)] = 1.0 - dt * self.damping;
+        }
+        a
+    }
+    fn process_noise(&self, _x: &DVector<f64>, dt: f64) -> DMatrix<f64> {
+        DMatrix::identity(2 * self.n, 2 * self.n) * dt
+    }
+}
+
+/// Tolerance of a central difference with step ~6e-6 on O(1) smooth functions.
+const FD_TOL: f64 = 1e-8;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn arm_end_point_jacobian_matches_finite_differences(
+        t1 in -3.2f64..3.2, t2 in -3.2f64..3.2, w1 in -5.0f64..5.0, w2 in -5.0f64..5.0,
+        l1 in 0.1f64..0.5, l2 in 0.1f64..0.5,
+    ) {
+        let arm = ArmEndPoint::new(l1, l2, 1e-4);
+        let x = DVector::from_column_slice(&[t1, t2, w1, w2]);
+        let analytic = arm.jacobian(&x);
+        let numeric = numerical_measurement_jacobian(&arm, &x);
+        prop_assert!(max_abs_diff(&analytic, &numeric) < FD_TOL, "{analytic} vs {numeric}");
+        // The trait default (no override) is the same finite difference.
+        let mut fd_arm = ArmEndPoint::new(l1, l2, 1e-4);
+        fd_arm.analytic = false;
+        prop_assert!(max_abs_diff(&fd_arm.jacobian(&x), &numeric) == 0.0);
+        prop_assert!(max_abs_diff(&fd_arm.linearize(&x).jacobian, &numeric) == 0.0);
+    }
+
+    #[test]
+    fn pendulum_jacobian_matches_finite_differences(
+        th in proptest::collection::vec(-3.0f64..3.0, 3), w in proptest::collection::vec(-4.0f64..4.0, 3),
+        dt in 0.001f64..0.1,
+    ) {
+        let model = Pendulum { n: 3, g_over_l: 9.81 / 0.4, damping: 0.3, analytic: true };
+        let x = DVector::from_iterator(6, th.into_iter().chain(w));
+        let a = model.jacobian(&x, None, dt);
+        let fd = numerical_process_jacobian(&model, &x, None, dt);
+        prop_assert!(max_abs_diff(&a, &fd) < FD_TOL);
+    }
+
+    #[test]
+    fn constant_velocity_jacobian_matches_finite_differences(
+        x in proptest::collection::vec(-10.0f64..10.0, 8), u in proptest::collection::vec(-3.0f64..3.0, 4),
+        dt in 0.0f64..0.2, offset in any::<bool>(),
+    ) {
+        let control = if offset { ControlInput::PositionOffset } else { ControlInput::Acceleration };
+        let model = ConstantVelocity::new(4, 1.0).unwrap().with_control(control);
+        let x = DVector::from_vec(x);
+        let u = DVector::from_vec(u);
+        let a = model.jacobian(&x, Some(&u), dt);
+        let fd = numerical_process_jacobian(&model, &x, Some(&u), dt);
+        prop_assert!(max_abs_diff(&a, &fd) < FD_TOL);
+    }
+
+    #[test]
+    fn constant_velocity_block_propagation_equals_dense(
+        seed in any::<u64>(), n in 1usize..10, dt in 0.0f64..0.5, q in 0.0f64..5.0,
+    ) {
+        let mut r = rng(seed);
+        let model = ConstantVelocity::new(n, q).unwrap();
+        let x = DVector::zeros(2 * n);
+        let p = random_spd(&mut r, 2 * n, 1.0, 0.01);
+        let fast = model.propagate_covariance(&x, None, dt, &p);
+        let a = model.jacobian(&x, None, dt);
+        let dense = &a * &p * a.transpose() + model.process_noise(&x, dt);
+        prop_assert!(max_abs_diff(&fast, &dense) < 1e-12 * (1.0 + dense.amax()));
+    }
+}
+
+#[test]
+fn constant_velocity_control_semantics() {
+    let x = DVector::from_column_slice(&[1.0, 2.0]); // p = 1, v = 2
+    let u = DVector::from_column_slice(&[4.0]);
+    let acc = ConstantVelocity::new(1, 0.0).unwrap();
+    let y = acc.predict(&x, Some(&u), 0.5);
+    assert!((y[0] - (1.0 + 2.0 * 0.5 + 0.5 * 4.0 * 0.25)).abs() < 1e-15);
+    assert!((y[1] - (2.0 + 4.0 * 0.5)).abs() < 1e-15);
+    let off = acc.clone().with_control(ControlInput::PositionOffset);
+    let y = off.predict(&x, Some(&u), 0.5);
+    assert!((y[0] - (1.0 + 1.0 + 4.0)).abs() < 1e-15);
+    assert!((y[1] - 2.0).abs() < 1e-15);
+    // No control = zero control.
+    assert_eq!(acc.predict(&x, None, 0.5), acc.predict(&x, Some(&DVector::zeros(1)), 0.5));
+    // Q(dt) of the white-noise acceleration model.
+    let q = ConstantVelocity::new(1, 3.0).unwrap().process_noise(&x, 0.1);
+    assert!((q[(0, 0)] - 3.0 * 1e-3 / 3.0).abs() < 1e-15);
+    assert!((q[(0, 1)] - 3.0 * 1e-2 / 2.0).abs() < 1e-15);
+    assert!((q[(1, 1)] - 0.3).abs() < 1e-15);
+    assert!(ConstantVelocity::new(2, -1.0).is_err());
+    assert!(ConstantVelocity::new(0, 1.0).is_err());
+}
