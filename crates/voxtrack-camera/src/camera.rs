@@ -375,4 +375,41 @@ impl CameraRig {
     pub fn get(&self, id: voxtrack_core::CameraId) -> Option<&Camera> {
         self.cameras.get(id.0)
     }
+
+    /// The first camera named `name`, with its id.
+    pub fn find(&self, name: &str) -> Option<(voxtrack_core::CameraId, &Camera)> {
+        self.cameras
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.name == name)
+            .map(|(i, c)| (voxtrack_core::CameraId(i), c))
+    }
+}
+
+/// One line: name, size, focal length, principal point, distortion, centre in the world.
+impl std::fmt::Display for Camera {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let k = &self.intrinsics;
+        let d = &self.distortion;
+        let c = self.centre();
+        write!(
+            f,
+            "{} {}x{} f=({:.2}, {:.2}) px c=({:.2}, {:.2}) px k=({:.4}, {:.4}, {:.4}) p=({:.5}, {:.5}) centre=({:.3}, {:.3}, {:.3}) m",
+            self.name,
+            self.width,
+            self.height,
+            k.fx_px,
+            k.fy_px,
+            k.cx_px,
+            k.cy_px,
+            d.k1,
+            d.k2,
+            d.k3,
+            d.p1,
+            d.p2,
+            c.x,
+            c.y,
+            c.z
+        )
+    }
 }

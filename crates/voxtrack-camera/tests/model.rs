@@ -227,3 +227,14 @@ fn points_past_the_lens_fold_wrap_in_project_and_are_refused_by_project_checked(
     assert!(camera.contains(&camera.project(&far).unwrap()));
     assert!(camera.project_checked(&far).is_none());
 }
+
+#[test]
+fn rig_find_and_display() {
+    let rig = voxtrack_camera::CameraRig::new((0..4).map(utrecht_camera).collect());
+    let (id, camera) = rig.find("cam3").unwrap();
+    assert_eq!(id, voxtrack_core::CameraId(2));
+    assert!(rig.find("cam9").is_none());
+    let line = camera.to_string();
+    println!("{line}");
+    assert!(line.starts_with("cam3 644x486 f=(491.07, 489.48) px"), "{line}");
+}
