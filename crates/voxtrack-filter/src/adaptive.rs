@@ -18,9 +18,9 @@
 //! that is wrong every frame still loses trust, and as its `R` grows, the gate (computed with
 //! the scaled `R`) lets it back in. Missing blocks leave their estimate unchanged.
 
+use crate::FilterError;
 use crate::chi2::chi_square_quantile;
 use crate::ekf::UpdateReport;
-use crate::FilterError;
 
 /// Default forgetting factor λ: memory of about `1 / (1 − λ) = 20` updates.
 pub const DEFAULT_TRUST_FORGETTING: f64 = 0.95;
@@ -99,12 +99,7 @@ impl AdaptiveTrust {
             });
         }
         let start = 1.0_f64.clamp(c.min_scale, c.max_scale);
-        Ok(Self {
-            estimate: vec![1.0; blocks],
-            scales: vec![start; blocks],
-            caps: Vec::new(),
-            config,
-        })
+        Ok(Self { estimate: vec![1.0; blocks], scales: vec![start; blocks], caps: Vec::new(), config })
     }
 
     /// `R` scale per block, to pass to [`crate::ExtendedKalmanFilter::update_scaled`].

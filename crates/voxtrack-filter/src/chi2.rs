@@ -101,18 +101,10 @@ fn lower_regularized_gamma(a: f64, x: f64) -> f64 {
 /// at most `x`. Returns 0 for `x <= 0`. `dof` must be at least 1.
 pub fn chi_square_cdf(x: f64, dof: usize) -> Result<f64, FilterError> {
     if dof == 0 {
-        return Err(FilterError::InvalidParameter {
-            field: "dof",
-            requirement: "at least 1",
-            value: 0.0,
-        });
+        return Err(FilterError::InvalidParameter { field: "dof", requirement: "at least 1", value: 0.0 });
     }
     if x.is_nan() {
-        return Err(FilterError::NonFinite {
-            what: "chi-square argument",
-            index: 0,
-            value: x,
-        });
+        return Err(FilterError::NonFinite { what: "chi-square argument", index: 0, value: x });
     }
     if x == f64::INFINITY {
         return Ok(1.0);

@@ -1,7 +1,7 @@
 //! Constant-velocity process model over `n` generalized positions.
 
-use crate::model::ProcessModel;
 use crate::FilterError;
+use crate::model::ProcessModel;
 use nalgebra::{DMatrix, DVector};
 
 /// What the control input `u` (length `n`) of [`ConstantVelocity`] means.
@@ -59,10 +59,7 @@ impl ConstantVelocity {
                 });
             }
         }
-        Ok(Self {
-            accel_noise_density,
-            control: ControlInput::default(),
-        })
+        Ok(Self { accel_noise_density, control: ControlInput::default() })
     }
 
     /// Same model with control input meaning `control`.

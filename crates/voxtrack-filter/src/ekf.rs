@@ -1,10 +1,10 @@
 //! The extended Kalman filter: predict (eqs. 5.1–5.2) and a gated Joseph-form update
 //! (eqs. 5.3–5.5).
 
+use crate::FilterError;
 use crate::chi2::chi_square_quantile;
 use crate::linalg::{SolveMethod, check_finite_matrix, repair_covariance, solve_symmetric};
 use crate::model::{MeasurementModel, ProcessModel};
-use crate::FilterError;
 use nalgebra::{DMatrix, DVector};
 
 /// Default gate: keep 99.7 % of consistent measurement blocks (the two-sided 3σ mass of a
@@ -66,11 +66,7 @@ impl EkfConfig {
             ("innovation_rel_eigen_floor", self.innovation_rel_eigen_floor),
         ] {
             if !(value.is_finite() && value > 0.0 && value < 1.0) {
-                return Err(FilterError::InvalidParameter {
-                    field,
-                    requirement: "finite, in (0, 1)",
-                    value,
-                });
+                return Err(FilterError::InvalidParameter { field, requirement: "finite, in (0, 1)", value });
             }
         }
         Ok(())
@@ -134,12 +130,7 @@ impl UpdateReport {
     }
 
     fn blocks_with(&self, status: BlockStatus) -> Vec<usize> {
-        self.blocks
-            .iter()
-            .enumerate()
-            .filter(|(_, b)| b.status == status)
-            .map(|(i, _)| i)
-            .collect()
+        self.blocks.iter().enumerate().filter(|(_, b)| b.status == status).map(|(i, _)| i).collect()
     }
 }
 
@@ -161,24 +152,12 @@ pub struct ExtendedKalmanFilter {
 }
 
 fn check_len(what: &'static str, expected: usize, actual: usize) -> Result<(), FilterError> {
-    if expected == actual {
-        Ok(())
-    } else {
-        Err(FilterError::DimensionMismatch {
-            what,
-            expected,
-            actual,
-        })
-    }
+    if expected == actual { Ok(()) } else { Err(FilterError::DimensionMismatch { what, expected, actual }) }
 }
 
 fn check_finite_vector(what: &'static str, v: &DVector<f64>) -> Result<(), FilterError> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite {
-            what,
-            index,
-            value: v[index],
-        }),
+        Some(index) => Err(FilterError::NonFinite { what, index, value: v[index] }),
         None => Ok(()),
     }
 }
@@ -188,12 +167,8 @@ impl ExtendedKalmanFilter {
     /// it is symmetrized and, if needed, repaired to positive definite).
     pub fn new(x: DVector<f64>, p: DMatrix<f64>, config: EkfConfig) -> Result<Self, FilterError> {
         config.validate()?;
-        let mut filter = Self {
-            x: DVector::zeros(0),
-            p: DMatrix::zeros(0, 0),
-            config,
-            gate_thresholds: Vec::new(),
-        };
+        let mut filter =
+            Self { x: DVector::zeros(0), p: DMatrix::zeros(0, 0), config, gate_thresholds: Vec::new() };
         filter.reset(x, p)?;
         Ok(filter)
     }
@@ -282,9 +257,7 @@ impl ExtendedKalmanFilter {
         )?;
         self.x = x_pred;
         self.p = p_pred;
-        Ok(PredictReport {
-            covariance_repaired,
-        })
+        Ok(PredictReport { covariance_repaired })
     }
 
     /// Measurement update (eqs. 5.3–5.5) with every block's `R` at its nominal scale.
@@ -379,12 +352,7 @@ impl ExtendedKalmanFilter {
             .collect();
         let mut innovation = DVector::zeros(m);
         if rows.is_empty() {
-            return Ok(UpdateReport {
-                innovation,
-                blocks,
-                solve: None,
-                covariance_repaired: false,
-            });
+            return Ok(UpdateReport { innovation, blocks, solve: None, covariance_repaired: false });
         }
 
         let lin = model.linearize(&self.x);
@@ -414,11 +382,8 @@ impl ExtendedKalmanFilter {
         check_finite_vector("innovation", &innovation)?;
 
         // Present rows only: H_p (k × n), R_p scaled, HP = H_p P (k × n), S = HP H_pᵀ + R_p.
-        let row_scale: Vec<f64> = dims
-            .iter()
-            .enumerate()
-            .flat_map(|(b, &d)| std::iter::repeat_n(r_scale[b].sqrt(), d))
-            .collect();
+        let row_scale: Vec<f64> =
+            dims.iter().enumerate().flat_map(|(b, &d)| std::iter::repeat_n(r_scale[b].sqrt(), d)).collect();
         let h_p = lin.jacobian.select_rows(rows.iter());
         let mut r_p = r_full.select_rows(rows.iter()).select_columns(rows.iter());
         for (i, &ri) in rows.iter().enumerate() {
@@ -441,13 +406,8 @@ impl ExtendedKalmanFilter {
             }
             let d = report.dim;
             let s_b = s.view((local, local), (d, d)).into_owned();
-            let y_b = DMatrix::from_iterator(
-                d,
-                1,
-                (0..d).map(|i| innovation[report.offset + i]),
-            );
-            let (sol, method) =
-                solve_symmetric(&s_b, &y_b, self.config.innovation_rel_eigen_floor)?;
+            let y_b = DMatrix::from_iterator(d, 1, (0..d).map(|i| innovation[report.offset + i]));
+            let (sol, method) = solve_symmetric(&s_b, &y_b, self.config.innovation_rel_eigen_floor)?;
             if method == SolveMethod::EigenClamped {
                 gate_solve = Some(SolveMethod::EigenClamped);
             }
@@ -458,7 +418,7 @@ impl ExtendedKalmanFilter {
                 None => None,
             };
             report.gate_threshold = threshold;
-            if threshold.is_some_and(|t| !(d2 <= t)) {
+            if threshold.is_some_and(|t| d2.is_nan() || d2 > t) {
                 report.status = BlockStatus::Rejected;
             } else {
                 report.status = BlockStatus::Accepted;
@@ -468,12 +428,7 @@ impl ExtendedKalmanFilter {
         }
 
         if accepted_local.is_empty() {
-            return Ok(UpdateReport {
-                innovation,
-                blocks,
-                solve: None,
-                covariance_repaired: false,
-            });
+            return Ok(UpdateReport { innovation, blocks, solve: None, covariance_repaired: false });
         }
 
         let all_present_accepted = accepted_local.len() == rows.len();
@@ -488,18 +443,12 @@ impl ExtendedKalmanFilter {
                 r_p.select_rows(sel.clone()).select_columns(sel),
             )
         };
-        let y_a = DVector::from_iterator(
-            accepted_local.len(),
-            accepted_local.iter().map(|&l| innovation[rows[l]]),
-        );
+        let y_a =
+            DVector::from_iterator(accepted_local.len(), accepted_local.iter().map(|&l| innovation[rows[l]]));
 
         // Kᵀ = S⁻¹ (H P)  (S and P symmetric), K = n × k.
         let (k_t, method) = solve_symmetric(&s_a, &hp_a, self.config.innovation_rel_eigen_floor)?;
-        let solve = if gate_solve.is_some() {
-            SolveMethod::EigenClamped
-        } else {
-            method
-        };
+        let solve = if gate_solve.is_some() { SolveMethod::EigenClamped } else { method };
         let k = k_t.transpose();
 
         let x_new = &self.x + &k * &y_a;
@@ -523,12 +472,7 @@ impl ExtendedKalmanFilter {
         )?;
         self.x = x_new;
         self.p = p_new;
-        Ok(UpdateReport {
-            innovation,
-            blocks,
-            solve: Some(solve),
-            covariance_repaired,
-        })
+        Ok(UpdateReport { innovation, blocks, solve: Some(solve), covariance_repaired })
     }
 
     fn gate_threshold(&mut self, probability: f64, dof: usize) -> Result<f64, FilterError> {

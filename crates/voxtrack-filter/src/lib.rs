@@ -71,10 +71,9 @@ pub use adaptive::{
 pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use constant_velocity::{ConstantVelocity, ControlInput};
 pub use ekf::{
-    BlockReport, BlockStatus, DEFAULT_COVARIANCE_ABS_EIGEN_FLOOR,
-    DEFAULT_COVARIANCE_REL_EIGEN_FLOOR, DEFAULT_GATE_PROBABILITY,
-    DEFAULT_INNOVATION_REL_EIGEN_FLOOR, EkfConfig, ExtendedKalmanFilter, PredictReport,
-    UpdateReport,
+    BlockReport, BlockStatus, DEFAULT_COVARIANCE_ABS_EIGEN_FLOOR, DEFAULT_COVARIANCE_REL_EIGEN_FLOOR,
+    DEFAULT_GATE_PROBABILITY, DEFAULT_INNOVATION_REL_EIGEN_FLOOR, EkfConfig, ExtendedKalmanFilter,
+    PredictReport, UpdateReport,
 };
 pub use error::FilterError;
 pub use linalg::SolveMethod;

@@ -34,11 +34,7 @@ pub(crate) fn symmetrize(m: &mut DMatrix<f64>) {
 /// First non-finite entry of a matrix, as an error about `what`.
 pub(crate) fn check_finite_matrix(what: &'static str, m: &DMatrix<f64>) -> Result<(), FilterError> {
     match m.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite {
-            what,
-            index,
-            value: m.as_slice()[index],
-        }),
+        Some(index) => Err(FilterError::NonFinite { what, index, value: m.as_slice()[index] }),
         None => Ok(()),
     }
 }
@@ -52,20 +48,15 @@ fn clamped_eigen(
     rel_floor: f64,
     abs_floor: f64,
 ) -> Result<SymmetricEigen<f64, nalgebra::Dyn>, FilterError> {
-    let mut eig = m
-        .clone()
-        .try_symmetric_eigen(EIGEN_EPS, EIGEN_MAX_ITER)
-        .ok_or(FilterError::NotPositiveDefinite {
+    let mut eig =
+        m.clone().try_symmetric_eigen(EIGEN_EPS, EIGEN_MAX_ITER).ok_or(FilterError::NotPositiveDefinite {
             what,
             reason: "the symmetric eigen decomposition did not converge",
         })?;
     let lambda_max = eig.eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let floor = abs_floor.max(rel_floor * lambda_max);
     if !(floor > 0.0 && floor.is_finite()) {
-        return Err(FilterError::NotPositiveDefinite {
-            what,
-            reason: "no positive eigenvalue",
-        });
+        return Err(FilterError::NotPositiveDefinite { what, reason: "no positive eigenvalue" });
     }
     for l in eig.eigenvalues.iter_mut() {
         *l = l.max(floor);
@@ -113,11 +104,7 @@ pub(crate) fn repair_covariance(
     check_finite_matrix(what, p)?;
     symmetrize(p);
     let diagonal_ok = p.diagonal().iter().all(|d| *d > 0.0);
-    let ok = if verify {
-        diagonal_ok && Cholesky::new(p.clone()).is_some()
-    } else {
-        diagonal_ok
-    };
+    let ok = if verify { diagonal_ok && Cholesky::new(p.clone()).is_some() } else { diagonal_ok };
     if ok {
         return Ok(false);
     }

@@ -2,18 +2,14 @@
 //! Kalman filter. [`LinearMeasurement::selecting`] is the "fitted pose corrects the filter"
 //! measurement: it observes chosen state entries directly.
 
-use crate::model::{MeasurementLinearization, MeasurementModel, ProcessModel};
 use crate::FilterError;
+use crate::model::{MeasurementLinearization, MeasurementModel, ProcessModel};
 use nalgebra::{DMatrix, DVector};
 
 fn check_square(what: &'static str, m: &DMatrix<f64>, n: usize) -> Result<(), FilterError> {
     for actual in [m.nrows(), m.ncols()] {
         if actual != n {
-            return Err(FilterError::DimensionMismatch {
-                what,
-                expected: n,
-                actual,
-            });
+            return Err(FilterError::DimensionMismatch { what, expected: n, actual });
         }
     }
     Ok(())
@@ -21,11 +17,7 @@ fn check_square(what: &'static str, m: &DMatrix<f64>, n: usize) -> Result<(), Fi
 
 fn check_finite(what: &'static str, m: &DMatrix<f64>) -> Result<(), FilterError> {
     match m.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite {
-            what,
-            index,
-            value: m.as_slice()[index],
-        }),
+        Some(index) => Err(FilterError::NonFinite { what, index, value: m.as_slice()[index] }),
         None => Ok(()),
     }
 }
@@ -40,11 +32,7 @@ pub struct LinearProcess {
 
 impl LinearProcess {
     /// Transition `f` (n × n), optional control matrix `b` (n × control_dim), noise `q` (n × n).
-    pub fn new(
-        f: DMatrix<f64>,
-        b: Option<DMatrix<f64>>,
-        q: DMatrix<f64>,
-    ) -> Result<Self, FilterError> {
+    pub fn new(f: DMatrix<f64>, b: Option<DMatrix<f64>>, q: DMatrix<f64>) -> Result<Self, FilterError> {
         let n = f.nrows();
         check_square("linear process F", &f, n)?;
         check_square("linear process Q", &q, n)?;
@@ -184,10 +172,7 @@ impl MeasurementModel for LinearMeasurement {
     }
 
     fn linearize(&self, x: &DVector<f64>) -> MeasurementLinearization {
-        MeasurementLinearization {
-            predicted: &self.h * x,
-            jacobian: self.h.clone(),
-        }
+        MeasurementLinearization { predicted: &self.h * x, jacobian: self.h.clone() }
     }
 
     fn noise(&self, _x: &DVector<f64>) -> DMatrix<f64> {

@@ -96,10 +96,7 @@ pub trait MeasurementModel {
     /// `h(x)` and `H(x)` together. The default calls [`measure`](Self::measure) and
     /// [`jacobian`](Self::jacobian); override it when both share work.
     fn linearize(&self, x: &DVector<f64>) -> MeasurementLinearization {
-        MeasurementLinearization {
-            predicted: self.measure(x),
-            jacobian: self.jacobian(x),
-        }
+        MeasurementLinearization { predicted: self.measure(x), jacobian: self.jacobian(x) }
     }
 
     /// Measurement noise covariance `R` at `x`, `measurement_dim()` square, symmetric PSD.
@@ -134,10 +131,7 @@ pub fn numerical_measurement_jacobian<M: MeasurementModel + ?Sized>(
     central_difference(x, |xp| model.measure(xp))
 }
 
-fn central_difference(
-    x: &DVector<f64>,
-    mut func: impl FnMut(&DVector<f64>) -> DVector<f64>,
-) -> DMatrix<f64> {
+fn central_difference(x: &DVector<f64>, mut func: impl FnMut(&DVector<f64>) -> DVector<f64>) -> DMatrix<f64> {
     let n = x.len();
     let mut xp = x.clone();
     let mut columns: Vec<DVector<f64>> = Vec::with_capacity(n);

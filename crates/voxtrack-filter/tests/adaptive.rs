@@ -17,8 +17,11 @@ fn run(adapt: bool) -> (Vec<f64>, f64) {
     let dt = 1.0 / 60.0;
     let sigma_m = 0.01;
     let process = ConstantVelocity::new(3, 1.0).unwrap();
-    let sensor = LinearMeasurement::selecting(6, &[0, 1, 2, 0, 1, 2], &[sigma_m * sigma_m; 6], vec![3, 3]).unwrap();
-    let mut ekf = ExtendedKalmanFilter::new(DVector::zeros(6), DMatrix::identity(6, 6) * 0.01, EkfConfig::default()).unwrap();
+    let sensor =
+        LinearMeasurement::selecting(6, &[0, 1, 2, 0, 1, 2], &[sigma_m * sigma_m; 6], vec![3, 3]).unwrap();
+    let mut ekf =
+        ExtendedKalmanFilter::new(DVector::zeros(6), DMatrix::identity(6, 6) * 0.01, EkfConfig::default())
+            .unwrap();
     let mut trust = AdaptiveTrust::new(2, AdaptiveTrustConfig::default()).unwrap();
     let mut sq_err = 0.0;
     let mut count = 0;
@@ -32,7 +35,8 @@ fn run(adapt: bool) -> (Vec<f64>, f64) {
         });
         ekf.predict(&process, None, dt).unwrap();
         let scales = trust.scales().to_vec();
-        let report = ekf.update_scaled(&sensor, &z, &[true, true], if adapt { &scales } else { &[1.0, 1.0] }).unwrap();
+        let report =
+            ekf.update_scaled(&sensor, &z, &[true, true], if adapt { &scales } else { &[1.0, 1.0] }).unwrap();
         trust.observe(&report).unwrap();
         if k >= steps / 2 {
             for (i, truth_i) in truth.iter().enumerate() {
@@ -85,7 +89,9 @@ fn update_rule_forgetting_cap_and_missing() {
     trust.observe(&report_with(0.0, 1.0, BlockStatus::Missing)).unwrap();
     assert!((trust.estimates()[0] - expected).abs() < 1e-12);
     // Consistent NIS (= d) at scale s estimates c = s.
-    let mut t2 = AdaptiveTrust::new(1, AdaptiveTrustConfig { forgetting: 0.0, ..AdaptiveTrustConfig::default() }).unwrap();
+    let mut t2 =
+        AdaptiveTrust::new(1, AdaptiveTrustConfig { forgetting: 0.0, ..AdaptiveTrustConfig::default() })
+            .unwrap();
     t2.observe(&report_with(3.0, 4.0, BlockStatus::Accepted)).unwrap();
     assert!((t2.scales()[0] - 4.0).abs() < 1e-12);
     // Better than nominal never drops below min_scale.
@@ -95,8 +101,17 @@ fn update_rule_forgetting_cap_and_missing() {
     t2.reset();
     assert_eq!(t2.estimates(), &[1.0]);
     // Wrong number of blocks, bad config.
-    let two = UpdateReport { blocks: vec![report_with(1.0, 1.0, BlockStatus::Accepted).blocks[0].clone(); 2], ..report_with(1.0, 1.0, BlockStatus::Accepted) };
+    let two = UpdateReport {
+        blocks: vec![report_with(1.0, 1.0, BlockStatus::Accepted).blocks[0].clone(); 2],
+        ..report_with(1.0, 1.0, BlockStatus::Accepted)
+    };
     assert!(trust.observe(&two).is_err());
-    assert!(AdaptiveTrust::new(1, AdaptiveTrustConfig { forgetting: 1.0, ..AdaptiveTrustConfig::default() }).is_err());
-    assert!(AdaptiveTrust::new(1, AdaptiveTrustConfig { max_scale: 0.5, ..AdaptiveTrustConfig::default() }).is_err());
+    assert!(
+        AdaptiveTrust::new(1, AdaptiveTrustConfig { forgetting: 1.0, ..AdaptiveTrustConfig::default() })
+            .is_err()
+    );
+    assert!(
+        AdaptiveTrust::new(1, AdaptiveTrustConfig { max_scale: 0.5, ..AdaptiveTrustConfig::default() })
+            .is_err()
+    );
 }

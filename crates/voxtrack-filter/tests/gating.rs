@@ -54,7 +54,11 @@ fn setup(seed: u64) -> (ExtendedKalmanFilter, LinearMeasurement, rand::rngs::Std
     (ekf, sensor, r)
 }
 
-fn draw_z(ekf: &ExtendedKalmanFilter, sensor: &LinearMeasurement, r: &mut rand::rngs::StdRng) -> DVector<f64> {
+fn draw_z(
+    ekf: &ExtendedKalmanFilter,
+    sensor: &LinearMeasurement,
+    r: &mut rand::rngs::StdRng,
+) -> DVector<f64> {
     let truth = gaussian(r, ekf.state(), ekf.covariance());
     sensor.observation_matrix() * truth + gaussian(r, &DVector::zeros(9), sensor.noise_covariance())
 }

@@ -6,15 +6,12 @@ mod common;
 use common::{PlainKalman, gaussian, max_abs_diff, normal_vector, random_matrix, random_spd, rng};
 use nalgebra::{DMatrix, DVector};
 use voxtrack_filter::{
-    BlockStatus, ConstantVelocity, EkfConfig, ExtendedKalmanFilter, LinearMeasurement,
-    LinearProcess, MeasurementModel, ProcessModel,
+    BlockStatus, ConstantVelocity, EkfConfig, ExtendedKalmanFilter, LinearMeasurement, LinearProcess,
+    MeasurementModel, ProcessModel,
 };
 
 fn no_gate() -> EkfConfig {
-    EkfConfig {
-        gate_probability: None,
-        ..EkfConfig::default()
-    }
+    EkfConfig { gate_probability: None, ..EkfConfig::default() }
 }
 
 #[test]

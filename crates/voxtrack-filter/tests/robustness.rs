@@ -9,8 +9,8 @@ use nalgebra::{DMatrix, DVector};
 use proptest::prelude::*;
 use rand::Rng;
 use voxtrack_filter::{
-    ConstantVelocity, EkfConfig, ExtendedKalmanFilter, FilterError, LinearMeasurement,
-    LinearProcess, SolveMethod,
+    ConstantVelocity, EkfConfig, ExtendedKalmanFilter, FilterError, LinearMeasurement, LinearProcess,
+    SolveMethod,
 };
 
 fn is_spd(p: &DMatrix<f64>) -> bool {
@@ -33,7 +33,8 @@ fn singular_innovation_covariance_falls_back_without_panic() {
     assert!((x[0] + 2.0 * x[1] - 1.0).abs() < 1e-6, "{x}");
     assert!(is_spd(ekf.covariance()));
     // Also with the default gate on.
-    let mut gated = ExtendedKalmanFilter::new(DVector::zeros(3), DMatrix::identity(3, 3), EkfConfig::default()).unwrap();
+    let mut gated =
+        ExtendedKalmanFilter::new(DVector::zeros(3), DMatrix::identity(3, 3), EkfConfig::default()).unwrap();
     let report = gated.update(&sensor, &z, &[true, true]).unwrap();
     assert!(report.solve.is_some());
     assert!(is_spd(gated.covariance()));
@@ -47,8 +48,14 @@ fn near_singular_covariance_is_repaired() {
     let ekf = ExtendedKalmanFilter::new(DVector::zeros(3), p, EkfConfig::default()).unwrap();
     assert!(is_spd(ekf.covariance()));
     // A perfect measurement (R = 0) of a state entry: P becomes singular; kept SPD.
-    let sensor = LinearMeasurement::new(DMatrix::from_row_slice(1, 3, &[0.0, 0.0, 1.0]), DMatrix::zeros(1, 1), vec![1]).unwrap();
-    let mut ekf = ExtendedKalmanFilter::new(DVector::zeros(3), DMatrix::identity(3, 3), EkfConfig::default()).unwrap();
+    let sensor = LinearMeasurement::new(
+        DMatrix::from_row_slice(1, 3, &[0.0, 0.0, 1.0]),
+        DMatrix::zeros(1, 1),
+        vec![1],
+    )
+    .unwrap();
+    let mut ekf =
+        ExtendedKalmanFilter::new(DVector::zeros(3), DMatrix::identity(3, 3), EkfConfig::default()).unwrap();
     let report = ekf.update(&sensor, &DVector::from_element(1, 0.5), &[true]).unwrap();
     assert!(report.covariance_repaired);
     assert!(is_spd(ekf.covariance()));
@@ -59,20 +66,40 @@ fn near_singular_covariance_is_repaired() {
 fn bad_input_is_an_error_not_a_panic() {
     let process = ConstantVelocity::new(2, 1.0).unwrap();
     let sensor = LinearMeasurement::selecting(4, &[0, 1], &[0.01, 0.01], vec![2]).unwrap();
-    let mut ekf = ExtendedKalmanFilter::new(DVector::zeros(4), DMatrix::identity(4, 4), EkfConfig::default()).unwrap();
-    assert!(matches!(ekf.predict(&process, None, -0.1), Err(FilterError::InvalidParameter { field: "dt_secs", .. })));
+    let mut ekf =
+        ExtendedKalmanFilter::new(DVector::zeros(4), DMatrix::identity(4, 4), EkfConfig::default()).unwrap();
+    assert!(matches!(
+        ekf.predict(&process, None, -0.1),
+        Err(FilterError::InvalidParameter { field: "dt_secs", .. })
+    ));
     assert!(matches!(ekf.predict(&process, None, f64::NAN), Err(FilterError::InvalidParameter { .. })));
-    assert!(matches!(ekf.predict(&process, Some(&DVector::zeros(3)), 0.1), Err(FilterError::DimensionMismatch { .. })));
-    assert!(matches!(ekf.predict(&process, Some(&DVector::from_element(2, f64::NAN)), 0.1), Err(FilterError::NonFinite { .. })));
+    assert!(matches!(
+        ekf.predict(&process, Some(&DVector::zeros(3)), 0.1),
+        Err(FilterError::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        ekf.predict(&process, Some(&DVector::from_element(2, f64::NAN)), 0.1),
+        Err(FilterError::NonFinite { .. })
+    ));
     let wrong = ConstantVelocity::new(3, 1.0).unwrap();
     assert!(matches!(ekf.predict(&wrong, None, 0.1), Err(FilterError::DimensionMismatch { .. })));
-    assert!(matches!(ekf.update(&sensor, &DVector::zeros(3), &[true]), Err(FilterError::DimensionMismatch { .. })));
-    assert!(matches!(ekf.update(&sensor, &DVector::zeros(2), &[true, true]), Err(FilterError::DimensionMismatch { .. })));
+    assert!(matches!(
+        ekf.update(&sensor, &DVector::zeros(3), &[true]),
+        Err(FilterError::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        ekf.update(&sensor, &DVector::zeros(2), &[true, true]),
+        Err(FilterError::DimensionMismatch { .. })
+    ));
     let nan = DVector::from_column_slice(&[0.0, f64::NAN]);
     assert!(matches!(ekf.update(&sensor, &nan, &[true]), Err(FilterError::NonFinite { index: 1, .. })));
     assert!(ekf.update_scaled(&sensor, &DVector::zeros(2), &[true], &[0.0]).is_err());
-    assert!(ExtendedKalmanFilter::new(DVector::zeros(2), DMatrix::identity(3, 3), EkfConfig::default()).is_err());
-    assert!(ExtendedKalmanFilter::new(DVector::zeros(0), DMatrix::zeros(0, 0), EkfConfig::default()).is_err());
+    assert!(
+        ExtendedKalmanFilter::new(DVector::zeros(2), DMatrix::identity(3, 3), EkfConfig::default()).is_err()
+    );
+    assert!(
+        ExtendedKalmanFilter::new(DVector::zeros(0), DMatrix::zeros(0, 0), EkfConfig::default()).is_err()
+    );
     let nan_p = DMatrix::from_element(2, 2, f64::NAN);
     assert!(ExtendedKalmanFilter::new(DVector::zeros(2), nan_p, EkfConfig::default()).is_err());
     // The failed calls left the filter untouched.
@@ -88,7 +115,12 @@ fn nonlinear_arm_long_run_stays_spd() {
     let mut r = rng(5);
     let process = ConstantVelocity::new(2, 4.0).unwrap();
     let arm = ArmEndPoint::new(0.3, 0.25, 1e-4);
-    let mut ekf = ExtendedKalmanFilter::new(DVector::from_column_slice(&[0.3, 0.5, 0.0, 0.0]), DMatrix::identity(4, 4) * 0.1, EkfConfig::default()).unwrap();
+    let mut ekf = ExtendedKalmanFilter::new(
+        DVector::from_column_slice(&[0.3, 0.5, 0.0, 0.0]),
+        DMatrix::identity(4, 4) * 0.1,
+        EkfConfig::default(),
+    )
+    .unwrap();
     for k in 0..5_000 {
         ekf.predict(&process, None, 0.01).unwrap();
         let t = k as f64 * 0.01;

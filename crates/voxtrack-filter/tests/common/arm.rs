@@ -18,22 +18,13 @@ pub struct ArmEndPoint {
 
 impl ArmEndPoint {
     pub fn new(upper_length_m: f64, fore_length_m: f64, noise_var_m2: f64) -> Self {
-        Self {
-            upper_length_m,
-            fore_length_m,
-            noise_var_m2,
-            analytic: true,
-            block_dims: [2],
-        }
+        Self { upper_length_m, fore_length_m, noise_var_m2, analytic: true, block_dims: [2] }
     }
 
     /// End point for angles `(θ1, θ2)`.
     pub fn end_point(&self, theta1: f64, theta2: f64) -> [f64; 2] {
         let (l1, l2) = (self.upper_length_m, self.fore_length_m);
-        [
-            l1 * theta1.cos() + l2 * (theta1 + theta2).cos(),
-            l1 * theta1.sin() + l2 * (theta1 + theta2).sin(),
-        ]
+        [l1 * theta1.cos() + l2 * (theta1 + theta2).cos(), l1 * theta1.sin() + l2 * (theta1 + theta2).sin()]
     }
 
     pub fn analytic_jacobian(&self, x: &DVector<f64>) -> DMatrix<f64> {
