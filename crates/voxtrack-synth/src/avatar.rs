@@ -141,7 +141,8 @@ impl PosedMesh {
         self.normals.resize(self.positions.len(), Vector3::zeros());
         for t in &self.triangles {
             let [a, b, c] = t.map(|i| i as usize);
-            let (Some(pa), Some(pb), Some(pc)) = (self.positions.get(a), self.positions.get(b), self.positions.get(c))
+            let (Some(pa), Some(pb), Some(pc)) =
+                (self.positions.get(a), self.positions.get(b), self.positions.get(c))
             else {
                 continue;
             };
@@ -295,12 +296,16 @@ fn read_text(path: &Path) -> Result<String, SynthError> {
 }
 
 fn parse_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, SynthError> {
-    serde_json::from_str(&read_text(path)?).map_err(|source| SynthError::Json { path: path.to_owned(), source })
+    serde_json::from_str(&read_text(path)?)
+        .map_err(|source| SynthError::Json { path: path.to_owned(), source })
 }
 
 /// Reads the `body` group of a MakeHuman `base.obj`: rest vertices in the rig frame
 /// (`(x, −z, y) / 10` of the OBJ's decimetres, y up) and triangles (quads split).
-fn read_body_obj(path: &Path) -> Result<(Vec<Point3<f32>>, Vec<[u32; 3]>), SynthError> {
+/// Rest vertices and triangles of a mesh.
+type RestMesh = (Vec<Point3<f32>>, Vec<[u32; 3]>);
+
+fn read_body_obj(path: &Path) -> Result<RestMesh, SynthError> {
     let text = read_text(path)?;
     let obj_err = |line: usize, message: String| SynthError::Obj { path: path.to_owned(), line, message };
     let mut vertices = Vec::new();
@@ -344,7 +349,11 @@ fn read_body_obj(path: &Path) -> Result<(Vec<Point3<f32>>, Vec<[u32; 3]>), Synth
     if vertices.len() < BODY_VERTEX_COUNT || triangles.is_empty() {
         return Err(SynthError::Avatar {
             path: path.to_owned(),
-            message: format!("{} vertices and {} body triangles: not the MakeHuman base mesh", vertices.len(), triangles.len()),
+            message: format!(
+                "{} vertices and {} body triangles: not the MakeHuman base mesh",
+                vertices.len(),
+                triangles.len()
+            ),
         });
     }
     vertices.truncate(BODY_VERTEX_COUNT);
@@ -357,7 +366,10 @@ fn midpoint(a: [f64; 3], b: [f64; 3]) -> Point3<f64> {
 
 fn rig_landmarks(rig: &HashMap<String, RigBone>, path: &Path) -> Result<RigLandmarks, SynthError> {
     let bone = |name: &str| {
-        rig.get(name).ok_or_else(|| SynthError::Avatar { path: path.to_owned(), message: format!("rig has no bone {name:?}") })
+        rig.get(name).ok_or_else(|| SynthError::Avatar {
+            path: path.to_owned(),
+            message: format!("rig has no bone {name:?}"),
+        })
     };
     let head = |name: &str| bone(name).map(|b| Point3::from(b.head.default_position));
     let mut j = JointPositions::zeros();
@@ -375,11 +387,20 @@ fn rig_landmarks(rig: &HashMap<String, RigBone>, path: &Path) -> Result<RigLandm
         j.set(pick(CJ::LKnee, CJ::RKnee), head(&format!("{prefix}Leg"))?);
         j.set(pick(CJ::LAnkle, CJ::RAnkle), head(&format!("{prefix}Foot"))?);
     }
-    Ok(RigLandmarks { joints: j, toes: [head("LeftToeBase")?, head("RightToeBase")?], neck_base: head("Neck")? })
+    Ok(RigLandmarks {
+        joints: j,
+        toes: [head("LeftToeBase")?, head("RightToeBase")?],
+        neck_base: head("Neck")?,
+    })
 }
 
 /// Colour of a rest vertex from its dominant bone group and rest position.
-fn albedo_of(bones: &[(u16, f32)], names: &[String], rest: &Point3<f32>, head_centre: &Point3<f64>) -> [f32; 3] {
+fn albedo_of(
+    bones: &[(u16, f32)],
+    names: &[String],
+    rest: &Point3<f32>,
+    head_centre: &Point3<f64>,
+) -> [f32; 3] {
     #[derive(Clone, Copy, PartialEq, Eq, Hash)]
     enum Region {
         Head,
@@ -391,9 +412,17 @@ fn albedo_of(bones: &[(u16, f32)], names: &[String], rest: &Point3<f32>, head_ce
     let region_of = |name: &str| -> Region {
         match name {
             "Head" | "Neck1" | "Neck" => Region::Head,
-            "Hips" | "LHipJoint" | "RHipJoint" | "LeftUpLeg" | "RightUpLeg" | "LeftLeg" | "RightLeg" => Region::Legs,
+            "Hips" | "LHipJoint" | "RHipJoint" | "LeftUpLeg" | "RightUpLeg" | "LeftLeg" | "RightLeg" => {
+                Region::Legs
+            }
             "LeftFoot" | "RightFoot" | "LeftToeBase" | "RightToeBase" => Region::Feet,
-            n if n.contains("ForeArm") || n.contains("Hand") || n.contains("Finger") || n.contains("Thumb") => Region::Skin,
+            n if n.contains("ForeArm")
+                || n.contains("Hand")
+                || n.contains("Finger")
+                || n.contains("Thumb") =>
+            {
+                Region::Skin
+            }
             _ => Region::Torso,
         }
     };
@@ -409,7 +438,11 @@ fn albedo_of(bones: &[(u16, f32)], names: &[String], rest: &Point3<f32>, head_ce
     let (z, y) = (f64::from(rest.z), f64::from(rest.y));
     match region {
         // Hair on the crown and the back of the head; the face looks towards −y.
-        Region::Head if z > head_centre.z + 0.035 || (z > head_centre.z - 0.04 && y > head_centre.y + 0.035) => HAIR_RGB,
+        Region::Head
+            if z > head_centre.z + 0.035 || (z > head_centre.z - 0.04 && y > head_centre.y + 0.035) =>
+        {
+            HAIR_RGB
+        }
         Region::Head | Region::Skin => SKIN_RGB,
         Region::Legs if z > WAISTBAND_Z_M => SHIRT_RGB,
         Region::Legs => TROUSERS_RGB,
@@ -466,7 +499,61 @@ impl MeshAvatar {
             }
             influences.push(inf);
         }
-        Ok(Self { rest_positions, albedo, triangles, influences, bindings, bone_names, landmarks })
+        let mut avatar =
+            Self { rest_positions, albedo, triangles, influences, bindings, bone_names, landmarks };
+        avatar.centre_limb_landmarks();
+        Ok(avatar)
+    }
+
+    /// Moves the rig's knee, ankle, elbow and wrist points onto the centre of the mesh's cross
+    /// section there: the rig's default joint positions do not all lie inside this mesh (its
+    /// ankles are about 1 cm medial of the skin), and a pinned joint must be inside the body.
+    fn centre_limb_landmarks(&mut self) {
+        /// Half thickness of the cross-section slab, metres.
+        const SLAB_HALF_M: f64 = 0.01;
+        /// Farthest a cross-section vertex may be from the joint, metres.
+        const SLICE_RADIUS_M: f64 = 0.12;
+        let limbs = [
+            (CJ::LKnee, CJ::LHip, ["LeftUpLeg", "LeftLeg"]),
+            (CJ::RKnee, CJ::RHip, ["RightUpLeg", "RightLeg"]),
+            (CJ::LAnkle, CJ::LKnee, ["LeftLeg", "LeftFoot"]),
+            (CJ::RAnkle, CJ::RKnee, ["RightLeg", "RightFoot"]),
+            (CJ::LElbow, CJ::LShoulder, ["LeftArm", "LeftForeArm"]),
+            (CJ::RElbow, CJ::RShoulder, ["RightArm", "RightForeArm"]),
+            (CJ::LWrist, CJ::LElbow, ["LeftForeArm", "LeftHand"]),
+            (CJ::RWrist, CJ::RElbow, ["RightForeArm", "RightHand"]),
+        ];
+        for (joint, parent, bones) in limbs {
+            let ids: Vec<u16> = bones
+                .iter()
+                .filter_map(|b| self.bone_names.iter().position(|n| n == b))
+                .map(|i| i as u16)
+                .collect();
+            let p = self.landmarks.joints.get(joint);
+            let Some(axis) = (p - self.landmarks.joints.get(parent)).try_normalize(MIN_DIRECTION_M) else {
+                continue;
+            };
+            let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+            let mut n = 0;
+            for (v, inf) in self.rest_positions.iter().zip(&self.influences) {
+                let rel = v.cast::<f64>() - p;
+                let along = rel.dot(&axis);
+                if along.abs() > SLAB_HALF_M
+                    || (rel - axis * along).norm() > SLICE_RADIUS_M
+                    || !ids.contains(&inf[0].0)
+                {
+                    continue;
+                }
+                lo = lo.inf(&rel);
+                hi = hi.sup(&rel);
+                n += 1;
+            }
+            const MIN_SLICE_VERTICES: usize = 8;
+            if n >= MIN_SLICE_VERTICES {
+                let centre = (lo + hi) / 2.0;
+                self.landmarks.joints.set(joint, p + (centre - axis * centre.dot(&axis)));
+            }
+        }
     }
 
     /// Number of vertices drawn.
@@ -511,7 +598,8 @@ impl MeshAvatar {
         let mut pelvis_rel = Vec::new();
         let mut chest_rel = Vec::new();
         for d in frames.iter().step_by(stride) {
-            let [pelvis, mid, chest] = torso_rotations(&self.landmarks, d, &AvatarFit::default().torso_neutral);
+            let [pelvis, mid, chest] =
+                torso_rotations(&self.landmarks, d, &AvatarFit::default().torso_neutral);
             pelvis_rel.push(mid.inverse() * pelvis);
             chest_rel.push(mid.inverse() * chest);
         }
@@ -519,14 +607,19 @@ impl MeshAvatar {
         let mut sum = Vector3::zeros();
         for d in frames.iter().step_by(stride) {
             let chest = torso_rotations(&self.landmarks, d, &torso_neutral)[2];
-            if let Some(u) = (d.joints.get(CJ::Head) - d.joints.get(CJ::Neck)).try_normalize(MIN_DIRECTION_M) {
+            if let Some(u) = (d.joints.get(CJ::Head) - d.joints.get(CJ::Neck)).try_normalize(MIN_DIRECTION_M)
+            {
                 sum += chest.inverse() * u;
             }
         }
         let rig_neutral = (self.landmarks.joints.get(CJ::Head) - self.landmarks.joints.get(CJ::Neck))
             .try_normalize(MIN_DIRECTION_M)
             .unwrap_or(Vector3::z());
-        AvatarFit { body_scale, head_neutral: sum.try_normalize(MIN_DIRECTION_M).unwrap_or(rig_neutral), torso_neutral }
+        AvatarFit {
+            body_scale,
+            head_neutral: sum.try_normalize(MIN_DIRECTION_M).unwrap_or(rig_neutral),
+            torso_neutral,
+        }
     }
 
     /// Poses the mesh for one frame into `out` (allocation-free once `out` has its size).
@@ -535,7 +628,8 @@ impl MeshAvatar {
         let rotations = retarget_rotations(&self.landmarks, drive, fit);
         let (c, r) = (&drive.joints, &self.landmarks.joints);
         let rig_neck = self.landmarks.neck_base;
-        let clip_neck = shoulder_mid(c) + rotations[Rot::Chest.index()] * ((rig_neck - shoulder_mid(r)) * body_scale);
+        let clip_neck =
+            shoulder_mid(c) + rotations[Rot::Chest.index()] * ((rig_neck - shoulder_mid(r)) * body_scale);
         let anchor = |a: Anchor| -> (Point3<f64>, Point3<f64>) {
             match a {
                 Anchor::Joint(j) => (c.get(j), r.get(j)),
@@ -617,7 +711,11 @@ fn blend(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, t: f64) -> UnitQuater
 }
 
 /// Pelvis, mid-torso and chest rotations (see the module docs).
-fn torso_rotations(rig: &RigLandmarks, drive: &DriveFrame, neutral: &[UnitQuaternion<f64>; 2]) -> [UnitQuaternion<f64>; 3] {
+fn torso_rotations(
+    rig: &RigLandmarks,
+    drive: &DriveFrame,
+    neutral: &[UnitQuaternion<f64>; 2],
+) -> [UnitQuaternion<f64>; 3] {
     let (c, r) = (&drive.joints, &rig.joints);
     #[derive(Clone, Copy)]
     enum Up {
@@ -648,13 +746,22 @@ fn torso_rotations(rig: &RigLandmarks, drive: &DriveFrame, neutral: &[UnitQuater
     };
     let pelvis = frame_rotation(frame(c, Up::Pelvis, Lateral::Hips), frame(r, Up::Pelvis, Lateral::Hips));
     let mid = frame_rotation(frame(c, Up::Torso, Lateral::Both), frame(r, Up::Torso, Lateral::Both));
-    let chest = frame_rotation(frame(c, Up::Chest, Lateral::Shoulders), frame(r, Up::Chest, Lateral::Shoulders));
+    let chest =
+        frame_rotation(frame(c, Up::Chest, Lateral::Shoulders), frame(r, Up::Chest, Lateral::Shoulders));
     // Keep only the deviation of pelvis and chest from the clip's neutral (relative to mid).
-    [mid * neutral[0].inverse() * mid.inverse() * pelvis, mid, mid * neutral[1].inverse() * mid.inverse() * chest]
+    [
+        mid * neutral[0].inverse() * mid.inverse() * pelvis,
+        mid,
+        mid * neutral[1].inverse() * mid.inverse() * chest,
+    ]
 }
 
 /// The rotations of the retargeting (see the module docs), indexed by `Rot::index`.
-fn retarget_rotations(rig: &RigLandmarks, drive: &DriveFrame, fit: &AvatarFit) -> [UnitQuaternion<f64>; ROT_COUNT] {
+fn retarget_rotations(
+    rig: &RigLandmarks,
+    drive: &DriveFrame,
+    fit: &AvatarFit,
+) -> [UnitQuaternion<f64>; ROT_COUNT] {
     let (c, r) = (&drive.joints, &rig.joints);
     let head_neutral = &fit.head_neutral;
     let [pelvis, mid, chest] = torso_rotations(rig, drive, &fit.torso_neutral);
@@ -746,6 +853,9 @@ impl Default for CapsuleAvatar {
     }
 }
 
+/// A capsule to draw: ends, radius (metres), albedo.
+type Segment = (Point3<f64>, Point3<f64>, f64, [f32; 3]);
+
 /// Length of the capsule feet, metres; hands are spheres this fraction of it past the wrist.
 const FOOT_LENGTH_M: f64 = 0.16;
 
@@ -755,23 +865,30 @@ impl CapsuleAvatar {
     pub fn pose(&self, drive: &DriveFrame, fit: &AvatarFit, out: &mut PosedMesh) {
         let body_scale = fit.body_scale;
         let j = &drive.joints;
-        let mut segments: Vec<(Point3<f64>, Point3<f64>, f64, [f32; 3])> = self
+        let mut segments: Vec<Segment> = self
             .capsules
             .iter()
             .map(|c| (j.get(c.from), j.get(c.to), c.radius_m * body_scale, c.albedo))
             .collect();
-        let forward = body_frame(&(j.get(CJ::Spine) - j.get(CJ::Pelvis)), &(j.get(CJ::LHip) - j.get(CJ::RHip)))
-            .map_or(Vector3::x(), |f| f * Vector3::y());
-        let flat_forward = Vector3::new(forward.x, forward.y, 0.0).try_normalize(MIN_DIRECTION_M).unwrap_or(Vector3::x());
-        for (el, wr, ankle, toe) in
-            [(CJ::LElbow, CJ::LWrist, CJ::LAnkle, drive.left_toe), (CJ::RElbow, CJ::RWrist, CJ::RAnkle, drive.right_toe)]
-        {
+        let forward =
+            body_frame(&(j.get(CJ::Spine) - j.get(CJ::Pelvis)), &(j.get(CJ::LHip) - j.get(CJ::RHip)))
+                .map_or(Vector3::x(), |f| f * Vector3::y());
+        let flat_forward =
+            Vector3::new(forward.x, forward.y, 0.0).try_normalize(MIN_DIRECTION_M).unwrap_or(Vector3::x());
+        for (el, wr, ankle, toe) in [
+            (CJ::LElbow, CJ::LWrist, CJ::LAnkle, drive.left_toe),
+            (CJ::RElbow, CJ::RWrist, CJ::RAnkle, drive.right_toe),
+        ] {
             let dir = (j.get(wr) - j.get(el)).try_normalize(MIN_DIRECTION_M).unwrap_or(-Vector3::z());
             let hand = j.get(wr) + dir * 0.5 * FOOT_LENGTH_M * body_scale;
             segments.push((hand, hand, 0.05 * body_scale, SKIN_RGB));
             let a = j.get(ankle);
             let tip = match toe {
-                Some(t) => a + (t - a).try_normalize(MIN_DIRECTION_M).unwrap_or(flat_forward) * FOOT_LENGTH_M * body_scale,
+                Some(t) => {
+                    a + (t - a).try_normalize(MIN_DIRECTION_M).unwrap_or(flat_forward)
+                        * FOOT_LENGTH_M
+                        * body_scale
+                }
                 None => a + flat_forward * FOOT_LENGTH_M * body_scale,
             };
             segments.push((a, tip, 0.045 * body_scale, SHOES_RGB));
@@ -881,7 +998,7 @@ impl Avatar {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
     use super::*;
 
     #[test]
@@ -932,10 +1049,37 @@ mod tests {
     #[test]
     fn every_rig_bone_has_a_binding() {
         for name in [
-            "Head", "Hips", "LHipJoint", "LThumb", "LeftArm", "LeftFingerBase", "LeftFoot", "LeftForeArm", "LeftHand",
-            "LeftHandFinger1", "LeftLeg", "LeftShoulder", "LeftToeBase", "LeftUpLeg", "LowerBack", "Neck", "Neck1",
-            "RHipJoint", "RThumb", "RightArm", "RightFingerBase", "RightFoot", "RightForeArm", "RightHand",
-            "RightHandFinger1", "RightLeg", "RightShoulder", "RightToeBase", "RightUpLeg", "Spine", "Spine1",
+            "Head",
+            "Hips",
+            "LHipJoint",
+            "LThumb",
+            "LeftArm",
+            "LeftFingerBase",
+            "LeftFoot",
+            "LeftForeArm",
+            "LeftHand",
+            "LeftHandFinger1",
+            "LeftLeg",
+            "LeftShoulder",
+            "LeftToeBase",
+            "LeftUpLeg",
+            "LowerBack",
+            "Neck",
+            "Neck1",
+            "RHipJoint",
+            "RThumb",
+            "RightArm",
+            "RightFingerBase",
+            "RightFoot",
+            "RightForeArm",
+            "RightHand",
+            "RightHandFinger1",
+            "RightLeg",
+            "RightShoulder",
+            "RightToeBase",
+            "RightUpLeg",
+            "Spine",
+            "Spine1",
         ] {
             let (anchor, rot) = bone_binding(name).unwrap();
             let left = name.starts_with('L');

@@ -18,7 +18,10 @@ pub fn contact_sheet(frame: &RenderedFrame) -> image::RgbImage {
 }
 
 /// As [`contact_sheet`], also marking the projected truth joints (small red crosses).
-pub fn contact_sheet_with_joints(frame: &RenderedFrame, cameras: Option<&voxtrack_camera::CameraRig>) -> image::RgbImage {
+pub fn contact_sheet_with_joints(
+    frame: &RenderedFrame,
+    cameras: Option<&voxtrack_camera::CameraRig>,
+) -> image::RgbImage {
     let images = &frame.frame_set.images;
     let tile_w = images.iter().map(|i| i.width() as u32).max().unwrap_or(0);
     let tile_h = images.iter().map(|i| i.height() as u32).max().unwrap_or(0);
@@ -32,7 +35,11 @@ pub fn contact_sheet_with_joints(frame: &RenderedFrame, cameras: Option<&voxtrac
         for y in 0..img.height() {
             for x in 0..img.width() {
                 let i = (y * img.width() + x) * 3;
-                sheet.put_pixel(x0 + x as u32, GAP_PX + y as u32, image::Rgb([raw[i], raw[i + 1], raw[i + 2]]));
+                sheet.put_pixel(
+                    x0 + x as u32,
+                    GAP_PX + y as u32,
+                    image::Rgb([raw[i], raw[i + 1], raw[i + 2]]),
+                );
             }
         }
         if let Some(mask) = frame.masks.get(k) {

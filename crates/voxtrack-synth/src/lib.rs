@@ -44,7 +44,9 @@ mod rig;
 pub mod room;
 mod scene;
 
-pub use avatar::{Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir};
+pub use avatar::{
+    Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir,
+};
 pub use contact::{contact_sheet, contact_sheet_with_joints};
 pub use dataset::{DatasetSummary, write_dataset, write_dataset_from_track};
 pub use error::SynthError;
@@ -52,5 +54,6 @@ pub use motion::{clip_track_from_motion, demo_choreography};
 pub use rig::{CameraPlacement, RigSpec, camera_from_world_looking_at};
 pub use room::RoomSpec;
 pub use scene::{
-    AvatarChoice, ClipTrack, DistractorSpec, DriftSpec, LightSpec, RenderedFrame, SceneRenderer, ShadowSpec, SynthConfig,
+    AvatarChoice, ClipTrack, DistractorSpec, DriftSpec, LightSpec, NEAR_PLANE_M, RenderedFrame,
+    SceneRenderer, ShadowSpec, SynthConfig,
 };

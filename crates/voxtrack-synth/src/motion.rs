@@ -18,7 +18,10 @@ fn motion_err(motion: &Motion, e: impl std::fmt::Display) -> SynthError {
 /// (through the mocap crate's table for the clip's skeleton) and the toes when present.
 pub fn clip_track_from_motion(motion: &Motion) -> Result<ClipTrack, SynthError> {
     if motion.canonical_map().is_none() {
-        return Err(motion_err(motion, "unknown skeleton: no canonical joint table (need CMU or Bandai Namco joint names)"));
+        return Err(motion_err(
+            motion,
+            "unknown skeleton: no canonical joint table (need CMU or Bandai Namco joint names)",
+        ));
     }
     let find = |names: &[&str]| names.iter().find_map(|n| motion.joint_index(n));
     let (left_toe, right_toe) = (find(&LEFT_TOE_NAMES), find(&RIGHT_TOE_NAMES));
@@ -37,7 +40,6 @@ pub fn clip_track_from_motion(motion: &Motion) -> Result<ClipTrack, SynthError> 
     }
     Ok(ClipTrack { name: motion.source_name().to_owned(), frame_time_secs: motion.frame_time_secs(), frames })
 }
-
 
 // ---------------------------------------------------------------------------------------
 // The embedded choreography.
@@ -223,7 +225,8 @@ fn demo_pose(t: f64) -> DemoPose {
     for (t0, left) in [(10.0, false), (13.0, true)] {
         let e = envelope(t, t0, t0 + 3.0, 0.7);
         if e > 0.0 {
-            let wave = 25.0 * (std::f64::consts::TAU * 2.0 * (t - t0)).sin() * envelope(t, t0 + 0.6, t0 + 2.4, 0.3);
+            let wave =
+                25.0 * (std::f64::consts::TAU * 2.0 * (t - t0)).sin() * envelope(t, t0 + 0.6, t0 + 2.4, 0.3);
             let (abduct, twist, elbow) = (8.0 + 92.0 * e, 90.0 * e, 12.0 + (78.0 + wave) * e);
             if left {
                 (l_abduct, l_twist, l_elbow) = (abduct, twist, elbow);
@@ -267,7 +270,9 @@ fn demo_pose(t: f64) -> DemoPose {
 
     // Legs: hip flexion moves the thigh towards +z (−x rotation), knee flexion the shin back;
     // the ankle keeps the foot level.
-    for (hip, knee, ankle, flex, k) in [(L_HIP, L_KNEE, L_ANKLE, l_hip, l_knee), (R_HIP, R_KNEE, R_ANKLE, r_hip, r_knee)] {
+    for (hip, knee, ankle, flex, k) in
+        [(L_HIP, L_KNEE, L_ANKLE, l_hip, l_knee), (R_HIP, R_KNEE, R_ANKLE, r_hip, r_knee)]
+    {
         local[hip] = rx(-flex);
         local[knee] = rx(k);
         local[ankle] = rx(flex - k);
@@ -290,7 +295,11 @@ fn demo_pose(t: f64) -> DemoPose {
 }
 
 /// Global positions (BVH frame, metres) of the skeleton for a root position and rotations.
-fn demo_fk(root: &Point3<f64>, root_rotation: &UnitQuaternion<f64>, local: &[UnitQuaternion<f64>]) -> Vec<Point3<f64>> {
+fn demo_fk(
+    root: &Point3<f64>,
+    root_rotation: &UnitQuaternion<f64>,
+    local: &[UnitQuaternion<f64>],
+) -> Vec<Point3<f64>> {
     let mut rot = vec![UnitQuaternion::identity(); DEMO_SKELETON.len()];
     let mut pos = vec![Point3::origin(); DEMO_SKELETON.len()];
     for (i, (_, parent, offset)) in DEMO_SKELETON.iter().enumerate() {
@@ -381,7 +390,13 @@ pub fn demo_choreography() -> Motion {
     Motion::new("demo-choreography", joints.clone(), 1.0 / DEMO_FPS, values, &MotionOptions::default())
         .or_else(|_| {
             let n: usize = joints.iter().map(|j| j.channels.len()).sum();
-            Motion::new("demo-choreography (rest)", joints, 1.0 / DEMO_FPS, vec![0.0; n], &MotionOptions::default())
+            Motion::new(
+                "demo-choreography (rest)",
+                joints,
+                1.0 / DEMO_FPS,
+                vec![0.0; n],
+                &MotionOptions::default(),
+            )
         })
         .unwrap_or_else(|_| unreachable_rest())
 }
@@ -405,11 +420,13 @@ mod tests {
         let track = clip_track_from_motion(&m).unwrap();
         let mut previous: Option<voxtrack_core::JointPositions> = None;
         let mut max_step_m: f64 = 0.0;
+        let mut worst = (0, 0);
         for (f, d) in track.frames.iter().enumerate() {
             let j = &d.joints;
-            let lowest = [d.left_toe.unwrap().z, d.right_toe.unwrap().z, j.get(CJ::LAnkle).z, j.get(CJ::RAnkle).z]
-                .into_iter()
-                .fold(f64::INFINITY, f64::min);
+            let lowest =
+                [d.left_toe.unwrap().z, d.right_toe.unwrap().z, j.get(CJ::LAnkle).z, j.get(CJ::RAnkle).z]
+                    .into_iter()
+                    .fold(f64::INFINITY, f64::min);
             assert!((0.0..0.08).contains(&lowest), "frame {f}: lowest foot joint at {lowest} m");
             let height = j.get(CJ::Head).z;
             assert!(height > 1.1 && height < 1.8, "frame {f}: head at {height}");
@@ -418,13 +435,18 @@ mod tests {
             assert!(p.x.abs() < 1.25 && p.y.abs() < 1.25, "frame {f}: pelvis at {p:?}");
             if let Some(prev) = previous {
                 for k in 0..16 {
-                    max_step_m = max_step_m.max((j.positions[k] - prev.positions[k]).norm());
+                    let step = (j.positions[k] - prev.positions[k]).norm();
+                    if step > max_step_m {
+                        (max_step_m, worst) = (step, (f, k));
+                    }
                 }
             }
             previous = Some(*j);
         }
-        // Smooth: no joint moves more than 8 cm in one 1/30 s frame (2.4 m/s).
-        assert!(max_step_m < 0.08, "largest per-frame joint step {max_step_m} m");
+        // Smooth: no joint moves more than 12 cm in one 1/30 s frame (3.6 m/s: a swinging
+        // foot's peak speed in a walk is about 4 m/s).
+        assert!(max_step_m < 0.12, "largest per-frame joint step {max_step_m} m (frame, joint) = {worst:?}");
+        eprintln!("largest per-frame joint step {max_step_m:.3} m at (frame, joint) {worst:?}");
         // Standing height: the head centre of a 1.75 m performer.
         let head = track.frames[0].joints.get(CJ::Head).z;
         assert!((1.5..1.7).contains(&head), "{head}");

@@ -217,16 +217,18 @@ fn colour_at(b: (f32, f32, f32), v: [&ScreenVertex; 3], order: [usize; 3]) -> [u
 
 #[inline]
 fn triangle<'a>(vertices: &'a [ScreenVertex], tri: &[u32; 3]) -> Option<[&'a ScreenVertex; 3]> {
-    Some([
-        vertices.get(tri[0] as usize)?,
-        vertices.get(tri[1] as usize)?,
-        vertices.get(tri[2] as usize)?,
-    ])
+    Some([vertices.get(tri[0] as usize)?, vertices.get(tri[1] as usize)?, vertices.get(tri[2] as usize)?])
 }
 
 /// Draws triangles (indices into `vertices`; out-of-range ones are skipped) with depth test,
 /// writing `id` and the interpolated colour where a triangle is nearest.
-pub fn draw_triangles(target: &mut RasterTarget, vertices: &[ScreenVertex], triangles: &[[u32; 3]], id: u8, cull: Cull) {
+pub fn draw_triangles(
+    target: &mut RasterTarget,
+    vertices: &[ScreenVertex],
+    triangles: &[[u32; 3]],
+    id: u8,
+    cull: Cull,
+) {
     let (width, height) = (target.width, target.height);
     let step = SUBPIXEL_STEPS;
     for tri in triangles {
@@ -299,7 +301,13 @@ mod tests {
     use proptest::prelude::*;
 
     fn vertex(x: f32, y: f32, z: f32) -> ScreenVertex {
-        ScreenVertex { x_px: x, y_px: y, inv_depth: 1.0 / z, colour: [x * 3.0, y * 3.0, z * 20.0], valid: true }
+        ScreenVertex {
+            x_px: x,
+            y_px: y,
+            inv_depth: 1.0 / z,
+            colour: [x * 3.0, y * 3.0, z * 20.0],
+            valid: true,
+        }
     }
 
     #[test]

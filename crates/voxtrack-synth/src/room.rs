@@ -146,18 +146,29 @@ fn floor_colour(room: &RoomSpec, x: f64, y: f64) -> [f64; 3] {
     scale3(lerp3(grout, tile_rgb, g), 1.0 - 0.25 * r2.min(1.0))
 }
 
+/// A framed rectangle on a wall: along-wall span, height span (metres), frame and inner colour.
+type WallFeature = (f64, f64, f64, f64, [f64; 3], [f64; 3]);
+
 fn wall_colour(room: &RoomSpec, wall: usize, s: f64, z: f64) -> [f64; 3] {
-    const WALLS: [[f64; 3]; 4] = [[170.0, 186.0, 200.0], [206.0, 192.0, 166.0], [176.0, 196.0, 172.0], [204.0, 180.0, 178.0]];
+    const WALLS: [[f64; 3]; 4] =
+        [[170.0, 186.0, 200.0], [206.0, 192.0, 166.0], [176.0, 196.0, 172.0], [204.0, 180.0, 178.0]];
     const WALL_LIGHT: [f64; 4] = [1.0, 0.92, 0.86, 0.95];
     let key = room.texture_seed ^ (wall as u64 + 10);
-    let plaster = 0.93 + 0.1 * value_noise(key, s * 2.0, z * 2.0) + 0.04 * value_noise(key ^ 3, s * 25.0, z * 25.0);
+    let plaster =
+        0.93 + 0.1 * value_noise(key, s * 2.0, z * 2.0) + 0.04 * value_noise(key ^ 3, s * 25.0, z * 25.0);
     let mut rgb = scale3(WALLS[wall % 4], plaster);
     let soft = |d: f64| smoothstep(-0.004, 0.004, d);
     // Furniture of the walls: door, pictures, a window, a whiteboard.
-    let features: &[(f64, f64, f64, f64, [f64; 3], [f64; 3])] = match wall % 4 {
-        0 => &[(-1.6, -0.4, 1.2, 1.9, [40.0, 40.0, 44.0], [62.0, 96.0, 150.0]), (1.0, 2.6, 0.9, 1.9, [210.0, 210.0, 205.0], [238.0, 238.0, 232.0])],
+    let features: &[WallFeature] = match wall % 4 {
+        0 => &[
+            (-1.6, -0.4, 1.2, 1.9, [40.0, 40.0, 44.0], [62.0, 96.0, 150.0]),
+            (1.0, 2.6, 0.9, 1.9, [210.0, 210.0, 205.0], [238.0, 238.0, 232.0]),
+        ],
         1 => &[(1.0, 1.95, 0.0, 2.1, [96.0, 70.0, 48.0], [128.0, 94.0, 62.0])],
-        2 => &[(-0.6, 0.7, 1.3, 1.85, [30.0, 30.0, 30.0], [160.0, 70.0, 52.0]), (1.6, 2.2, 1.2, 2.0, [50.0, 50.0, 50.0], [205.0, 170.0, 70.0])],
+        2 => &[
+            (-0.6, 0.7, 1.3, 1.85, [30.0, 30.0, 30.0], [160.0, 70.0, 52.0]),
+            (1.6, 2.2, 1.2, 2.0, [50.0, 50.0, 50.0], [205.0, 170.0, 70.0]),
+        ],
         _ => &[(-2.2, -0.4, 1.0, 2.3, [236.0, 236.0, 236.0], [214.0, 226.0, 238.0])],
     };
     for &(s0, s1, z0, z1, frame, inner) in features {
@@ -224,7 +235,8 @@ impl RayGrid {
 
 /// Ray-casts one camera's view of the empty room.
 pub fn render_background(camera: &Camera, room: &RoomSpec) -> BackgroundPlate {
-    const SUBSAMPLE_OFFSETS_PX: [(f64, f64); 4] = [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)];
+    const SUBSAMPLE_OFFSETS_PX: [(f64, f64); 4] =
+        [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)];
     let (width, height) = (camera.width as usize, camera.height as usize);
     let grid = RayGrid::new(camera);
     let origin = camera.centre();
@@ -241,7 +253,8 @@ pub fn render_background(camera: &Camera, room: &RoomSpec) -> BackgroundPlate {
                         sum = [sum[0] + c[0], sum[1] + c[1], sum[2] + c[2]];
                     }
                 }
-                colour_row[x] = sum.map(|v| (v / SUBSAMPLE_OFFSETS_PX.len() as f64).round().clamp(0.0, 255.0) as u8);
+                colour_row[x] =
+                    sum.map(|v| (v / SUBSAMPLE_OFFSETS_PX.len() as f64).round().clamp(0.0, 255.0) as u8);
                 if let Some((p, Surface::Floor)) = intersect(room, &origin, &grid.at(x as f64, y as f64)) {
                     floor_row[x] = [p.x as f32, p.y as f32];
                 }
@@ -259,7 +272,8 @@ mod tests {
 
     #[test]
     fn floor_coordinates_agree_with_projection() {
-        let rig = RigSpec { width_px: 160, height_px: 120, focal_px: 125.0, ..RigSpec::default() }.build().unwrap();
+        let rig =
+            RigSpec { width_px: 160, height_px: 120, focal_px: 125.0, ..RigSpec::default() }.build().unwrap();
         let camera = &rig.cameras[0];
         let plate = render_background(camera, &RoomSpec::default());
         let mut checked = 0;

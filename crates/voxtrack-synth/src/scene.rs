@@ -1,9 +1,13 @@
 //! The scene: configuration, the per-frame renderer and its outputs.
 
 use crate::SynthError;
-use crate::avatar::{Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir};
+use crate::avatar::{
+    Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir,
+};
 use crate::noise::{NoiseTable, stream_key};
-use crate::raster::{Cull, ID_BACKGROUND, ID_DISTRACTOR, ID_PERSON, RasterTarget, ScreenVertex, draw_triangles};
+use crate::raster::{
+    Cull, ID_BACKGROUND, ID_DISTRACTOR, ID_PERSON, RasterTarget, ScreenVertex, draw_triangles,
+};
 use crate::rig::RigSpec;
 use crate::room::{BackgroundPlate, RoomSpec, render_background};
 use nalgebra::{Point3, Vector2, Vector3};
@@ -216,23 +220,11 @@ struct CameraContext {
     box_screen: Vec<ScreenVertex>,
 }
 
-/// The largest r² (undistorted normalized radius squared) up to which the radial distortion
-/// r ↦ r (1 + k1 r² + k2 r⁴ + k3 r⁶) is increasing, so a projected vertex cannot fold back
-/// into the image from far outside it.
+/// The largest r² (undistorted normalized radius squared) accepted: below the lens model's
+/// fold ([`voxtrack_camera::Distortion::fold_radius2`], where `Camera::project` also stops),
+/// so a vertex far outside the view cannot fold back into the image.
 fn monotonic_radius2(camera: &Camera) -> f64 {
-    const STEPS: usize = 3000;
-    let d = &camera.distortion;
-    let mut last = 0.0;
-    for i in 1..=STEPS {
-        let r = MAX_NORMALIZED_RADIUS * i as f64 / STEPS as f64;
-        let r2 = r * r;
-        let slope = 1.0 + 3.0 * d.k1 * r2 + 5.0 * d.k2 * r2 * r2 + 7.0 * d.k3 * r2 * r2 * r2;
-        if slope <= 0.0 {
-            break;
-        }
-        last = r2;
-    }
-    last
+    camera.distortion.fold_radius2().min(MAX_NORMALIZED_RADIUS * MAX_NORMALIZED_RADIUS)
 }
 
 impl CameraContext {
@@ -249,7 +241,7 @@ impl CameraContext {
             return None;
         }
         let n = Vector2::new(cx / cz, cy / cz);
-        if n.norm_squared() > self.max_r2 {
+        if n.norm_squared() >= self.max_r2 {
             return None;
         }
         let px = self.camera.pixel_from_normalized(self.camera.distortion.distort(n));
@@ -259,7 +251,9 @@ impl CameraContext {
     fn project_all(&self, positions: &[Point3<f32>], colours: &[[f32; 3]], out: &mut Vec<ScreenVertex>) {
         out.clear();
         out.extend(positions.iter().zip(colours).map(|(p, c)| match self.project(p) {
-            Some((x, y, iz)) => ScreenVertex { x_px: x as f32, y_px: y as f32, inv_depth: iz as f32, colour: *c, valid: true },
+            Some((x, y, iz)) => {
+                ScreenVertex { x_px: x as f32, y_px: y as f32, inv_depth: iz as f32, colour: *c, valid: true }
+            }
             None => ScreenVertex::default(),
         }));
     }
@@ -311,26 +305,36 @@ impl ShadowMap {
         let (ox, oy) = (self.origin[0] as f32, self.origin[1] as f32);
         for t in &mesh.triangles {
             let [a, b, c] = t.map(|i| i as usize);
-            let (Some(pa), Some(pb), Some(pc)) = (mesh.positions.get(a), mesh.positions.get(b), mesh.positions.get(c)) else {
+            let (Some(pa), Some(pb), Some(pc)) =
+                (mesh.positions.get(a), mesh.positions.get(b), mesh.positions.get(c))
+            else {
                 continue;
             };
             if (pb - pa).cross(&(pc - pa)).dot(&l) <= 0.0 {
                 continue; // faces away from the light: the front faces already cover its shadow
             }
-            let v = [flat(pa), flat(pb), flat(pc)].map(|q| [(q[0] - ox) * inv - 0.5, (q[1] - oy) * inv - 0.5]);
+            let v =
+                [flat(pa), flat(pb), flat(pc)].map(|q| [(q[0] - ox) * inv - 0.5, (q[1] - oy) * inv - 0.5]);
             let area = (v[1][0] - v[0][0]) * (v[2][1] - v[0][1]) - (v[1][1] - v[0][1]) * (v[2][0] - v[0][0]);
             if area.abs() < 1e-9 {
                 continue;
             }
             let x0 = v.iter().map(|q| q[0]).fold(f32::INFINITY, f32::min).ceil().max(0.0) as usize;
-            let x1 = (v.iter().map(|q| q[0]).fold(f32::NEG_INFINITY, f32::max).floor().max(0.0) as usize).min(self.cols - 1);
+            let x1 = (v.iter().map(|q| q[0]).fold(f32::NEG_INFINITY, f32::max).floor().max(0.0) as usize)
+                .min(self.cols - 1);
             let y0 = v.iter().map(|q| q[1]).fold(f32::INFINITY, f32::min).ceil().max(0.0) as usize;
-            let y1 = (v.iter().map(|q| q[1]).fold(f32::NEG_INFINITY, f32::max).floor().max(0.0) as usize).min(self.rows - 1);
-            let e = |a: [f32; 2], b: [f32; 2], x: f32, y: f32| ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])) * area.signum();
+            let y1 = (v.iter().map(|q| q[1]).fold(f32::NEG_INFINITY, f32::max).floor().max(0.0) as usize)
+                .min(self.rows - 1);
+            let e = |a: [f32; 2], b: [f32; 2], x: f32, y: f32| {
+                ((b[0] - a[0]) * (y - a[1]) - (b[1] - a[1]) * (x - a[0])) * area.signum()
+            };
             for y in y0..=y1 {
                 for x in x0..=x1 {
                     let (fx, fy) = (x as f32, y as f32);
-                    if e(v[1], v[2], fx, fy) >= 0.0 && e(v[2], v[0], fx, fy) >= 0.0 && e(v[0], v[1], fx, fy) >= 0.0 {
+                    if e(v[1], v[2], fx, fy) >= 0.0
+                        && e(v[2], v[0], fx, fy) >= 0.0
+                        && e(v[0], v[1], fx, fy) >= 0.0
+                    {
                         self.hits[y * self.cols + x] = 1;
                     }
                 }
@@ -344,7 +348,9 @@ impl ShadowMap {
                 let mut n = 0u32;
                 for dy in 0..3 {
                     let row = (y + dy - 1) * self.cols;
-                    n += u32::from(self.hits[row + x - 1]) + u32::from(self.hits[row + x]) + u32::from(self.hits[row + x + 1]);
+                    n += u32::from(self.hits[row + x - 1])
+                        + u32::from(self.hits[row + x])
+                        + u32::from(self.hits[row + x + 1]);
                 }
                 self.coverage[y * self.cols + x] = (n * 255 / 9) as u8;
             }
@@ -418,7 +424,10 @@ fn mask_from_ids(ids: &[u8], width: usize, mask: &mut Mask) {
 }
 
 /// The distractor box as 24 vertices (4 per face, flat-shaded) and 12 outward triangles.
-fn box_mesh(spec: &DistractorSpec) -> (Vec<Point3<f32>>, Vec<Vector3<f32>>, Vec<[u32; 3]>) {
+/// A flat-shaded box: positions, per-vertex normals or colours, triangles.
+type BoxMesh<A> = (Vec<Point3<f32>>, Vec<A>, Vec<[u32; 3]>);
+
+fn box_mesh(spec: &DistractorSpec) -> BoxMesh<Vector3<f32>> {
     let (c, s) = (spec.yaw_rad.cos(), spec.yaw_rad.sin());
     let h = spec.size_m / 2.0;
     let corner = |x: f64, y: f64, z: f64| {
@@ -497,7 +506,7 @@ pub struct SceneRenderer {
     posed: PosedMesh,
     colours: Vec<[f32; 3]>,
     shadow: ShadowMap,
-    box_mesh: Option<(Vec<Point3<f32>>, Vec<[f32; 3]>, Vec<[u32; 3]>)>,
+    box_mesh: Option<BoxMesh<[f32; 3]>>,
     warnings: Vec<String>,
 }
 
@@ -505,7 +514,11 @@ impl SceneRenderer {
     /// Builds the scene: rig, room plates (ray-cast here, the slow part), avatar.
     pub fn new(config: SynthConfig, mut track: ClipTrack) -> Result<Self, SynthError> {
         if track.frames.is_empty() {
-            return Err(SynthError::Config { field: "motion", value: track.name.clone(), reason: "the clip has no frames" });
+            return Err(SynthError::Config {
+                field: "motion",
+                value: track.name.clone(),
+                reason: "the clip has no frames",
+            });
         }
         if !(track.frame_time_secs.is_finite() && track.frame_time_secs > 0.0) {
             return Err(SynthError::Config {
@@ -520,14 +533,24 @@ impl SceneRenderer {
         let clip_fps = 1.0 / track.frame_time_secs;
         let fps = match config.fps {
             Some(f) if f.is_finite() && f > 0.0 => f,
-            Some(f) => return Err(SynthError::Config { field: "fps", value: f.to_string(), reason: "must be positive" }),
+            Some(f) => {
+                return Err(SynthError::Config {
+                    field: "fps",
+                    value: f.to_string(),
+                    reason: "must be positive",
+                });
+            }
             None => clip_fps,
         };
         let clip_secs = (track.frames.len() - 1 - config.start_frame) as f64 * track.frame_time_secs;
         let available = (clip_secs * fps + 1e-6).floor() as usize + 1;
         let frame_count = config.frames.map_or(available, |n| n.min(available));
         if frame_count == 0 {
-            return Err(SynthError::Config { field: "frames", value: "0".into(), reason: "need at least one frame" });
+            return Err(SynthError::Config {
+                field: "frames",
+                value: "0".into(),
+                reason: "need at least one frame",
+            });
         }
         let rig = config.rig.build()?;
         let mut renderer_frames = Vec::with_capacity(frame_count);
@@ -571,7 +594,8 @@ impl SceneRenderer {
                 }
             })
             .collect();
-        let to_light = config.light.direction_to_light.try_normalize(1e-9).unwrap_or(Vector3::z()).cast::<f32>();
+        let to_light =
+            config.light.direction_to_light.try_normalize(1e-9).unwrap_or(Vector3::z()).cast::<f32>();
         let box_mesh = config.distractor.as_ref().map(|d| {
             let (p, n, t) = box_mesh(d);
             let colours = n.iter().map(|n| shade(&d.albedo, n, &to_light, &config.light)).collect();
@@ -637,7 +661,8 @@ impl SceneRenderer {
 
     /// The clip frame shown at frame set `index` (nearest in time).
     pub fn clip_frame(&self, index: usize) -> usize {
-        let f = self.config.start_frame + (index as f64 / self.fps / self.track.frame_time_secs).round() as usize;
+        let f =
+            self.config.start_frame + (index as f64 / self.fps / self.track.frame_time_secs).round() as usize;
         f.min(self.track.frames.len() - 1)
     }
 
@@ -660,7 +685,12 @@ impl SceneRenderer {
             frame_set: FrameSet {
                 index: 0,
                 timestamp: Timestamp::default(),
-                images: self.rig.cameras.iter().map(|c| RgbImage::new(c.width as usize, c.height as usize)).collect(),
+                images: self
+                    .rig
+                    .cameras
+                    .iter()
+                    .map(|c| RgbImage::new(c.width as usize, c.height as usize))
+                    .collect(),
             },
             masks: self.rig.cameras.iter().map(|c| Mask::new(c.width as usize, c.height as usize)).collect(),
             truth: JointPositions::zeros(),
@@ -686,8 +716,9 @@ impl SceneRenderer {
         let to_light = light.direction_to_light.try_normalize(1e-9).unwrap_or(Vector3::z());
         let l32 = to_light.cast::<f32>();
         self.colours.clear();
-        self.colours
-            .extend(self.posed.albedo.iter().zip(&self.posed.normals).map(|(a, n)| shade(a, n, &l32, &light)));
+        self.colours.extend(
+            self.posed.albedo.iter().zip(&self.posed.normals).map(|(a, n)| shade(a, n, &l32, &light)),
+        );
         let shadow = match self.config.shadow {
             Some(spec) => {
                 self.shadow.build(&self.posed, &to_light);
@@ -716,7 +747,13 @@ impl SceneRenderer {
                 if let Some((positions, box_colours, triangles)) = distractor {
                     let mut screen = std::mem::take(&mut ctx.box_screen);
                     ctx.project_all(positions, box_colours, &mut screen);
-                    draw_triangles(&mut ctx.target, &screen, triangles, ID_DISTRACTOR, Cull::BackFacesOfCcwMesh);
+                    draw_triangles(
+                        &mut ctx.target,
+                        &screen,
+                        triangles,
+                        ID_DISTRACTOR,
+                        Cull::BackFacesOfCcwMesh,
+                    );
                     ctx.box_screen = screen;
                 }
                 let key = stream_key(seed, STREAM_FRAMES, index as u64, cam as u64);
@@ -755,10 +792,22 @@ impl SceneRenderer {
             .map(|(cam, ctx)| {
                 ctx.target.clear();
                 let mut image = RgbImage::new(ctx.target.width(), ctx.target.height());
-                composite(ctx, gain, noise, stream_key(seed, STREAM_PLATES, 0, cam as u64), None, image.as_raw_mut());
+                composite(
+                    ctx,
+                    gain,
+                    noise,
+                    stream_key(seed, STREAM_PLATES, 0, cam as u64),
+                    None,
+                    image.as_raw_mut(),
+                );
                 image
             })
             .collect()
+    }
+
+    /// Iterates over all frame sets in order (each a fresh [`RenderedFrame`]).
+    pub fn frames(&mut self) -> impl Iterator<Item = Result<RenderedFrame, SynthError>> + '_ {
+        (0..self.frame_count).map(move |k| self.render(k))
     }
 
     /// The raw depth / id buffers of the last rendered frame for camera `cam` (for tests and
