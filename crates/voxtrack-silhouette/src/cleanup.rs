@@ -18,7 +18,7 @@ use voxtrack_core::Mask;
 pub struct CleanupConfig {
     /// Clear set pixels with no set 8-neighbour (default true).
     pub remove_isolated: bool,
-    /// Radius of the closing, pixels; 0 = no closing (default 2).
+    /// Radius of the closing, pixels; 0 = no closing (default 1).
     pub closing_radius_px: usize,
     /// Drop components smaller than this many pixels (default 64).
     pub min_component_area_px: usize,
@@ -31,7 +31,7 @@ impl Default for CleanupConfig {
     fn default() -> Self {
         Self {
             remove_isolated: true,
-            closing_radius_px: 2,
+            closing_radius_px: 1,
             min_component_area_px: 64,
             keep_fraction_of_largest: 0.1,
         }
