@@ -3,7 +3,8 @@
 //!
 //! The measurement model is synthetic but has the cost profile of forward kinematics: a
 //! nonlinear `h(x) = W sin(p)` with a dense analytic Jacobian `[W diag(cos p), 0]`
-//! (`W` seeded random, m × 43). Variants: default config; without the Cholesky check of `P`;
+//! (`W` seeded random, m × 43). Variants: default config (Cholesky check of `P` after the
+//! update); no Cholesky check; Cholesky check after predict and update;
 //! with the finite-difference `H`; with the dense `A P Aᵀ` instead of the block form.
 //!
 //! Run: `cargo bench -p voxtrack-filter --bench ekf`
@@ -14,7 +15,7 @@ use nalgebra::{DMatrix, DVector};
 use std::hint::black_box;
 use voxtrack_filter::{
     ConstantVelocity, EkfConfig, ExtendedKalmanFilter, MeasurementLinearization, MeasurementModel,
-    ProcessModel, numerical_measurement_jacobian,
+    PositiveDefiniteCheck, ProcessModel, numerical_measurement_jacobian,
 };
 
 const POSITIONS: usize = 43;
@@ -140,10 +141,14 @@ fn bench_step<P: ProcessModel>(
 fn benches(c: &mut Criterion) {
     let cv = ConstantVelocity::new(POSITIONS, 1.0).expect("model");
     let dense = DenseCv(cv.clone());
-    let unchecked = EkfConfig { verify_positive_definite: false, ..EkfConfig::default() };
+    let unchecked =
+        EkfConfig { positive_definite_check: PositiveDefiniteCheck::DiagonalOnly, ..EkfConfig::default() };
+    let every_step =
+        EkfConfig { positive_definite_check: PositiveDefiniteCheck::EveryStep, ..EkfConfig::default() };
     for (m, block) in [(9, 3), (40, 4)] {
         bench_step(c, "ekf_step", &cv, m, block, EkfConfig::default(), true);
         bench_step(c, "ekf_step_no_pd_check", &cv, m, block, unchecked.clone(), true);
+        bench_step(c, "ekf_step_pd_check_every_step", &cv, m, block, every_step.clone(), true);
         bench_step(c, "ekf_step_fd_jacobian", &cv, m, block, EkfConfig::default(), false);
         bench_step(c, "ekf_step_dense_propagation", &dense, m, block, EkfConfig::default(), true);
     }

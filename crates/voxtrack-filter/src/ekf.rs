@@ -17,18 +17,34 @@ pub const DEFAULT_COVARIANCE_ABS_EIGEN_FLOOR: f64 = 1e-12;
 /// Default relative eigenvalue floor when `S` must be solved by the eigen fallback.
 pub const DEFAULT_INNOVATION_REL_EIGEN_FLOOR: f64 = 1e-10;
 
+/// When the filter verifies that `P` is positive definite (a Cholesky factorization, `n³/3`
+/// multiply-adds: about as much as the rest of a step at 86 states and 9 measurements).
+/// Whatever the choice, `P` is symmetrized every step and repaired (eigenvalues floored) when
+/// the check fails or a diagonal entry is not positive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PositiveDefiniteCheck {
+    /// After every predict and every update.
+    EveryStep,
+    /// After every update; after a predict only the diagonal is checked, since `A P Aᵀ + Q`
+    /// of a positive definite `P` and a PSD `Q` is positive definite up to rounding, and
+    /// the next update repairs any rounding (its `S` includes `R`).
+    #[default]
+    AfterUpdate,
+    /// Only the diagonal (cheapest; the Joseph form keeps `P` PSD in exact arithmetic).
+    DiagonalOnly,
+}
+
 /// Filter settings. Defaults: gate at [`DEFAULT_GATE_PROBABILITY`], `P` verified positive
-/// definite by Cholesky after every step, eigen floors as the `DEFAULT_*` constants.
+/// definite by Cholesky after each update, eigen floors as the `DEFAULT_*` constants.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EkfConfig {
     /// Mahalanobis gate: a present block whose squared Mahalanobis distance
     /// `yᵀ S_b⁻¹ y` exceeds the chi-square quantile of this probability (degrees of freedom =
     /// block size) is rejected. `None` accepts every present block.
     pub gate_probability: Option<f64>,
-    /// After each predict/update, try a Cholesky of `P` and floor its eigenvalues if that
-    /// fails. When `false` only a non-positive diagonal triggers the repair (cheaper: saves one
-    /// `n³/3` factorization per step; the Joseph form keeps `P` PSD in exact arithmetic).
-    pub verify_positive_definite: bool,
+    /// When to verify `P` by a Cholesky factorization (and floor its eigenvalues if that
+    /// fails).
+    pub positive_definite_check: PositiveDefiniteCheck,
     /// Relative eigenvalue floor of a repaired `P`.
     pub covariance_rel_eigen_floor: f64,
     /// Absolute eigenvalue floor of a repaired `P`.
@@ -41,7 +57,7 @@ impl Default for EkfConfig {
     fn default() -> Self {
         Self {
             gate_probability: Some(DEFAULT_GATE_PROBABILITY),
-            verify_positive_definite: true,
+            positive_definite_check: PositiveDefiniteCheck::default(),
             covariance_rel_eigen_floor: DEFAULT_COVARIANCE_REL_EIGEN_FLOOR,
             covariance_abs_eigen_floor: DEFAULT_COVARIANCE_ABS_EIGEN_FLOOR,
             innovation_rel_eigen_floor: DEFAULT_INNOVATION_REL_EIGEN_FLOOR,
@@ -251,7 +267,7 @@ impl ExtendedKalmanFilter {
         let covariance_repaired = repair_covariance(
             "predicted covariance P",
             &mut p_pred,
-            self.config.verify_positive_definite,
+            self.config.positive_definite_check == PositiveDefiniteCheck::EveryStep,
             self.config.covariance_rel_eigen_floor,
             self.config.covariance_abs_eigen_floor,
         )?;
@@ -284,7 +300,8 @@ impl ExtendedKalmanFilter {
     ///    `x = x⁻ + K y`, Joseph form `P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ`,
     ///    then symmetrize and (if configured) verify / repair positive definiteness.
     ///
-    /// With no accepted block, `x` and `P` are left unchanged.
+    /// With no accepted block, `x` is left unchanged, and so is `P` unless the check of
+    /// [`EkfConfig::positive_definite_check`] finds it not positive definite.
     pub fn update_scaled<M: MeasurementModel + ?Sized>(
         &mut self,
         model: &M,
@@ -352,7 +369,8 @@ impl ExtendedKalmanFilter {
             .collect();
         let mut innovation = DVector::zeros(m);
         if rows.is_empty() {
-            return Ok(UpdateReport { innovation, blocks, solve: None, covariance_repaired: false });
+            let covariance_repaired = self.verify_unchanged_covariance()?;
+            return Ok(UpdateReport { innovation, blocks, solve: None, covariance_repaired });
         }
 
         let lin = model.linearize(&self.x);
@@ -428,7 +446,8 @@ impl ExtendedKalmanFilter {
         }
 
         if accepted_local.is_empty() {
-            return Ok(UpdateReport { innovation, blocks, solve: None, covariance_repaired: false });
+            let covariance_repaired = self.verify_unchanged_covariance()?;
+            return Ok(UpdateReport { innovation, blocks, solve: None, covariance_repaired });
         }
 
         let all_present_accepted = accepted_local.len() == rows.len();
@@ -455,24 +474,38 @@ impl ExtendedKalmanFilter {
         check_finite_vector("updated state", &x_new)?;
 
         // Joseph form without forming I − K H (O(n² k)):
-        // M = P − K (H P);  P⁺ = M − (M Hᵀ) Kᵀ + K R Kᵀ.
+        // M = P − K (H P);  P⁺ = M − (M Hᵀ) Kᵀ + K R Kᵀ = M − (M Hᵀ − K R) Kᵀ.
         let mut m_mat = self.p.clone();
         m_mat.gemm(-1.0, &k, &hp_a, 1.0);
-        let m_ht = &m_mat * h_a.transpose();
+        let mut d = &m_mat * h_a.transpose();
+        d.gemm(-1.0, &k, &r_a, 1.0);
         let mut p_new = m_mat;
-        p_new.gemm(-1.0, &m_ht, &k_t, 1.0);
-        let kr = &k * &r_a;
-        p_new.gemm(1.0, &kr, &k_t, 1.0);
+        p_new.gemm(-1.0, &d, &k_t, 1.0);
         let covariance_repaired = repair_covariance(
             "updated covariance P",
             &mut p_new,
-            self.config.verify_positive_definite,
+            self.config.positive_definite_check != PositiveDefiniteCheck::DiagonalOnly,
             self.config.covariance_rel_eigen_floor,
             self.config.covariance_abs_eigen_floor,
         )?;
         self.x = x_new;
         self.p = p_new;
         Ok(UpdateReport { innovation, blocks, solve: Some(solve), covariance_repaired })
+    }
+
+    /// An update that used no block still owes the positive-definiteness check of its mode
+    /// (the prediction before it may have been checked on its diagonal only).
+    fn verify_unchanged_covariance(&mut self) -> Result<bool, FilterError> {
+        if self.config.positive_definite_check == PositiveDefiniteCheck::DiagonalOnly {
+            return Ok(false);
+        }
+        repair_covariance(
+            "state covariance P",
+            &mut self.p,
+            true,
+            self.config.covariance_rel_eigen_floor,
+            self.config.covariance_abs_eigen_floor,
+        )
     }
 
     fn gate_threshold(&mut self, probability: f64, dof: usize) -> Result<f64, FilterError> {

@@ -24,7 +24,8 @@
 //! - `A` is evaluated at the previous estimate, `H` at the prediction (eqs. 2.11, 2.16).
 //! - Covariance update in Joseph form, `P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ`, equal to
 //!   eq. 5.5 for the optimal gain but positive semi-definite by construction; `P` is then
-//!   symmetrized and, if its Cholesky fails, its eigenvalues are floored.
+//!   symmetrized and, if its Cholesky fails, its eigenvalues are floored (Cholesky check after
+//!   each update by default, see [`PositiveDefiniteCheck`]).
 //! - `S` is solved by Cholesky; if that fails (near-singular or slightly indefinite `S`) by the
 //!   symmetric eigen decomposition with eigenvalues floored at `1e-10 · λ_max`
 //!   ([`SolveMethod`] in the report says which).
@@ -73,7 +74,7 @@ pub use constant_velocity::{ConstantVelocity, ControlInput};
 pub use ekf::{
     BlockReport, BlockStatus, DEFAULT_COVARIANCE_ABS_EIGEN_FLOOR, DEFAULT_COVARIANCE_REL_EIGEN_FLOOR,
     DEFAULT_GATE_PROBABILITY, DEFAULT_INNOVATION_REL_EIGEN_FLOOR, EkfConfig, ExtendedKalmanFilter,
-    PredictReport, UpdateReport,
+    PositiveDefiniteCheck, PredictReport, UpdateReport,
 };
 pub use error::FilterError;
 pub use linalg::SolveMethod;

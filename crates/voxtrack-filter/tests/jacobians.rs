@@ -58,7 +58,7 @@ impl ProcessModel for Pendulum {
 const FD_TOL: f64 = 1e-8;
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn arm_end_point_jacobian_matches_finite_differences(

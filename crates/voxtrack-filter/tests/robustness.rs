@@ -133,7 +133,7 @@ fn nonlinear_arm_long_run_stays_spd() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// Random linear systems, random masks, noise variances from 1e-12 to 1, 300 steps each:
     /// `P` is exactly symmetric and Cholesky-factorizable after every step.
