@@ -83,7 +83,8 @@ impl GridAffine {
 
     #[inline(always)]
     fn at(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
-        let (i, j, k) = (i as f64, j as f64, k as f64);
+        // Through i64: an unsigned 64-bit → f64 conversion is several instructions on x86-64.
+        let (i, j, k) = (i as i64 as f64, j as i64 as f64, k as i64 as f64);
         let (o, s) = (&self.origin, &self.step);
         [
             o[0] + i * s[0][0] + j * s[1][0] + k * s[2][0],
@@ -187,7 +188,7 @@ impl Ctx<'_> {
         let (a, b) = (node.lo, node.hi);
         let base = g.at(a[0], a[1], a[2]);
         let span = |axis: usize| -> [f64; 3] {
-            let n = (b[axis] - a[axis] - 1) as f64;
+            let n = (b[axis] - a[axis] - 1) as i64 as f64;
             let s = g.step[axis];
             [s[0] * n, s[1] * n, s[2] * n]
         };

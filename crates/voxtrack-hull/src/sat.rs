@@ -127,6 +127,8 @@ mod tests {
                 (v >> 62) < u64::from(density)
             });
             let mut sat = IntegralImage::with_capacity(w, h);
+            // A previous, different table must leave nothing behind.
+            sat.rebuild(&Mask::from_fn(w, h, |x, y| (x * 3 + y) % 5 == 0));
             sat.rebuild(&mask);
             let r = PixelRect { x0: a.min(b).min(w as i64 - 1), x1: a.max(b).min(w as i64 - 1),
                                 y0: c.min(d).min(h as i64 - 1), y1: c.max(d).min(h as i64 - 1) };

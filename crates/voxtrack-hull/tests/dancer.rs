@@ -1,0 +1,75 @@
+//! Real data: `../shared/data/multiview/dancer-8view` (8 silhouettes, 3×4 projection matrices).
+//!
+//! `REGENERATE=1 cargo test -p voxtrack-hull --test dancer` rewrites `docs/images/dancer-hull.png`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+
+use voxtrack_hull::dataset::{
+    HullConfig, bounds, carve_frame, fit_workspace, largest_mask_component, load_silhouette_set, reprojection_coverage,
+    up_axis,
+};
+use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, largest_component, write_preview_png};
+
+fn dataset() -> Option<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/multiview/dancer-8view");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!("skipped: ../shared/data missing ({} not found)", dir.display());
+        None
+    }
+}
+
+/// The hull is one body 1.5–1.8 m tall (the P matrices are in metres, z up), and its
+/// reprojection covers the silhouettes.
+#[test]
+fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
+    let Some(dir) = dataset() else { return };
+    let set = load_silhouette_set(&dir).unwrap();
+    assert_eq!(set.rig.len(), 8);
+    assert_eq!(set.frames.len(), 1);
+    // The cameras' image "up" is world +z.
+    assert_eq!(up_axis(&set.rig), (2, 1.0));
+    let masks = &set.frames[0].masks;
+
+    // One body: nearly every carved voxel belongs to the largest component.
+    let policy = ViewPolicy::default();
+    let grid = fit_workspace(&set.rig, masks, 128, policy).unwrap();
+    let mut carved = Occupancy::new(&grid);
+    OctreeCarver::new(&grid, &set.rig, policy).unwrap().carve(masks, &mut carved).unwrap();
+    let body = largest_component(&carved);
+    let one_body = body.count_ones() as f64 / carved.count_ones() as f64;
+    let (lo, hi) = bounds(&grid, &body).unwrap();
+    let height_m = hi.z - lo.z;
+    println!("grid {:?}, voxel {:.4} m; {} voxels carved, {:.4} in the largest component; height {height_m:.3} m",
+        grid.resolution(), grid.voxel_size_m().x, carved.count_ones(), one_body);
+    assert!(one_body > 0.99, "hull splits into pieces: largest holds {one_body}");
+    assert!((1.5..=1.8).contains(&height_m), "height {height_m} m");
+
+    // Coverage with the default policy, over all silhouette pixels and over the person alone
+    // (the largest 8-connected component: cams 03 and 04 also hold a strand — a cable — and
+    // specks that no other view confirms).
+    let report = |policy: ViewPolicy| {
+        let (grid, occ) = carve_frame(&set.rig, masks, &HullConfig { resolution: 128, policy }).unwrap();
+        let all: Vec<f64> = set.rig.cameras.iter().zip(masks).map(|(c, m)| reprojection_coverage(&grid, &occ, c, m)).collect();
+        let person: Vec<f64> = set.rig.cameras.iter().zip(masks)
+            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m))).collect();
+        println!("{policy:?}: coverage {all:.3?}, person {person:.3?}");
+        (all, person)
+    };
+    let (all, person) = report(policy);
+    assert!(all.iter().all(|c| *c >= 0.90), "default policy coverage {all:?}");
+    assert!(person.iter().all(|c| *c >= 0.93), "default policy person coverage {person:?}");
+    // Tolerating one disagreeing silhouette, the person is ≥ 95 % covered in every view.
+    let (_, person) = report(ViewPolicy { max_misses: 1, ..policy });
+    assert!(person.iter().all(|c| *c >= 0.95), "k = n − 1 person coverage {person:?}");
+
+    if std::env::var("REGENERATE").is_ok() {
+        let (_, occ) = carve_frame(&set.rig, masks, &HullConfig { resolution: 128, policy }).unwrap();
+        let png = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/images/dancer-hull.png");
+        std::fs::create_dir_all(png.parent().unwrap()).unwrap();
+        write_preview_png(&occ, 2, &png).unwrap();
+        println!("wrote {}", png.display());
+    }
+}
