@@ -28,8 +28,14 @@ pub struct FitConfig {
     pub max_iterations: usize,
     /// Voxels further than this from every capsule surface are ignored (metres).
     pub outlier_distance_m: f64,
-    /// Huber threshold of the voxel→capsule residual (metres).
+    /// Huber threshold of the voxel→capsule residual for voxels inside a capsule (metres).
     pub huber_m: f64,
+    /// Huber threshold for voxels outside every capsule (metres). The hull is a superset of
+    /// the body, so voxels outside the model are often phantom volume: they pull weakly.
+    pub outside_huber_m: f64,
+    /// Weight of voxels inside a capsule relative to those outside: the model should not
+    /// poke out of the hull's surface.
+    pub penetration_weight: f64,
     /// Weight of the model→data term (per sample, relative to a voxel residual).
     pub inside_weight: f64,
     /// Samples along each bone axis for the model→data term.
@@ -48,6 +54,8 @@ impl Default for FitConfig {
             max_iterations: 12,
             outlier_distance_m: 0.15,
             huber_m: 0.02,
+            outside_huber_m: 0.01,
+            penetration_weight: 3.0,
             inside_weight: 4.0,
             samples_per_bone: 5,
             prior_weight: 0.05,
@@ -141,9 +149,21 @@ fn accumulate(
     }
 }
 
-/// Robust weight of the Huber loss (as iteratively reweighted least squares).
-fn huber_weight(r: f64, threshold: f64) -> f64 {
-    if r.abs() <= threshold { 1.0 } else { threshold / r.abs() }
+/// Huber loss of `a = |r|` and its IRLS weight.
+fn huber(a: f64, threshold: f64) -> (f64, f64) {
+    if a <= threshold { (a * a, 1.0) } else { (threshold * (2.0 * a - threshold), threshold / a) }
+}
+
+/// The asymmetric robust loss of a signed voxel→capsule-surface distance `d` (positive: the
+/// voxel is outside the model) and its IRLS weight.
+fn data_loss(d: f64, config: &FitConfig) -> (f64, f64) {
+    let a = d.abs().min(config.outlier_distance_m);
+    if d >= 0.0 {
+        huber(a, config.outside_huber_m)
+    } else {
+        let (cost, weight) = huber(a, config.huber_m);
+        (config.penetration_weight * cost, config.penetration_weight * weight)
+    }
 }
 
 /// The cost the LM fitter minimises (for accepting or rejecting steps).
@@ -160,8 +180,7 @@ fn fit_cost(
     let mut cost = 0.0;
     for p in points {
         if let Some((_, _, d)) = nearest_capsule(skeleton.bones(), &segments, p) {
-            let a = d.abs().min(config.outlier_distance_m);
-            cost += if a <= config.huber_m { a * a } else { config.huber_m * (2.0 * a - config.huber_m) };
+            cost += data_loss(d, config).0;
         }
     }
     if let Some(shape) = shape {
@@ -236,7 +255,7 @@ pub fn fit_levenberg_marquardt(
             row.extend(
                 dofs.iter().map(|&j| -normal_dir.dot(&skeleton.point_derivative(&frames, bone.dof, &c, j))),
             );
-            accumulate(&mut normal, &mut gradient, dofs, &row, d, huber_weight(d, config.huber_m));
+            accumulate(&mut normal, &mut gradient, dofs, &row, d, data_loss(d, config).1);
         }
         // Model → data: points along each bone axis should lie inside the hull.
         if let Some(shape) = shape {

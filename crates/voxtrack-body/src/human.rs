@@ -395,7 +395,8 @@ pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
     let at = |dof: usize| Marker { dof, local: Vector3::zeros() };
     let mut markers = [at(pelvis); CANONICAL_JOINT_COUNT];
     let mut put = |joint: CanonicalJoint, marker: Marker| markers[joint.index()] = marker;
-    put(CanonicalJoint::Pelvis, at(pelvis));
+    // The canonical pelvis is the midpoint of the hip-joint centres.
+    put(CanonicalJoint::Pelvis, Marker { dof: pelvis, local: Vector3::new(0.0, 0.0, -d.pelvis_up_m) });
     put(CanonicalJoint::Spine, at(thoracic));
     put(CanonicalJoint::Neck, at(neck));
     put(

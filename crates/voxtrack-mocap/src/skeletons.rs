@@ -7,7 +7,7 @@
 //!
 //! | canonical | CMU (these files / cgspeed names) | Bandai Namco | meaning |
 //! |---|---|---|---|
-//! | pelvis | `Hips` | `Hips` | pelvis centre (root of the legs and spine) |
+//! | pelvis | mid(`LeftHip`, `RightHip`) / mid(`LeftUpLeg`, `RightUpLeg`) | mid(`UpperLeg_L`, `UpperLeg_R`) | pelvis centre = midpoint of the hip-joint centres (the skeletons' own `Hips` root sits 2 cm (Bandai Namco) to 10 cm (CMU) above it, so the root joint is not comparable across skeletons) |
 //! | spine | mid(`Chest`, `Chest2`) / mid(`Spine`, `Spine1`) | mid(`Spine`, `Chest`) | middle of the spine chain, ≈ 40–50 % of pelvis→neck |
 //! | neck | `Neck` / `Neck1` | `Neck` | base of the neck, at shoulder height |
 //! | head | mid(`Head`, `Head_end`) | `Head` + 5 cm along its local +x | head centre-ish: CMU halfway from the skull base to the head End Site (≈ 4.6 cm); Bandai Namco 5 cm above the skull base (most of its files have a zero-length head End Site, so a fixed local offset is used) |
@@ -134,7 +134,7 @@ pub const BANDAI_HEAD_CENTRE_M: f64 = 0.05;
 pub const BANDAI_HEAD_TOP_M: f64 = 0.10;
 
 static CMU_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
-    J(&["Hips"]),
+    M(&["LeftHip", "LeftUpLeg"], &["RightHip", "RightUpLeg"]),
     M(&["Chest", "Spine"], &["Chest2", "Spine1"]),
     J(&["Neck", "Neck1"]),
     M(&["Head"], &["Head_end"]),
@@ -153,7 +153,7 @@ static CMU_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
 ];
 
 static BANDAI_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
-    J(&["Hips"]),
+    M(&["UpperLeg_L"], &["UpperLeg_R"]),
     M(&["Spine"], &["Chest"]),
     J(&["Neck"]),
     L(&["Head"], [BANDAI_HEAD_CENTRE_M, 0.0, 0.0]),
