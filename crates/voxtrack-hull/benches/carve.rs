@@ -47,7 +47,9 @@ fn carve(c: &mut Criterion) {
 
     group.sample_size(10).measurement_time(Duration::from_secs(5));
     group.bench_function("reference_128_4", |b| {
-        b.iter(|| carve_reference(&small.grid, &small.rig, &small.masks, ViewPolicy::default(), &mut out).unwrap());
+        b.iter(|| {
+            carve_reference(&small.grid, &small.rig, &small.masks, ViewPolicy::default(), &mut out).unwrap()
+        });
     });
     group.finish();
 }

@@ -8,13 +8,33 @@ fn main() -> Result<(), voxtrack_hull::HullError> {
     let resolution = std::env::args().nth(2).map_or(128, |r| r.parse().unwrap());
     let set = load_silhouette_set(&data)?;
     for c in &set.rig.cameras {
-        println!("{} centre {:.3?} f {:.1} {:.1} c {:.1} {:.1} skew {:.3}", c.name, c.centre().coords.as_slice(), c.intrinsics.fx_px, c.intrinsics.fy_px, c.intrinsics.cx_px, c.intrinsics.cy_px, c.intrinsics.skew_px);
+        println!(
+            "{} centre {:.3?} f {:.1} {:.1} c {:.1} {:.1} skew {:.3}",
+            c.name,
+            c.centre().coords.as_slice(),
+            c.intrinsics.fx_px,
+            c.intrinsics.fy_px,
+            c.intrinsics.cx_px,
+            c.intrinsics.cy_px,
+            c.intrinsics.skew_px
+        );
     }
     println!("up axis {:?}", up_axis(&set.rig));
     let max_misses = std::env::var("MAX_MISSES").ok().and_then(|m| m.parse().ok()).unwrap_or(0);
-    let config = HullConfig { resolution, policy: voxtrack_hull::ViewPolicy { max_misses, ..Default::default() } };
+    let config =
+        HullConfig { resolution, policy: voxtrack_hull::ViewPolicy { max_misses, ..Default::default() } };
     for f in hull_dataset(&data, Path::new(&out), &config)? {
-        println!("{}: grid {:?} {:.3?}..{:.3?} voxels {} height {:.3} coverage {:.3?} body coverage {:.3?}", f.name, f.grid.resolution(), f.grid.min_m().coords.as_slice(), f.grid.max_m().coords.as_slice(), f.voxels, f.height_m, f.coverage, f.body_coverage);
+        println!(
+            "{}: grid {:?} {:.3?}..{:.3?} voxels {} height {:.3} coverage {:.3?} body coverage {:.3?}",
+            f.name,
+            f.grid.resolution(),
+            f.grid.min_m().coords.as_slice(),
+            f.grid.max_m().coords.as_slice(),
+            f.voxels,
+            f.height_m,
+            f.coverage,
+            f.body_coverage
+        );
     }
     if std::env::var("OVERLAY").is_ok() {
         use voxtrack_hull::dataset::carve_frame;

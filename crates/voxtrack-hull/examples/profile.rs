@@ -13,7 +13,9 @@ fn main() {
         let mut best = f64::INFINITY;
         for _ in 0..batches {
             let t = std::time::Instant::now();
-            for _ in 0..(if batches < 20 { 10 } else { 100 }) { c.carve(&s.masks, &mut out).unwrap(); }
+            for _ in 0..(if batches < 20 { 10 } else { 100 }) {
+                c.carve(&s.masks, &mut out).unwrap();
+            }
             best = best.min(t.elapsed().as_secs_f64() * 1e3 / (if batches < 20 { 10.0 } else { 100.0 }));
         }
         println!("{best:.3} ms/carve (min of 20 batches of 100), {} voxels", out.count_ones());

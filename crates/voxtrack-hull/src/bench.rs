@@ -71,7 +71,9 @@ pub fn time_lut_ms(scene: &Scene, threads: usize, repeats: usize) -> Result<f64,
 /// Median ms per reference carve of `scene` (single-threaded by construction).
 pub fn time_reference_ms(scene: &Scene, repeats: usize) -> Result<f64, HullError> {
     let mut out = Occupancy::new(&scene.grid);
-    median_ms(repeats, || carve_reference(&scene.grid, &scene.rig, &scene.masks, ViewPolicy::default(), &mut out))
+    median_ms(repeats, || {
+        carve_reference(&scene.grid, &scene.rig, &scene.masks, ViewPolicy::default(), &mut out)
+    })
 }
 
 /// All hull figures for `voxtrack bench --json`, `repeats` carves each for the fast paths

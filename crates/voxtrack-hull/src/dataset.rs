@@ -16,8 +16,8 @@ use voxtrack_camera::{Camera, CameraRig, Distortion, Intrinsics};
 use voxtrack_core::Mask;
 
 use crate::{
-    HullError, Mesh, Occupancy, OctreeCarver, PbmForeground, ViewPolicy, VoxelGrid, largest_component, read_pbm_mask,
-    write_preview_png,
+    HullError, Mesh, Occupancy, OctreeCarver, PbmForeground, ViewPolicy, VoxelGrid, largest_component,
+    read_pbm_mask, write_preview_png,
 };
 
 /// Default voxels along the longest side of the fitted workspace for `voxtrack hull`.
@@ -63,7 +63,13 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> HullError + '_ {
 ///
 /// `P` is scaled so that `K[2][2] = 1` with a positive diagonal of K and det R = +1; the world
 /// unit is whatever `P` uses (dancer-8view: metres). No distortion.
-pub fn camera_from_projection(name: &str, p: &[f64; 12], width: u32, height: u32, path: &Path) -> Result<Camera, HullError> {
+pub fn camera_from_projection(
+    name: &str,
+    p: &[f64; 12],
+    width: u32,
+    height: u32,
+    path: &Path,
+) -> Result<Camera, HullError> {
     let bad = |reason: String| HullError::Calibration { path: path.to_path_buf(), reason };
     let mut m = Matrix3::new(p[0], p[1], p[2], p[4], p[5], p[6], p[8], p[9], p[10]);
     let mut p4 = Vector3::new(p[3], p[7], p[11]);
@@ -71,7 +77,7 @@ pub fn camera_from_projection(name: &str, p: &[f64; 12], width: u32, height: u32
         m = -m;
         p4 = -p4;
     }
-    if !(m.determinant().abs() > f64::EPSILON) {
+    if m.determinant().abs() <= f64::EPSILON || !m.determinant().is_finite() {
         return Err(bad("projection matrix has a singular left 3×3 block".into()));
     }
     // RQ: M = K R, K upper triangular, R orthonormal, from the last row up.
@@ -97,7 +103,13 @@ pub fn camera_from_projection(name: &str, p: &[f64; 12], width: u32, height: u32
         name: name.to_string(),
         width,
         height,
-        intrinsics: Intrinsics { fx_px: kn[(0, 0)], fy_px: kn[(1, 1)], cx_px: kn[(0, 2)], cy_px: kn[(1, 2)], skew_px: kn[(0, 1)] },
+        intrinsics: Intrinsics {
+            fx_px: kn[(0, 0)],
+            fy_px: kn[(1, 1)],
+            cx_px: kn[(0, 2)],
+            cy_px: kn[(1, 2)],
+            skew_px: kn[(0, 1)],
+        },
         distortion: Distortion::default(),
         camera_from_world: Isometry3::from_parts(Translation3::from(t), rotation),
     })
@@ -155,7 +167,8 @@ pub fn load_silhouette_set(dir: &Path) -> Result<SilhouetteSet, HullError> {
     for p in list(&silh_dir, "pbm")? {
         let Some(stem) = p.file_stem().map(|s| s.to_string_lossy().into_owned()) else { continue };
         let Some(tag) = camera_tag(&stem) else { continue };
-        let frame = stem.replacen(&tag, "", 1).replace("__", "_").trim_matches(|c| c == '_' || c == '-').to_string();
+        let frame =
+            stem.replacen(&tag, "", 1).replace("__", "_").trim_matches(|c| c == '_' || c == '-').to_string();
         frames.entry(frame).or_default().insert(tag, p);
     }
     if frames.is_empty() {
@@ -175,7 +188,13 @@ pub fn load_silhouette_set(dir: &Path) -> Result<SilhouetteSet, HullError> {
         if cameras.is_empty() {
             for ((tag, path), mask) in calibrations.iter().zip(&masks) {
                 let p = read_projection_xml(path)?;
-                cameras.push(camera_from_projection(tag, &p, mask.width() as u32, mask.height() as u32, path)?);
+                cameras.push(camera_from_projection(
+                    tag,
+                    &p,
+                    mask.width() as u32,
+                    mask.height() as u32,
+                    path,
+                )?);
             }
         }
         out_frames.push(SilhouetteFrame { name, masks });
@@ -198,7 +217,12 @@ pub fn up_axis(rig: &CameraRig) -> (usize, f64) {
 /// keeps the largest component, carves again around it with `final_policy`, and returns a grid
 /// over that component's bounding box plus a margin, with cubic voxels and `resolution` voxels
 /// along the longest side.
-pub fn fit_workspace(rig: &CameraRig, masks: &[Mask], resolution: usize, final_policy: ViewPolicy) -> Result<VoxelGrid, HullError> {
+pub fn fit_workspace(
+    rig: &CameraRig,
+    masks: &[Mask],
+    resolution: usize,
+    final_policy: ViewPolicy,
+) -> Result<VoxelGrid, HullError> {
     let mut lo = Point3::from(Vector3::repeat(f64::INFINITY));
     let mut hi = Point3::from(Vector3::repeat(f64::NEG_INFINITY));
     for cam in &rig.cameras {
@@ -216,7 +240,10 @@ pub fn fit_workspace(rig: &CameraRig, masks: &[Mask], resolution: usize, final_p
     OctreeCarver::new(&search, rig, policy)?.carve(masks, &mut occ)?;
     let body = largest_component(&occ);
     let Some((blo, bhi)) = bounds(&search, &body) else {
-        return Err(HullError::Dataset { path: PathBuf::new(), reason: "no subject found: the hull is empty".into() });
+        return Err(HullError::Dataset {
+            path: PathBuf::new(),
+            reason: "no subject found: the hull is empty".into(),
+        });
     };
     // The strict search policy can clip limbs that some silhouettes miss: carve again with the
     // caller's policy over a generous box around what was found, then fit to that.
@@ -251,7 +278,8 @@ pub fn bounds(grid: &VoxelGrid, occ: &Occupancy) -> Option<(Point3<f64>, Point3<
         return None;
     }
     let s = grid.voxel_size_m();
-    let at = |v: [usize; 3]| grid.min_m() + Vector3::new(v[0] as f64 * s.x, v[1] as f64 * s.y, v[2] as f64 * s.z);
+    let at =
+        |v: [usize; 3]| grid.min_m() + Vector3::new(v[0] as f64 * s.x, v[1] as f64 * s.y, v[2] as f64 * s.z);
     Some((at(lo), at(hi)))
 }
 
@@ -377,7 +405,13 @@ fn ray_hits(grid: &VoxelGrid, occ: &Occupancy, origin: &Point3<f64>, dir: &Vecto
         if occ.get(v[0] as usize, v[1] as usize, v[2] as usize) {
             return true;
         }
-        let a = if t_max[0] < t_max[1] { if t_max[0] < t_max[2] { 0 } else { 2 } } else if t_max[1] < t_max[2] { 1 } else { 2 };
+        let a = if t_max[0] < t_max[1] {
+            if t_max[0] < t_max[2] { 0 } else { 2 }
+        } else if t_max[1] < t_max[2] {
+            1
+        } else {
+            2
+        };
         if t_max[a] > t1 {
             return false;
         }
@@ -427,7 +461,11 @@ impl Default for HullConfig {
 }
 
 /// Carves one frame: fits the workspace, carves, keeps the largest component.
-pub fn carve_frame(rig: &CameraRig, masks: &[Mask], config: &HullConfig) -> Result<(VoxelGrid, Occupancy), HullError> {
+pub fn carve_frame(
+    rig: &CameraRig,
+    masks: &[Mask],
+    config: &HullConfig,
+) -> Result<(VoxelGrid, Occupancy), HullError> {
     let grid = fit_workspace(rig, masks, config.resolution, config.policy)?;
     let mut occ = Occupancy::new(&grid);
     OctreeCarver::new(&grid, rig, config.policy)?.carve(masks, &mut occ)?;
@@ -437,7 +475,11 @@ pub fn carve_frame(rig: &CameraRig, masks: &[Mask], config: &HullConfig) -> Resu
 /// `voxtrack hull DATASET --out DIR [--resolution R]`: for every frame writes `DIR/NAME.ply`
 /// (marching-tetrahedra mesh of the hull, binary PLY, world units) and `DIR/NAME.png`
 /// (front / side / top depth views), and returns what it measured.
-pub fn hull_dataset(dataset: &Path, out_dir: &Path, config: &HullConfig) -> Result<Vec<FrameHull>, HullError> {
+pub fn hull_dataset(
+    dataset: &Path,
+    out_dir: &Path,
+    config: &HullConfig,
+) -> Result<Vec<FrameHull>, HullError> {
     let set = load_silhouette_set(dataset)?;
     std::fs::create_dir_all(out_dir).map_err(io_error(out_dir))?;
     let (up, _) = up_axis(&set.rig);
@@ -450,8 +492,13 @@ pub fn hull_dataset(dataset: &Path, out_dir: &Path, config: &HullConfig) -> Resu
         let png = out_dir.join(format!("{name}.png"));
         write_preview_png(&occ, PREVIEW_SCALE, &png)?;
         let height_m = bounds(&grid, &occ).map_or(0.0, |(lo, hi)| hi[up] - lo[up]);
-        let coverage =
-            set.rig.cameras.iter().zip(&frame.masks).map(|(c, m)| reprojection_coverage(&grid, &occ, c, m)).collect();
+        let coverage = set
+            .rig
+            .cameras
+            .iter()
+            .zip(&frame.masks)
+            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, m))
+            .collect();
         let body_coverage = set
             .rig
             .cameras
@@ -459,7 +506,16 @@ pub fn hull_dataset(dataset: &Path, out_dir: &Path, config: &HullConfig) -> Resu
             .zip(&frame.masks)
             .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m)))
             .collect();
-        report.push(FrameHull { name, grid, voxels: occ.count_ones(), height_m, coverage, body_coverage, ply, png });
+        report.push(FrameHull {
+            name,
+            grid,
+            voxels: occ.count_ones(),
+            height_m,
+            coverage,
+            body_coverage,
+            ply,
+            png,
+        });
     }
     Ok(report)
 }

@@ -47,7 +47,11 @@ impl VoxelGrid {
     pub fn default_workspace(resolution: usize) -> Result<Self, HullError> {
         Self::new(
             Point3::new(-DEFAULT_WORKSPACE_XY_M / 2.0, -DEFAULT_WORKSPACE_XY_M / 2.0, 0.0),
-            Point3::new(DEFAULT_WORKSPACE_XY_M / 2.0, DEFAULT_WORKSPACE_XY_M / 2.0, DEFAULT_WORKSPACE_HEIGHT_M),
+            Point3::new(
+                DEFAULT_WORKSPACE_XY_M / 2.0,
+                DEFAULT_WORKSPACE_XY_M / 2.0,
+                DEFAULT_WORKSPACE_HEIGHT_M,
+            ),
             [resolution; 3],
         )
     }

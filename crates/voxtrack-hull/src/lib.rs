@@ -12,7 +12,7 @@
 //! - [`surface_voxels`], [`largest_component`], [`Mesh::from_occupancy`] (marching
 //!   tetrahedra) with [`Mesh::write_ply`], [`write_preview_png`].
 //! - [`dataset`]: loading a multi-view silhouette set and writing hull outputs (for the
-//!   `voxtrack hull` command); [`bench`]: seeded synthetic scenes and timings (for
+//!   `voxtrack hull` command); [`mod@bench`]: timings on seeded synthetic scenes (for
 //!   `voxtrack bench`); [`synth`]: the synthetic body, rig and masks those use.
 //!
 //! # Conventions
@@ -38,6 +38,8 @@
 //! voxel centre whose projection lies within ~1e-9 px of a pixel boundary can land in the
 //! neighbouring pixel. The property tests require fast == reference except at such voxels,
 //! and count them (none seen so far).
+//!
+#![doc = include_str!("../README.md")]
 
 mod grid;
 mod lut;

@@ -40,7 +40,11 @@ impl LutCarver {
         for (index, camera) in rig.cameras.iter().enumerate() {
             let bits_per_row = (camera.width as usize).div_ceil(64) * 64;
             if bits_per_row * camera.height as usize >= UNSEEN_ENTRY as usize {
-                return Err(HullError::ImageTooLarge { camera: index, width: camera.width, height: camera.height });
+                return Err(HullError::ImageTooLarge {
+                    camera: index,
+                    width: camera.width,
+                    height: camera.height,
+                });
             }
             let p = Projector::new(camera);
             let mut table = vec![UNSEEN_ENTRY; nx * ny * nz];
@@ -70,11 +74,18 @@ impl LutCarver {
         }
         for (index, (&(w, h), m)) in self.sizes.iter().zip(masks).enumerate() {
             if m.width() != w || m.height() != h {
-                return Err(HullError::MaskSize { camera: index, expected: (w, h), actual: (m.width(), m.height()) });
+                return Err(HullError::MaskSize {
+                    camera: index,
+                    expected: (w, h),
+                    actual: (m.width(), m.height()),
+                });
             }
         }
         if out.resolution() != self.grid.resolution() {
-            return Err(HullError::OccupancySize { grid: self.grid.resolution(), occupancy: out.resolution() });
+            return Err(HullError::OccupancySize {
+                grid: self.grid.resolution(),
+                occupancy: out.resolution(),
+            });
         }
         let nx = self.grid.resolution()[0];
         let wpr = out.words_per_row();

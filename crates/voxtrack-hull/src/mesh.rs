@@ -53,7 +53,9 @@ impl Mesh {
         };
         for [ci, cj, ck] in cells.iter() {
             let base = [ci as isize - 1, cj as isize - 1, ck as isize - 1];
-            let corner = |d: usize| [base[0] + (d & 1) as isize, base[1] + (d >> 1 & 1) as isize, base[2] + (d >> 2 & 1) as isize];
+            let corner = |d: usize| {
+                [base[0] + (d & 1) as isize, base[1] + (d >> 1 & 1) as isize, base[2] + (d >> 2 & 1) as isize]
+            };
             let inside: [bool; 8] = std::array::from_fn(|d| {
                 let p = corner(d);
                 value(p[0], p[1], p[2])
@@ -120,7 +122,11 @@ impl Mesh {
                     let v = t.map(|i| mesh.vertices_m[i as usize].map(f64::from));
                     let e1 = [v[1][0] - v[0][0], v[1][1] - v[0][1], v[1][2] - v[0][2]];
                     let e2 = [v[2][0] - v[0][0], v[2][1] - v[0][1], v[2][2] - v[0][2]];
-                    let n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+                    let n = [
+                        e1[1] * e2[2] - e1[2] * e2[1],
+                        e1[2] * e2[0] - e1[0] * e2[2],
+                        e1[0] * e2[1] - e1[1] * e2[0],
+                    ];
                     if n[0] * out_dir[0] + n[1] * out_dir[1] + n[2] * out_dir[2] < 0.0 {
                         t.swap(1, 2);
                     }
@@ -226,20 +232,33 @@ mod tests {
 
     #[test]
     fn sphere_mesh_is_closed_and_outward() {
-        let grid = VoxelGrid::new(Point3::new(-1.0, -1.0, -1.0), Point3::new(1.0, 1.0, 1.0), [20, 20, 20]).unwrap();
+        let grid =
+            VoxelGrid::new(Point3::new(-1.0, -1.0, -1.0), Point3::new(1.0, 1.0, 1.0), [20, 20, 20]).unwrap();
         let mut occ = Occupancy::new(&grid);
-        for k in 0..20 { for j in 0..20 { for i in 0..20 {
-            if grid.centre(i, j, k).coords.norm() < 0.7 { occ.set(i, j, k, true); }
-        }}}
+        for k in 0..20 {
+            for j in 0..20 {
+                for i in 0..20 {
+                    if grid.centre(i, j, k).coords.norm() < 0.7 {
+                        occ.set(i, j, k, true);
+                    }
+                }
+            }
+        }
         let mesh = Mesh::from_occupancy(&grid, &occ);
         assert!(!mesh.triangles.is_empty());
         assert!(edge_counts(&mesh).values().all(|c| *c == 0), "open or inconsistently wound");
         // Signed volume (divergence theorem) is positive for outward normals and near the ball's.
-        let vol: f64 = mesh.triangles.iter().map(|t| {
-            let v = t.map(|i| mesh.vertices_m[i as usize].map(f64::from));
-            (v[0][0] * (v[1][1] * v[2][2] - v[1][2] * v[2][1]) - v[0][1] * (v[1][0] * v[2][2] - v[1][2] * v[2][0])
-                + v[0][2] * (v[1][0] * v[2][1] - v[1][1] * v[2][0])) / 6.0
-        }).sum();
+        let vol: f64 = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let v = t.map(|i| mesh.vertices_m[i as usize].map(f64::from));
+                (v[0][0] * (v[1][1] * v[2][2] - v[1][2] * v[2][1])
+                    - v[0][1] * (v[1][0] * v[2][2] - v[1][2] * v[2][0])
+                    + v[0][2] * (v[1][0] * v[2][1] - v[1][1] * v[2][0]))
+                    / 6.0
+            })
+            .sum();
         let ball = 4.0 / 3.0 * std::f64::consts::PI * 0.7f64.powi(3);
         assert!(vol > 0.8 * ball && vol < 1.1 * ball, "volume {vol} vs {ball}");
         let ply = mesh.to_ply_bytes();
@@ -250,7 +269,9 @@ mod tests {
     fn largest_component_picks_the_big_blob() {
         let mut occ = Occupancy::with_resolution([10, 10, 10]);
         occ.set(0, 0, 0, true);
-        for i in 3..7 { occ.set(i, 5, 5, true); }
+        for i in 3..7 {
+            occ.set(i, 5, 5, true);
+        }
         let big = largest_component(&occ);
         assert_eq!(big.count_ones(), 4);
         assert!(!big.get(0, 0, 0));

@@ -105,7 +105,11 @@ impl OctreeCarver {
             policy,
             affine: rig.cameras.iter().map(|c| GridAffine::new(&Projector::new(c), grid)).collect(),
             projectors: rig.cameras.iter().map(Projector::new).collect(),
-            sats: rig.cameras.iter().map(|c| IntegralImage::with_capacity(c.width as usize, c.height as usize)).collect(),
+            sats: rig
+                .cameras
+                .iter()
+                .map(|c| IntegralImage::with_capacity(c.width as usize, c.height as usize))
+                .collect(),
         })
     }
 
@@ -129,7 +133,10 @@ impl OctreeCarver {
             }
         }
         if out.resolution() != self.grid.resolution() {
-            return Err(HullError::OccupancySize { grid: self.grid.resolution(), occupancy: out.resolution() });
+            return Err(HullError::OccupancySize {
+                grid: self.grid.resolution(),
+                occupancy: out.resolution(),
+            });
         }
         for (sat, mask) in self.sats.iter_mut().zip(masks) {
             sat.rebuild(mask);
@@ -137,7 +144,8 @@ impl OctreeCarver {
         let [nx, ny, nz] = self.grid.resolution();
         let wpr = out.words_per_row();
         let slab_words = wpr * ny * TOP_EDGE;
-        let mut root = CamStates { ids: [0; MAX_CAMERAS], sets: [ANY; MAX_CAMERAS], n: masks.len(), hits: 0, misses: 0 };
+        let mut root =
+            CamStates { ids: [0; MAX_CAMERAS], sets: [ANY; MAX_CAMERAS], n: masks.len(), hits: 0, misses: 0 };
         for (c, id) in root.ids.iter_mut().enumerate().take(masks.len()) {
             *id = c as u8;
         }
@@ -149,7 +157,8 @@ impl OctreeCarver {
             let mut ctx = Ctx { carver: this, masks, slab, wpr, ny, k_base: k0, last_reject: 0 };
             for j0 in (0..ny).step_by(TOP_EDGE) {
                 for i0 in (0..nx).step_by(TOP_EDGE) {
-                    let node = Node { lo: [i0, j0, k0], hi: [(i0 + TOP_EDGE).min(nx), (j0 + TOP_EDGE).min(ny), k1] };
+                    let node =
+                        Node { lo: [i0, j0, k0], hi: [(i0 + TOP_EDGE).min(nx), (j0 + TOP_EDGE).min(ny), k1] };
                     ctx.visit(node, &root);
                 }
             }
@@ -207,7 +216,12 @@ impl Ctx<'_> {
         if rect.x1 < 0 || rect.y1 < 0 || rect.x0 >= w || rect.y0 >= h {
             return UNSEEN;
         }
-        let clipped = PixelRect { x0: rect.x0.max(0), y0: rect.y0.max(0), x1: rect.x1.min(w - 1), y1: rect.y1.min(h - 1) };
+        let clipped = PixelRect {
+            x0: rect.x0.max(0),
+            y0: rect.y0.max(0),
+            x1: rect.x1.min(w - 1),
+            y1: rect.y1.min(h - 1),
+        };
         let area = ((clipped.x1 - clipped.x0 + 1) * (clipped.y1 - clipped.y0 + 1)) as u64;
         let sum = self.carver.sats[cam].sum(&clipped);
         let seen = if sum == 0 {
@@ -231,7 +245,13 @@ impl Ctx<'_> {
             order.sets.swap(0, p);
         }
         let parent = &order;
-        let mut st = CamStates { ids: [0; MAX_CAMERAS], sets: [0; MAX_CAMERAS], n: 0, hits: parent.hits, misses: parent.misses };
+        let mut st = CamStates {
+            ids: [0; MAX_CAMERAS],
+            sets: [0; MAX_CAMERAS],
+            n: 0,
+            hits: parent.hits,
+            misses: parent.misses,
+        };
         // Hits still possible from cameras not yet classified at this node.
         let mut rest_hit = parent.sets[..parent.n].iter().filter(|s| *s & HIT != 0).count();
         let (mut open_hit, mut open_miss) = (0, 0);
@@ -278,11 +298,11 @@ impl Ctx<'_> {
         for octant in 0..8 {
             let mut child = node;
             let mut empty = false;
-            for axis in 0..3 {
+            for (axis, &m) in mid.iter().enumerate() {
                 if octant >> axis & 1 == 0 {
-                    child.hi[axis] = mid[axis];
+                    child.hi[axis] = m;
                 } else {
-                    child.lo[axis] = mid[axis];
+                    child.lo[axis] = m;
                 }
                 empty |= child.lo[axis] >= child.hi[axis];
             }
@@ -303,9 +323,9 @@ impl Ctx<'_> {
                     for &cam in &st.ids[..st.n] {
                         let cam = cam as usize;
                         let p = &self.carver.projectors[cam];
-                        let seen = p.pixel_from_work(self.carver.affine[cam].at(i, j, k)).and_then(|(px, py)| {
-                            Some((pixel_of(px, p.width)?, pixel_of(py, p.height)?))
-                        });
+                        let seen = p
+                            .pixel_from_work(self.carver.affine[cam].at(i, j, k))
+                            .and_then(|(px, py)| Some((pixel_of(px, p.width)?, pixel_of(py, p.height)?)));
                         if let Some((x, y)) = seen {
                             if self.masks[cam].get(x as usize, y as usize) {
                                 hits += 1;
@@ -338,4 +358,3 @@ pub fn carve_octree(
     check_masks(rig, masks)?;
     OctreeCarver::new(grid, rig, policy)?.carve(masks, out)
 }
-

@@ -57,7 +57,9 @@ pub(crate) fn parse_pbm(bytes: &[u8], foreground: PbmForeground) -> Result<Mask,
             pos += 1; // exactly one whitespace byte ends the header
             let row_bytes = width.div_ceil(8);
             let need = row_bytes * height;
-            let data = bytes.get(pos..pos + need).ok_or_else(|| format!("raster has {} bytes, need {need}", bytes.len().saturating_sub(pos)))?;
+            let data = bytes.get(pos..pos + need).ok_or_else(|| {
+                format!("raster has {} bytes, need {need}", bytes.len().saturating_sub(pos))
+            })?;
             for y in 0..height {
                 for x in 0..width {
                     let black = data[y * row_bytes + x / 8] >> (7 - x % 8) & 1 == 1;

@@ -14,6 +14,9 @@ const FAR_LEVEL: f64 = 70.0;
 /// Gap between the views, pixels.
 const GAP_PX: u32 = 4;
 
+/// A view: width, height, depth, and whether the voxel at (column, row, depth) is full.
+type View<'a> = (usize, usize, usize, Box<dyn Fn(usize, usize, usize) -> bool + 'a>);
+
 /// Front (looking along +y: x right, z up), side (looking along −x: y right, z up) and top
 /// (looking down −z: x right, y up) views, one pixel per voxel scaled by `scale`, each pixel
 /// shaded by the depth of the nearest full voxel (near = bright). Voxels are drawn square
@@ -22,7 +25,7 @@ pub fn preview_image(occ: &Occupancy, scale: u32) -> RgbImage {
     let [nx, ny, nz] = occ.resolution();
     let scale = scale.max(1);
     // (width, height, depth, voxel at (u, v, d)) per view; v = 0 is the top row of the view.
-    let views: [(usize, usize, usize, Box<dyn Fn(usize, usize, usize) -> bool + '_>); 3] = [
+    let views: [View<'_>; 3] = [
         (nx, nz, ny, Box::new(|u, v, d| occ.get(u, d, nz - 1 - v))),
         (ny, nz, nx, Box::new(|u, v, d| occ.get(nx - 1 - d, u, nz - 1 - v))),
         (nx, ny, nz, Box::new(|u, v, d| occ.get(u, ny - 1 - v, nz - 1 - d))),
@@ -37,7 +40,8 @@ pub fn preview_image(occ: &Occupancy, scale: u32) -> RgbImage {
                 let Some(d) = (0..*depth).find(|&d| full(u, v, d)) else { continue };
                 let t = d as f64 / (*depth).max(2).saturating_sub(1) as f64;
                 let level = (NEAR_LEVEL + (FAR_LEVEL - NEAR_LEVEL) * t) as u8;
-                let colour = image::Rgb([level, (f64::from(level) * 0.85) as u8, (f64::from(level) * 0.6) as u8]);
+                let colour =
+                    image::Rgb([level, (f64::from(level) * 0.85) as u8, (f64::from(level) * 0.6) as u8]);
                 for sy in 0..scale {
                     for sx in 0..scale {
                         img.put_pixel(x_off + u as u32 * scale + sx, v as u32 * scale + sy, colour);

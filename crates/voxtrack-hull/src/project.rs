@@ -67,7 +67,11 @@ impl Projector {
         let tr = camera.camera_from_world.translation.vector;
         let k = &camera.intrinsics;
         let mut p = Self {
-            r: [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]],
+            r: [
+                [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+                [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+                [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+            ],
             t: [tr.x, tr.y, tr.z],
             fx: k.fx_px,
             fy: k.fy_px,
@@ -216,7 +220,8 @@ impl Projector {
                 }
             }
         } else {
-            let (mut u0, mut u1, mut v0, mut v1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+            let (mut u0, mut u1, mut v0, mut v1) =
+                (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
             for c in corners_cam {
                 let (u, v) = (c[0] / c[2], c[1] / c[2]);
                 u0 = u0.min(u);
@@ -274,7 +279,14 @@ impl Projector {
     fn compute_distortion_bounds(&mut self, camera: &Camera) {
         let (w, h) = (f64::from(camera.width), f64::from(camera.height));
         let mut image_r: f64 = 0.0;
-        for (px, py) in [(-0.5, -0.5), (w - 0.5, -0.5), (-0.5, h - 0.5), (w - 0.5, h - 0.5), (w / 2.0, -0.5), (-0.5, h / 2.0)] {
+        for (px, py) in [
+            (-0.5, -0.5),
+            (w - 0.5, -0.5),
+            (-0.5, h - 0.5),
+            (w - 0.5, h - 0.5),
+            (w / 2.0, -0.5),
+            (-0.5, h / 2.0),
+        ] {
             let n = camera.undistorted_normalized(&Point2::new(px, py));
             if n.x.is_finite() && n.y.is_finite() {
                 image_r = image_r.max(n.norm());
@@ -303,7 +315,8 @@ impl Projector {
                 }
                 let hxx = (f(x + e, y) - 2.0 * f(x, y) + f(x - e, y)) / (e * e);
                 let hyy = (f(x, y + e) - 2.0 * f(x, y) + f(x, y - e)) / (e * e);
-                let hxy = (f(x + e, y + e) - f(x + e, y - e) - f(x - e, y + e) + f(x - e, y - e)) / (4.0 * e * e);
+                let hxy =
+                    (f(x + e, y + e) - f(x + e, y - e) - f(x - e, y + e) + f(x - e, y - e)) / (4.0 * e * e);
                 for c in 0..2 {
                     let frob = (hxx[c] * hxx[c] + hyy[c] * hyy[c] + 2.0 * hxy[c] * hxy[c]).sqrt();
                     ring_curvature = ring_curvature.max(frob);

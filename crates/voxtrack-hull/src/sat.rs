@@ -23,7 +23,11 @@ impl IntegralImage {
     /// A table with room for a mask of this size, so that [`IntegralImage::rebuild`] never
     /// allocates.
     pub(crate) fn with_capacity(width: usize, height: usize) -> Self {
-        Self { data: Vec::with_capacity((width + 1) * (height + 1)), row_sum: Vec::with_capacity(width), ..Self::default() }
+        Self {
+            data: Vec::with_capacity((width + 1) * (height + 1)),
+            row_sum: Vec::with_capacity(width),
+            ..Self::default()
+        }
     }
 
     /// Recomputes the table for `mask`.

@@ -93,7 +93,13 @@ mod tests {
     #[test]
     fn solid_cube_keeps_its_shell() {
         let mut full = Occupancy::with_resolution([70, 5, 5]);
-        for k in 0..5 { for j in 0..5 { for i in 0..70 { full.set(i, j, k, true); } } }
+        for k in 0..5 {
+            for j in 0..5 {
+                for i in 0..70 {
+                    full.set(i, j, k, true);
+                }
+            }
+        }
         let mut s = Occupancy::with_resolution([70, 5, 5]);
         surface_voxels(&full, &mut s).unwrap();
         assert_eq!(s.count_ones(), 70 * 25 - 68 * 9);

@@ -26,7 +26,14 @@ const BODY_JITTER_M: f64 = 0.04;
 
 /// A camera at `centre_m` looking at `target_m`, z up, OpenCV axes, no distortion, principal
 /// point at the image centre.
-pub fn look_at_camera(name: &str, centre_m: Point3<f64>, target_m: Point3<f64>, width: u32, height: u32, focal_px: f64) -> Camera {
+pub fn look_at_camera(
+    name: &str,
+    centre_m: Point3<f64>,
+    target_m: Point3<f64>,
+    width: u32,
+    height: u32,
+    focal_px: f64,
+) -> Camera {
     let forward = (target_m - centre_m).normalize();
     let mut right = forward.cross(&Vector3::z());
     if right.norm() < 1e-9 {
@@ -180,7 +187,8 @@ pub fn render_mask(camera: &Camera, capsules: &[Capsule]) -> Mask {
     let (w, h) = (camera.width as usize, camera.height as usize);
     let mut mask = Mask::new(w, h);
     // Only pixels inside the projected bounding box of the capsules' end spheres can be hit.
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut x0, mut x1, mut y0, mut y1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for cap in capsules {
         for end in [cap.a_m, cap.b_m] {
             for d in 0..8 {
@@ -253,7 +261,12 @@ pub fn scene(cameras: usize, resolution: usize, seed: u64) -> Result<Scene, crat
 }
 
 /// As [`scene`], with the cameras on an arc of `arc_rad` (see [`arc_rig`]).
-pub fn scene_on_arc(cameras: usize, resolution: usize, seed: u64, arc_rad: f64) -> Result<Scene, crate::HullError> {
+pub fn scene_on_arc(
+    cameras: usize,
+    resolution: usize,
+    seed: u64,
+    arc_rad: f64,
+) -> Result<Scene, crate::HullError> {
     let rig = arc_rig(cameras, BENCH_RING_RADIUS_M, arc_rad, BENCH_WIDTH_PX, BENCH_HEIGHT_PX, BENCH_FOCAL_PX);
     let grid = VoxelGrid::default_workspace(resolution)?;
     let capsules = body_capsules(seed);

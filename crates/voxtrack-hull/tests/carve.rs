@@ -42,7 +42,14 @@ fn unexplained(grid: &VoxelGrid, rig: &CameraRig, a: &Occupancy, b: &Occupancy) 
 /// Random blobs (ellipses) plus a sprinkle of noise.
 fn random_mask(w: usize, h: usize, rng: &mut SplitMix64) -> Mask {
     let blobs: Vec<[f64; 4]> = (0..1 + rng.next_u64() % 4)
-        .map(|_| [rng.unit() * w as f64, rng.unit() * h as f64, 2.0 + rng.unit() * w as f64 * 0.4, 2.0 + rng.unit() * h as f64 * 0.4])
+        .map(|_| {
+            [
+                rng.unit() * w as f64,
+                rng.unit() * h as f64,
+                2.0 + rng.unit() * w as f64 * 0.4,
+                2.0 + rng.unit() * h as f64 * 0.4,
+            ]
+        })
         .collect();
     let noise = rng.next_u64() % 3;
     let seed = rng.next_u64();
@@ -67,13 +74,16 @@ fn random_rig(rng: &mut SplitMix64, n: usize, distorted: bool, grid: &VoxelGrid)
                 let a = rng.unit() * std::f64::consts::TAU;
                 let el = rng.signed() * 1.2;
                 // Sometimes inside or at the edge of the grid: cameras that straddle voxels.
-                let r = if rng.next_u64() % 5 == 0 { 0.3 + rng.unit() } else { 1.5 + rng.unit() * 3.0 };
-                let pos = centre + nalgebra::Vector3::new(r * el.cos() * a.cos(), r * el.cos() * a.sin(), r * el.sin());
+                let r =
+                    if rng.next_u64().is_multiple_of(5) { 0.3 + rng.unit() } else { 1.5 + rng.unit() * 3.0 };
+                let pos = centre
+                    + nalgebra::Vector3::new(r * el.cos() * a.cos(), r * el.cos() * a.sin(), r * el.sin());
                 let target = centre + nalgebra::Vector3::new(rng.signed(), rng.signed(), rng.signed()) * 0.3;
                 let (w, h) = (24 + (rng.next_u64() % 100) as u32, 20 + (rng.next_u64() % 80) as u32);
-                let mut cam: Camera = look_at_camera(&format!("c{c}"), pos, target, w, h, 20.0 + rng.unit() * 100.0);
+                let mut cam: Camera =
+                    look_at_camera(&format!("c{c}"), pos, target, w, h, 20.0 + rng.unit() * 100.0);
                 cam.intrinsics.cx_px += rng.signed() * 5.0;
-                cam.intrinsics.skew_px = if rng.next_u64() % 3 == 0 { rng.signed() } else { 0.0 };
+                cam.intrinsics.skew_px = if rng.next_u64().is_multiple_of(3) { rng.signed() } else { 0.0 };
                 if distorted {
                     cam.distortion = Distortion {
                         k1: rng.signed() * 0.3,
@@ -140,9 +150,16 @@ fn synthetic_iou_and_superset_issue_5() {
     for (cams, arc, min_iou) in [(4, PI, Some(0.7)), (8, TAU, Some(0.8)), (4, TAU, None)] {
         let s = scene_on_arc(cams, 128, 11, arc).unwrap();
         let mut hull = Occupancy::new(&s.grid);
-        OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default()).unwrap().carve(&s.masks, &mut hull).unwrap();
+        OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default())
+            .unwrap()
+            .carve(&s.masks, &mut hull)
+            .unwrap();
         let iou = hull.iou(&s.truth);
-        println!("128^3, {cams} cameras on {arc:.2} rad: IoU {iou:.3}, hull {} voxels, truth {}", hull.count_ones(), s.truth.count_ones());
+        println!(
+            "128^3, {cams} cameras on {arc:.2} rad: IoU {iou:.3}, hull {} voxels, truth {}",
+            hull.count_ones(),
+            s.truth.count_ones()
+        );
         if let Some(min_iou) = min_iou {
             assert!(iou >= min_iou, "IoU {iou} < {min_iou} with {cams} cameras");
         }

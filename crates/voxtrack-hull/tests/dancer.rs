@@ -6,8 +6,8 @@
 use std::path::PathBuf;
 
 use voxtrack_hull::dataset::{
-    HullConfig, bounds, carve_frame, fit_workspace, largest_mask_component, load_silhouette_set, reprojection_coverage,
-    up_axis,
+    HullConfig, bounds, carve_frame, fit_workspace, largest_mask_component, load_silhouette_set,
+    reprojection_coverage, up_axis,
 };
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, largest_component, write_preview_png};
 
@@ -42,8 +42,13 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
     let one_body = body.count_ones() as f64 / carved.count_ones() as f64;
     let (lo, hi) = bounds(&grid, &body).unwrap();
     let height_m = hi.z - lo.z;
-    println!("grid {:?}, voxel {:.4} m; {} voxels carved, {:.4} in the largest component; height {height_m:.3} m",
-        grid.resolution(), grid.voxel_size_m().x, carved.count_ones(), one_body);
+    println!(
+        "grid {:?}, voxel {:.4} m; {} voxels carved, {:.4} in the largest component; height {height_m:.3} m",
+        grid.resolution(),
+        grid.voxel_size_m().x,
+        carved.count_ones(),
+        one_body
+    );
     assert!(one_body > 0.99, "hull splits into pieces: largest holds {one_body}");
     assert!((1.5..=1.8).contains(&height_m), "height {height_m} m");
 
@@ -52,9 +57,20 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
     // specks that no other view confirms).
     let report = |policy: ViewPolicy| {
         let (grid, occ) = carve_frame(&set.rig, masks, &HullConfig { resolution: 128, policy }).unwrap();
-        let all: Vec<f64> = set.rig.cameras.iter().zip(masks).map(|(c, m)| reprojection_coverage(&grid, &occ, c, m)).collect();
-        let person: Vec<f64> = set.rig.cameras.iter().zip(masks)
-            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m))).collect();
+        let all: Vec<f64> = set
+            .rig
+            .cameras
+            .iter()
+            .zip(masks)
+            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, m))
+            .collect();
+        let person: Vec<f64> = set
+            .rig
+            .cameras
+            .iter()
+            .zip(masks)
+            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m)))
+            .collect();
         println!("{policy:?}: coverage {all:.3?}, person {person:.3?}");
         (all, person)
     };
