@@ -62,7 +62,14 @@ fn levenberg_marquardt_recovers_a_perturbed_pose() {
         &mut q,
         &points,
         None,
-        &FitConfig { max_iterations: 200, prior_weight: 0.0, ..FitConfig::default() },
+        &FitConfig {
+            max_iterations: 200,
+            prior_weight: 0.0,
+            // Exact surface points: a symmetric loss.
+            outside_huber_m: 0.02,
+            penetration_weight: 1.0,
+            ..FitConfig::default()
+        },
     );
     let after = joint_error_mm(&skeleton, &q, &truth);
     if std::env::var("FIT_DEBUG").is_ok() {
