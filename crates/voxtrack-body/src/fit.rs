@@ -36,6 +36,9 @@ pub struct FitConfig {
     /// Weight of voxels inside a capsule relative to those outside: the model should not
     /// poke out of the hull's surface.
     pub penetration_weight: f64,
+    /// How far inside the shape's surface a surface voxel's centre lies on average (half a
+    /// voxel); residuals are measured from there (metres).
+    pub surface_offset_m: f64,
     /// Weight of the model→data term (per sample, relative to a voxel residual).
     pub inside_weight: f64,
     /// Samples along each bone axis for the model→data term.
@@ -56,6 +59,7 @@ impl Default for FitConfig {
             huber_m: 0.02,
             outside_huber_m: 0.01,
             penetration_weight: 3.0,
+            surface_offset_m: 0.01,
             inside_weight: 4.0,
             samples_per_bone: 5,
             prior_weight: 0.05,
@@ -157,6 +161,7 @@ fn huber(a: f64, threshold: f64) -> (f64, f64) {
 /// The asymmetric robust loss of a signed voxel→capsule-surface distance `d` (positive: the
 /// voxel is outside the model) and its IRLS weight.
 fn data_loss(d: f64, config: &FitConfig) -> (f64, f64) {
+    let d = d + config.surface_offset_m;
     let a = d.abs().min(config.outlier_distance_m);
     if d >= 0.0 {
         huber(a, config.outside_huber_m)

@@ -5,8 +5,9 @@
 //! 2. The root's floor position is the median of a slab of voxels at chest height; its heading
 //!    comes from the principal axis of that slab (the shoulders are wider than the chest is
 //!    deep), which leaves a front/back ambiguity.
-//! 3. A small search over hypotheses — both headings × a few arm poses × leg poses — each fitted
-//!    by Levenberg–Marquardt; the lowest [`fit_score`] wins.
+//! 3. A small search over hypotheses, each fitted by Levenberg–Marquardt and scored by
+//!    [`fit_score`]: first headings (the principal-axis pair and every 45°) × a few arm poses
+//!    on a subsample of the voxels, then the best few × leg poses on all of them.
 //! 4. Capsule radii are then re-estimated from the voxels nearest each bone.
 
 use crate::fit::{FitConfig, ShapeDistance, closest_on_segment, fit_levenberg_marquardt, fit_score};
@@ -59,6 +60,10 @@ const ARM_HYPOTHESES_DEG: [(f64, f64, f64); 5] =
     [(0.0, 10.0, 10.0), (0.0, 45.0, 10.0), (0.0, 90.0, 0.0), (90.0, 10.0, 0.0), (0.0, 160.0, 0.0)];
 /// Leg hypotheses: (left hip flex, right hip flex) in degrees (standing, striding both ways).
 const LEG_HYPOTHESES_DEG: [(f64, f64); 3] = [(0.0, 0.0), (20.0, -15.0), (-15.0, 20.0)];
+/// Points used to score the first stage of hypotheses.
+const HYPOTHESIS_POINTS: usize = 400;
+/// Hypotheses carried from the first stage to the second.
+const STAGE_TWO_CANDIDATES: usize = 3;
 /// Chest slab used for position and heading, as fractions of the height.
 const CHEST_SLAB: (f64, f64) = (0.62, 0.74);
 
@@ -67,8 +72,8 @@ fn median(values: &mut [f64]) -> f64 {
     values[values.len() / 2]
 }
 
-/// Finds the person in `points` (occupied voxel centres, world metres, floor z = 0) and fits
-/// the model. `None` when nobody plausible is there.
+/// Finds the person in `points` (the hull's *surface* voxel centres, world metres, floor
+/// z = 0) and fits the model. `None` when nobody plausible is there.
 pub fn initialize(
     points: &[Point3<f64>],
     shape: Option<&dyn ShapeDistance>,
@@ -112,23 +117,41 @@ pub fn initialize(
         }
     };
     let quick = FitConfig { max_iterations: config.hypothesis_iterations, prior_weight: 0.0, ..*fit };
+    // Stage 1: headings (the principal-axis pair plus every 45°) × arm poses, legs straight,
+    // on a subsample of the points.
+    let stride = points.len().div_ceil(HYPOTHESIS_POINTS).max(1);
+    let sample: Vec<Point3<f64>> = points.iter().step_by(stride).copied().collect();
+    let mut headings = vec![heading, heading + std::f64::consts::PI];
+    headings.extend((0..8).map(|k| k as f64 * std::f64::consts::FRAC_PI_4));
+    let pose = |heading: f64, arms: (f64, f64, f64), legs: (f64, f64)| {
+        let mut q = standing_pose(&skeleton, &dimensions, x, y, heading);
+        for side in ["l", "r"] {
+            set(&mut q, &format!("{side}_shoulder_flex"), arms.0);
+            set(&mut q, &format!("{side}_shoulder_abduct"), arms.1);
+            set(&mut q, &format!("{side}_elbow_flex"), arms.2);
+        }
+        set(&mut q, "l_hip_flex", legs.0);
+        set(&mut q, "r_hip_flex", legs.1);
+        q
+    };
+    let mut first: Vec<(f64, f64, (f64, f64, f64))> = Vec::new();
+    for &h in &headings {
+        for arms in ARM_HYPOTHESES_DEG {
+            let mut q = pose(h, arms, (0.0, 0.0));
+            fit_levenberg_marquardt(&skeleton, &mut q, &sample, shape, &quick);
+            first.push((fit_score(&skeleton, &q, &sample, shape, fit), q[3], arms));
+        }
+    }
+    first.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Stage 2: the best few × leg poses, on all points.
     let mut best: Option<(f64, Vec<f64>)> = None;
-    for flip in [0.0, std::f64::consts::PI] {
-        for (flex, abduct, elbow) in ARM_HYPOTHESES_DEG {
-            for (left_hip, right_hip) in LEG_HYPOTHESES_DEG {
-                let mut q = standing_pose(&skeleton, &dimensions, x, y, heading + flip);
-                for side in ["l", "r"] {
-                    set(&mut q, &format!("{side}_shoulder_flex"), flex);
-                    set(&mut q, &format!("{side}_shoulder_abduct"), abduct);
-                    set(&mut q, &format!("{side}_elbow_flex"), elbow);
-                }
-                set(&mut q, "l_hip_flex", left_hip);
-                set(&mut q, "r_hip_flex", right_hip);
-                fit_levenberg_marquardt(&skeleton, &mut q, points, shape, &quick);
-                let score = fit_score(&skeleton, &q, points, shape, fit);
-                if best.as_ref().is_none_or(|(s, _)| score < *s) {
-                    best = Some((score, q));
-                }
+    for &(_, h, arms) in first.iter().take(STAGE_TWO_CANDIDATES) {
+        for legs in LEG_HYPOTHESES_DEG {
+            let mut q = pose(h, arms, legs);
+            fit_levenberg_marquardt(&skeleton, &mut q, points, shape, &quick);
+            let score = fit_score(&skeleton, &q, points, shape, fit);
+            if best.as_ref().is_none_or(|(s, _)| score < *s) {
+                best = Some((score, q));
             }
         }
     }

@@ -10,6 +10,24 @@ use voxtrack_body::{
 
 const CELL_M: f64 = 0.02;
 
+/// The voxels of a voxelized volume that have an empty 6-neighbour (the hull's surface voxels).
+fn surface(points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    let key = |p: &Point3<f64>| {
+        [(p.x / CELL_M).floor() as i64, (p.y / CELL_M).floor() as i64, (p.z / CELL_M).floor() as i64]
+    };
+    let full: std::collections::HashSet<[i64; 3]> = points.iter().map(key).collect();
+    points
+        .iter()
+        .filter(|p| {
+            let [x, y, z] = key(p);
+            [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]]
+                .iter()
+                .any(|[dx, dy, dz]| !full.contains(&[x + dx, y + dy, z + dz]))
+        })
+        .copied()
+        .collect()
+}
+
 fn voxelize(skeleton: &Skeleton, q: &[f64]) -> Vec<Point3<f64>> {
     let frames = skeleton.forward(q);
     let segments: Vec<_> =
@@ -40,9 +58,10 @@ fn finds_a_person_and_their_pose() {
     truth[skeleton.dof_index("l_shoulder_abduct").unwrap()] = 0.9;
     truth[skeleton.dof_index("r_shoulder_abduct").unwrap()] = 0.3;
     truth[skeleton.dof_index("r_elbow_flex").unwrap()] = 0.5;
-    let points = voxelize(&skeleton, &truth);
+    let volume = voxelize(&skeleton, &truth);
     let mut field = DistanceField::new(Point3::new(-1.2, -1.2, 0.0), 0.04, [60, 60, 56]);
-    field.rebuild(points.iter().copied());
+    field.rebuild(volume.iter().copied());
+    let points = surface(&volume);
     let init =
         initialize(&points, Some(&field), &FitConfig::default(), &InitConfig::default()).expect("a person");
     assert!((init.dimensions.height_m() - 1.7).abs() < 0.05, "height {}", init.dimensions.height_m());

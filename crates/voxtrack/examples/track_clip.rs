@@ -1,6 +1,6 @@
 //! Renders one clip in memory, tracks it from the exact masks and prints the evaluation.
 //!
-//! `cargo run --release -p voxtrack --example track_clip -- CLIP.bvh [SECONDS]`
+//! `cargo run --release -p voxtrack --example track_clip -- CLIP.bvh [SECONDS] [OVERLAY_DIR]`
 
 use voxtrack::mocap::Motion;
 use voxtrack::suite::{SuiteConfig, run_motion};
@@ -10,8 +10,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = args.next().ok_or("usage: track_clip CLIP.bvh [SECONDS]")?;
     let seconds: f64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(10.0);
     let motion = Motion::from_bvh_file(&path)?;
-    let result = run_motion(&motion, &SuiteConfig { seconds, ..SuiteConfig::default() })?;
+    let overlay = args.next().map(|dir| (std::path::PathBuf::from(dir), 30));
+    let result = run_motion(&motion, &SuiteConfig { seconds, overlay, ..SuiteConfig::default() })?;
     println!("{}", result.report);
+    let (_, per_frame) = voxtrack::mocap::eval::evaluate_frames(&result.truth, &result.track)?;
+    let line: Vec<String> =
+        per_frame.iter().step_by(10).map(|f| f.mean_mm.map_or("-".into(), |m| format!("{m:.0}"))).collect();
+    println!("mean error every 10th frame (mm): {}", line.join(" "));
     println!(
         "timings per frame: hull {:.2} ms, fit {:.2} ms → {:.1} fps",
         result.mean_timings.hull_ms, result.mean_timings.fit_ms, result.fps

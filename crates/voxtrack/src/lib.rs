@@ -7,6 +7,7 @@
 //! # Conventions
 //! World frame right-handed, metres, z up, floor at z = 0; see each stage crate for its own.
 
+pub mod overlay;
 pub mod suite;
 mod tracker;
 

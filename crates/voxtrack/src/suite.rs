@@ -71,6 +71,8 @@ pub struct SuiteConfig {
     pub masks: MaskSource,
     /// Sensor noise seed.
     pub seed: u64,
+    /// Write a skeleton overlay PNG of every N-th tracked frame here (`None`: none).
+    pub overlay: Option<(PathBuf, usize)>,
 }
 
 impl Default for SuiteConfig {
@@ -85,6 +87,7 @@ impl Default for SuiteConfig {
             predict: true,
             masks: MaskSource::Truth,
             seed: 1,
+            overlay: None,
         }
     }
 }
@@ -154,6 +157,21 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         total.silhouette_ms += state.timings.silhouette_ms;
         total.hull_ms += state.timings.hull_ms;
         total.fit_ms += state.timings.fit_ms;
+        if let Some((dir, every_n)) = &config.overlay
+            && (index / every).is_multiple_of((*every_n).max(1))
+        {
+            let sheet = crate::overlay::skeleton_overlay(
+                &rendered.frame_set.images,
+                renderer.rig(),
+                Some(&rendered.truth),
+                state.joints.as_ref(),
+            );
+            let stem = Path::new(&name).file_stem().map_or_else(|| "clip".into(), |s| s.to_string_lossy());
+            let path = dir.join(format!("{stem}_{index:06}.png"));
+            std::fs::create_dir_all(dir).map_err(|source| SuiteError::Io { path: dir.clone(), source })?;
+            crate::overlay::write_png(&sheet, &path)
+                .map_err(|e| SuiteError::Io { path, source: std::io::Error::other(e.to_string()) })?;
+        }
         truth_frames.push(TrackFrame {
             index,
             time_s: timestamp.secs,

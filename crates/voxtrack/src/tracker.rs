@@ -57,10 +57,14 @@ pub const DEFAULT_MAX_FIT_POINTS: usize = 1500;
 impl TrackerConfig {
     /// Defaults with a grid of `resolution`³ over the default workspace.
     pub fn with_resolution(resolution: usize) -> Result<Self, TrackerError> {
+        let grid = VoxelGrid::default_workspace(resolution)?;
+        let voxel = grid.voxel_size_m();
+        let fit =
+            FitConfig { surface_offset_m: 0.5 * voxel.x.min(voxel.y).min(voxel.z), ..FitConfig::default() };
         Ok(Self {
-            grid: VoxelGrid::default_workspace(resolution)?,
+            grid,
             view_policy: ViewPolicy::default(),
-            fit: FitConfig::default(),
+            fit,
             init: InitConfig::default(),
             max_fit_points: DEFAULT_MAX_FIT_POINTS,
             distance_cell_m: 0.04,
@@ -166,6 +170,16 @@ impl Tracker {
     /// The last carved hull (the person's component).
     pub fn hull(&self) -> &Occupancy {
         &self.component
+    }
+
+    /// Sets the model and its pose (for diagnostics: start the fit from a known pose).
+    pub fn set_subject(&mut self, skeleton: Skeleton, q: Vec<f64>) {
+        self.subject = Some(Subject { skeleton, q, previous_q: None });
+    }
+
+    /// The current pose, once initialized.
+    pub fn pose(&self) -> Option<&[f64]> {
+        self.subject.as_ref().map(|s| s.q.as_slice())
     }
 
     /// Forgets the person (the next step re-initializes).
