@@ -1,0 +1,681 @@
+//! The model set (one HMM per movement class), supervised learning, and the model file.
+
+use crate::emission::{CovarianceKind, DiscreteEmission, GaussianEmission};
+use crate::features::{FeatureConfig, Normalizer, augment_amplitude, clip_features, sequence_features};
+use crate::hmm::{BaumWelchConfig, Emission, Hmm, TrainableEmission};
+use crate::kmeans::{KMeans, KMeansConfig, kmeans};
+use crate::lda::{Projection, fit_lda};
+use crate::{LabelledClip, MotionError};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use voxtrack_core::JointPositions;
+
+/// Version of the model file this build writes and reads.
+pub const MODEL_FORMAT_VERSION: u32 = 1;
+
+/// At most this many frames feed the k-means of the discrete alphabet (evenly subsampled).
+pub const MAX_CODEBOOK_TRAINING_FRAMES: usize = 20_000;
+
+/// Which emission model the class HMMs use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "type")]
+pub enum ModelKind {
+    /// Gaussian states over the standardised feature vector.
+    Gaussian {
+        /// Diagonal or full covariance.
+        covariance: CovarianceKind,
+    },
+    /// Discrete states over a k-means alphabet of the standardised features (shared by all
+    /// classes).
+    Discrete {
+        /// Alphabet size.
+        symbols: usize,
+    },
+}
+
+/// Allowed transitions of a class HMM.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "type")]
+pub enum Topology {
+    /// Every transition allowed; states initialised by k-means over the class's frames.
+    Ergodic,
+    /// Left-to-right (Bakis): from state `i` to `i..=i + max_jump`; states initialised by
+    /// cutting each clip into `N` equal parts.
+    LeftRight {
+        /// Largest forward jump.
+        max_jump: usize,
+    },
+    /// As left-to-right, and the last state may return to the first (repeated movements).
+    Cyclic {
+        /// Largest forward jump.
+        max_jump: usize,
+    },
+}
+
+/// Learning settings. The defaults are those the crossval figures were measured with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnConfig {
+    /// Feature extraction.
+    pub features: FeatureConfig,
+    /// Emission model. Default Gaussian, diagonal covariance.
+    pub kind: ModelKind,
+    /// States per class HMM. Default 8.
+    pub states: usize,
+    /// Transition structure. Default ergodic.
+    pub topology: Topology,
+    /// Initial self-transition probability. Default 0.9 (a state lasts ≈ 10 frames).
+    pub initial_self_transition: f64,
+    /// Variance floor of the Gaussian states, in standardised units. Default 0.01.
+    pub min_variance: f64,
+    /// Laplace pseudocount of the discrete emissions. Default 0.1.
+    pub discrete_pseudocount: f64,
+    /// Baum–Welch.
+    pub baum_welch: BaumWelchConfig,
+    /// Seed of every random choice (k-means++ seeding).
+    pub seed: u64,
+    /// Training-time style augmentation: for each factor `a`, every training clip is added
+    /// again with its hand, head and feet movement scaled by `a` about the clip's first pose
+    /// ([`crate::features::augment_amplitude`]). Default empty.
+    pub augment_amplitudes: Vec<f64>,
+    /// Project the standardised features onto this many linear discriminants of the training
+    /// classes before the HMMs ([`crate::lda`]); 0 = no projection. Default 0.
+    pub discriminant_dims: usize,
+    /// Ridge added to the within-class scatter of the discriminant analysis. Default 0.01.
+    pub discriminant_ridge: f64,
+}
+
+impl Default for LearnConfig {
+    fn default() -> Self {
+        Self {
+            features: FeatureConfig::default(),
+            kind: ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
+            states: 8,
+            topology: Topology::Ergodic,
+            initial_self_transition: 0.9,
+            min_variance: 0.01,
+            discrete_pseudocount: 0.1,
+            baum_welch: BaumWelchConfig::default(),
+            seed: 0,
+            augment_amplitudes: Vec::new(),
+            discriminant_dims: 0,
+            discriminant_ridge: 0.01,
+        }
+    }
+}
+
+impl LearnConfig {
+    fn validate(&self) -> Result<(), MotionError> {
+        self.features.validate()?;
+        let bad = |field, value: String, why| Err(MotionError::InvalidParameter { field, value, why });
+        if self.states == 0 {
+            return bad("states", "0".into(), "must be >= 1");
+        }
+        if !(self.initial_self_transition > 0.0 && self.initial_self_transition < 1.0) {
+            return bad(
+                "initial_self_transition",
+                self.initial_self_transition.to_string(),
+                "must be in (0, 1)",
+            );
+        }
+        if !(self.min_variance.is_finite() && self.min_variance > 0.0) {
+            return bad("min_variance", self.min_variance.to_string(), "must be > 0");
+        }
+        if let Some(a) = self.augment_amplitudes.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
+            return bad("augment_amplitudes", a.to_string(), "factors must be > 0");
+        }
+        if let ModelKind::Discrete { symbols } = self.kind
+            && symbols == 0
+        {
+            return bad("symbols", "0".into(), "must be >= 1");
+        }
+        Ok(())
+    }
+}
+
+/// One class: its name and HMM.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassModel<E> {
+    /// Movement name (`wave-left-hand`).
+    pub label: String,
+    /// The class HMM, over standardised features (Gaussian) or alphabet symbols (discrete).
+    pub hmm: Hmm<E>,
+    /// Number of training sequences.
+    pub training_sequences: usize,
+}
+
+/// The class HMMs of a model set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "type")]
+pub enum ClassModels {
+    /// Gaussian HMMs.
+    Gaussian {
+        /// One per class, sorted by label.
+        classes: Vec<ClassModel<GaussianEmission>>,
+    },
+    /// Discrete HMMs over a shared alphabet.
+    Discrete {
+        /// The k-means alphabet over standardised features.
+        codebook: KMeans,
+        /// One per class, sorted by label.
+        classes: Vec<ClassModel<DiscreteEmission>>,
+    },
+}
+
+/// A learned set of movement models: what `voxtrack learn` writes and `voxtrack recognize`
+/// reads (JSON, see [`MotionModelSet::save`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MotionModelSet {
+    /// [`MODEL_FORMAT_VERSION`] of the file.
+    pub format_version: u32,
+    /// Feature extraction the models were learned with (recognition must use the same).
+    pub features: FeatureConfig,
+    /// Standardisation of the features.
+    pub normalizer: Normalizer,
+    /// Optional discriminant projection applied after standardisation.
+    #[serde(default)]
+    pub projection: Option<Projection>,
+    /// The class models.
+    pub models: ClassModels,
+}
+
+/// Per-class chain tables in log space, for the online forward recursion.
+#[derive(Debug, Clone)]
+pub(crate) struct ChainTables {
+    pub log_initial: Vec<f64>,
+    pub log_transition: Vec<f64>,
+    pub transition: Vec<f64>,
+}
+
+impl MotionModelSet {
+    /// Class labels in model order (sorted).
+    pub fn labels(&self) -> Vec<&str> {
+        match &self.models {
+            ClassModels::Gaussian { classes } => classes.iter().map(|c| c.label.as_str()).collect(),
+            ClassModels::Discrete { classes, .. } => classes.iter().map(|c| c.label.as_str()).collect(),
+        }
+    }
+
+    /// Number of classes.
+    pub fn class_count(&self) -> usize {
+        match &self.models {
+            ClassModels::Gaussian { classes } => classes.len(),
+            ClassModels::Discrete { classes, .. } => classes.len(),
+        }
+    }
+
+    pub(crate) fn chain_tables(&self) -> Vec<ChainTables> {
+        fn tables<E: Emission>(h: &Hmm<E>) -> ChainTables {
+            ChainTables {
+                log_initial: h.log_initial(),
+                log_transition: h.log_transition(),
+                transition: h.transition().to_vec(),
+            }
+        }
+        match &self.models {
+            ClassModels::Gaussian { classes } => classes.iter().map(|c| tables(&c.hmm)).collect(),
+            ClassModels::Discrete { classes, .. } => classes.iter().map(|c| tables(&c.hmm)).collect(),
+        }
+    }
+
+    /// `log b_i(z)` per class and state for one standardised feature vector.
+    pub(crate) fn frame_log_emissions(&self, z: &Vec<f64>) -> Vec<Vec<f64>> {
+        match &self.models {
+            ClassModels::Gaussian { classes } => classes
+                .iter()
+                .map(|c| (0..c.hmm.n_states()).map(|i| c.hmm.emission().log_prob(i, z)).collect())
+                .collect(),
+            ClassModels::Discrete { codebook, classes } => {
+                let s = codebook.quantize(z);
+                classes
+                    .iter()
+                    .map(|c| (0..c.hmm.n_states()).map(|i| c.hmm.emission().log_prob(i, &s)).collect())
+                    .collect()
+            }
+        }
+    }
+
+    /// Expected standardised feature vector of each state of class `class`.
+    pub(crate) fn state_means(&self, class: usize) -> Vec<Vec<f64>> {
+        match &self.models {
+            ClassModels::Gaussian { classes } => classes[class].hmm.emission().means().to_vec(),
+            ClassModels::Discrete { codebook, classes } => {
+                let e = classes[class].hmm.emission();
+                let m = e.symbols();
+                let dim = self.normalizer.dimension();
+                e.probs()
+                    .chunks(m)
+                    .map(|row| {
+                        let mut mean = vec![0.0; dim];
+                        for (p, c) in row.iter().zip(&codebook.centroids) {
+                            for (v, x) in mean.iter_mut().zip(c) {
+                                *v += p * x;
+                            }
+                        }
+                        mean
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// Log-likelihood of an observation sequence under each class (model order).
+    pub fn class_log_likelihoods(&self, standardised: &[Option<Vec<f64>>]) -> Vec<f64> {
+        match &self.models {
+            ClassModels::Gaussian { classes } => {
+                classes.iter().map(|c| c.hmm.log_likelihood(standardised)).collect()
+            }
+            ClassModels::Discrete { codebook, classes } => {
+                let symbols = codebook.quantize_sequence(standardised);
+                classes.iter().map(|c| c.hmm.log_likelihood(&symbols)).collect()
+            }
+        }
+    }
+
+    /// The model's observation for one raw feature vector: standardised, then projected
+    /// when the model has a projection.
+    pub fn observation(&self, raw: &[f64]) -> Result<Vec<f64>, MotionError> {
+        let z = self.normalizer.normalize(raw)?;
+        Ok(match &self.projection {
+            Some(p) => p.apply(&z),
+            None => z,
+        })
+    }
+
+    /// Dimension of the observations the HMMs see.
+    pub fn observation_dimension(&self) -> usize {
+        self.projection.as_ref().map_or(self.normalizer.dimension(), Projection::output_dimension)
+    }
+
+    /// Observations ([`MotionModelSet::observation`]) of a pose sequence.
+    pub fn observations(
+        &self,
+        poses: &[Option<JointPositions>],
+        fps: f64,
+    ) -> Result<Vec<Option<Vec<f64>>>, MotionError> {
+        sequence_features(poses, fps, &self.features)?
+            .iter()
+            .map(|x| x.as_ref().map(|x| self.observation(x)).transpose())
+            .collect()
+    }
+
+    /// Checks version, dimensions and every HMM.
+    pub fn validate(&self) -> Result<(), MotionError> {
+        let dim = self.features.dimension();
+        let bad = |field: String, why: String| Err(MotionError::InvalidModel { field, why });
+        if self.normalizer.dimension() != dim || self.normalizer.std.len() != dim {
+            return bad(
+                "normalizer".into(),
+                format!("dimension {} for features of {dim}", self.normalizer.dimension()),
+            );
+        }
+        if self.normalizer.std.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return bad("normalizer".into(), "standard deviation not positive".into());
+        }
+        if self.class_count() == 0 {
+            return bad("models".into(), "no class".into());
+        }
+        if let Some(p) = &self.projection
+            && (p.input_dimension() != dim
+                || p.output_dimension() == 0
+                || p.rows.iter().any(|r| r.len() != dim))
+        {
+            return bad("projection".into(), format!("must map dimension {dim} to at least 1"));
+        }
+        let dim = self.observation_dimension();
+        let labels = self.labels();
+        if labels.windows(2).any(|w| w[0] >= w[1]) {
+            return bad("models".into(), "labels not sorted and unique".into());
+        }
+        match &self.models {
+            ClassModels::Gaussian { classes } => {
+                for c in classes {
+                    c.hmm.validate().map_err(|e| prefix(&c.label, e))?;
+                    if c.hmm.emission().dimension() != dim {
+                        return bad(format!("class {}", c.label), "emission dimension".into());
+                    }
+                }
+            }
+            ClassModels::Discrete { codebook, classes } => {
+                if codebook.k() == 0 || codebook.centroids.iter().any(|c| c.len() != dim) {
+                    return bad("codebook".into(), format!("centroids must have dimension {dim}"));
+                }
+                for c in classes {
+                    c.hmm.validate().map_err(|e| prefix(&c.label, e))?;
+                    if c.hmm.emission().symbols() != codebook.k() {
+                        return bad(format!("class {}", c.label), "alphabet size".into());
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The model as pretty JSON.
+    pub fn to_json_string(&self) -> Result<String, MotionError> {
+        serde_json::to_string_pretty(self).map_err(|e| MotionError::Json {
+            path: "<memory>".into(),
+            what: "model file",
+            message: e.to_string(),
+        })
+    }
+
+    /// Parses and validates a model from JSON text; `path` names it in errors.
+    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, MotionError> {
+        #[derive(Deserialize)]
+        struct VersionOnly {
+            format_version: u32,
+        }
+        let version: VersionOnly = serde_json::from_str(text).map_err(|e| MotionError::Json {
+            path: path.into(),
+            what: "model file",
+            message: e.to_string(),
+        })?;
+        if version.format_version != MODEL_FORMAT_VERSION {
+            return Err(MotionError::ModelVersion {
+                path: path.into(),
+                found: version.format_version,
+                expected: MODEL_FORMAT_VERSION,
+            });
+        }
+        let model: Self = serde_json::from_str(text).map_err(|e| MotionError::Json {
+            path: path.into(),
+            what: "model file",
+            message: e.to_string(),
+        })?;
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// Writes the model file (JSON).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), MotionError> {
+        let path = path.as_ref();
+        let text = self.to_json_string()?;
+        std::fs::write(path, text).map_err(|source| MotionError::Io { path: path.into(), source })
+    }
+
+    /// Reads and validates a model file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, MotionError> {
+        let path = path.as_ref();
+        let text =
+            std::fs::read_to_string(path).map_err(|source| MotionError::Io { path: path.into(), source })?;
+        Self::from_json_str(&text, path)
+    }
+}
+
+fn prefix(label: &str, e: MotionError) -> MotionError {
+    match e {
+        MotionError::InvalidModel { field, why } => {
+            MotionError::InvalidModel { field: format!("class {label}: {field}"), why }
+        }
+        other => other,
+    }
+}
+
+/// Initial chain for a topology: `(initial, transition)`.
+pub fn initial_chain(n: usize, topology: Topology, self_transition: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut a = vec![0.0; n * n];
+    let mut initial = vec![0.0; n];
+    match topology {
+        Topology::Ergodic => {
+            initial.fill(1.0 / n as f64);
+            for i in 0..n {
+                for j in 0..n {
+                    a[i * n + j] = if n == 1 {
+                        1.0
+                    } else if i == j {
+                        self_transition
+                    } else {
+                        (1.0 - self_transition) / (n - 1) as f64
+                    };
+                }
+            }
+        }
+        Topology::LeftRight { max_jump } | Topology::Cyclic { max_jump } => {
+            initial[0] = 1.0;
+            let cyclic = matches!(topology, Topology::Cyclic { .. });
+            for i in 0..n {
+                let mut targets: Vec<usize> = (i + 1..=(i + max_jump.max(1)).min(n - 1)).collect();
+                if cyclic && i == n - 1 && n > 1 {
+                    targets.push(0);
+                }
+                if targets.is_empty() {
+                    a[i * n + i] = 1.0;
+                } else {
+                    a[i * n + i] = self_transition;
+                    for j in &targets {
+                        a[i * n + j] = (1.0 - self_transition) / targets.len() as f64;
+                    }
+                }
+            }
+        }
+    }
+    (initial, a)
+}
+
+/// Hard initial state of every present frame: k-means clusters (ergodic) or equal parts of
+/// each sequence (left-right, cyclic). Returned as one-hot `T × N` posteriors.
+fn initial_state_posteriors(
+    sequences: &[&[Option<Vec<f64>>]],
+    n: usize,
+    topology: Topology,
+    seed: u64,
+    what: &str,
+) -> Result<Vec<Vec<f64>>, MotionError> {
+    let mut gammas: Vec<Vec<f64>> = sequences.iter().map(|s| vec![0.0; s.len() * n]).collect();
+    match topology {
+        Topology::Ergodic => {
+            let mut points: Vec<&[f64]> = Vec::new();
+            let mut index = Vec::new();
+            for (s, seq) in sequences.iter().enumerate() {
+                for (t, x) in seq.iter().enumerate() {
+                    if let Some(x) = x {
+                        points.push(x);
+                        index.push((s, t));
+                    }
+                }
+            }
+            if points.len() < n {
+                return Err(MotionError::NotEnoughData {
+                    what: what.into(),
+                    why: format!("{} frames for {n} states", points.len()),
+                });
+            }
+            let fit = kmeans(&points, &KMeansConfig { seed, ..KMeansConfig::new(n) })?;
+            for ((s, t), c) in index.into_iter().zip(fit.assignments) {
+                gammas[s][t * n + c] = 1.0;
+            }
+        }
+        Topology::LeftRight { .. } | Topology::Cyclic { .. } => {
+            for (seq, g) in sequences.iter().zip(gammas.iter_mut()) {
+                let present: Vec<usize> = (0..seq.len()).filter(|t| seq[*t].is_some()).collect();
+                let len = present.len().max(1);
+                for (k, t) in present.into_iter().enumerate() {
+                    g[t * n + (k * n / len).min(n - 1)] = 1.0;
+                }
+            }
+        }
+    }
+    Ok(gammas)
+}
+
+/// Trains one Gaussian HMM on standardised feature sequences.
+pub fn train_gaussian_hmm(
+    sequences: &[&[Option<Vec<f64>>]],
+    config: &LearnConfig,
+    covariance: CovarianceKind,
+    what: &str,
+) -> Result<Hmm<GaussianEmission>, MotionError> {
+    let n = config.states;
+    let dim = sequences
+        .iter()
+        .flat_map(|s| s.iter().flatten())
+        .next()
+        .map(|x| x.len())
+        .ok_or_else(|| MotionError::NotEnoughData { what: what.into(), why: "no valid frame".into() })?;
+    let gammas = initial_state_posteriors(sequences, n, config.topology, config.seed, what)?;
+    let cov0 = match covariance {
+        CovarianceKind::Diagonal => vec![vec![1.0; dim]; n],
+        CovarianceKind::Full => {
+            let mut eye = vec![0.0; dim * dim];
+            for d in 0..dim {
+                eye[d * dim + d] = 1.0;
+            }
+            vec![eye; n]
+        }
+    };
+    let mut emission = GaussianEmission::new(covariance, vec![vec![0.0; dim]; n], cov0, config.min_variance)?;
+    emission.reestimate(sequences, &gammas);
+    let (initial, transition) = initial_chain(n, config.topology, config.initial_self_transition);
+    let mut hmm = Hmm::new(initial, transition, emission)?;
+    hmm.baum_welch(sequences, &config.baum_welch);
+    Ok(hmm)
+}
+
+/// Trains one discrete HMM on symbol sequences, initialising its states from the
+/// standardised features (same initialisation as the Gaussian HMM).
+pub fn train_discrete_hmm(
+    features: &[&[Option<Vec<f64>>]],
+    symbols: &[&[Option<usize>]],
+    alphabet: usize,
+    config: &LearnConfig,
+    what: &str,
+) -> Result<Hmm<DiscreteEmission>, MotionError> {
+    let n = config.states;
+    let gammas = initial_state_posteriors(features, n, config.topology, config.seed, what)?;
+    let mut emission = DiscreteEmission::uniform(n, alphabet, config.discrete_pseudocount)?;
+    emission.reestimate(symbols, &gammas);
+    let (initial, transition) = initial_chain(n, config.topology, config.initial_self_transition);
+    let mut hmm = Hmm::new(initial, transition, emission)?;
+    hmm.baum_welch(symbols, &config.baum_welch);
+    Ok(hmm)
+}
+
+/// Learns a codebook over (a subsample of) every present standardised frame.
+pub fn learn_codebook(
+    sequences: &[Vec<Option<Vec<f64>>>],
+    symbols: usize,
+    seed: u64,
+) -> Result<KMeans, MotionError> {
+    let all: Vec<&[f64]> = sequences.iter().flat_map(|s| s.iter().flatten().map(|x| x.as_slice())).collect();
+    let stride = all.len().div_ceil(MAX_CODEBOOK_TRAINING_FRAMES).max(1);
+    let points: Vec<&[f64]> = all.into_iter().step_by(stride).collect();
+    Ok(kmeans(&points, &KMeansConfig { seed, ..KMeansConfig::new(symbols) })?.model)
+}
+
+/// Learns a model set from standardised feature sequences grouped by label.
+pub(crate) fn learn_from_features(
+    groups: &BTreeMap<String, Vec<usize>>,
+    standardised: &[Vec<Option<Vec<f64>>>],
+    normalizer: Normalizer,
+    projection: Option<Projection>,
+    config: &LearnConfig,
+) -> Result<MotionModelSet, MotionError> {
+    let entries: Vec<(&String, &Vec<usize>)> = groups.iter().collect();
+    let seqs_of = |idx: &[usize]| -> Vec<&[Option<Vec<f64>>]> {
+        idx.iter().map(|i| standardised[*i].as_slice()).collect()
+    };
+    let models = match config.kind {
+        ModelKind::Gaussian { covariance } => {
+            let classes = entries
+                .par_iter()
+                .map(|(label, idx)| {
+                    let hmm =
+                        train_gaussian_hmm(&seqs_of(idx), config, covariance, &format!("class {label}"))?;
+                    Ok(ClassModel { label: (*label).clone(), hmm, training_sequences: idx.len() })
+                })
+                .collect::<Result<Vec<_>, MotionError>>()?;
+            ClassModels::Gaussian { classes }
+        }
+        ModelKind::Discrete { symbols } => {
+            let codebook = learn_codebook(standardised, symbols, config.seed)?;
+            let symbol_seqs: Vec<Vec<Option<usize>>> =
+                standardised.iter().map(|s| codebook.quantize_sequence(s)).collect();
+            let classes = entries
+                .par_iter()
+                .map(|(label, idx)| {
+                    let sym: Vec<&[Option<usize>]> = idx.iter().map(|i| symbol_seqs[*i].as_slice()).collect();
+                    let hmm =
+                        train_discrete_hmm(&seqs_of(idx), &sym, symbols, config, &format!("class {label}"))?;
+                    Ok(ClassModel { label: (*label).clone(), hmm, training_sequences: idx.len() })
+                })
+                .collect::<Result<Vec<_>, MotionError>>()?;
+            ClassModels::Discrete { codebook, classes }
+        }
+    };
+    let set = MotionModelSet {
+        format_version: MODEL_FORMAT_VERSION,
+        features: config.features.clone(),
+        normalizer,
+        projection,
+        models,
+    };
+    set.validate()?;
+    Ok(set)
+}
+
+/// Raw (not standardised) features of every clip.
+pub(crate) fn clips_features(
+    clips: &[LabelledClip],
+    config: &FeatureConfig,
+) -> Result<Vec<Vec<Option<Vec<f64>>>>, MotionError> {
+    clips.par_iter().map(|c| clip_features(&c.poses, c.fps, config)).collect()
+}
+
+/// Learns from raw feature sequences with labels: amplitude augmentation, standardisation,
+/// one HMM per label.
+pub(crate) fn learn_from_raw(
+    labelled: &[(&str, &[Option<Vec<f64>>])],
+    config: &LearnConfig,
+) -> Result<MotionModelSet, MotionError> {
+    let mut sequences: Vec<Vec<Option<Vec<f64>>>> = Vec::new();
+    let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (label, seq) in labelled {
+        for factor in std::iter::once(1.0).chain(config.augment_amplitudes.iter().copied()) {
+            let s = if factor == 1.0 { seq.to_vec() } else { augment_amplitude(seq, factor) };
+            groups.entry((*label).to_owned()).or_default().push(sequences.len());
+            sequences.push(s);
+        }
+    }
+    let normalizer = Normalizer::fit(sequences.iter().map(|s| s.as_slice()), config.features.dimension())?;
+    let mut standardised: Vec<Vec<Option<Vec<f64>>>> =
+        sequences.iter().map(|s| normalizer.normalize_sequence(s)).collect::<Result<_, _>>()?;
+    let projection = if config.discriminant_dims > 0 {
+        let mut classes = vec![0; standardised.len()];
+        for (c, idx) in groups.values().enumerate() {
+            for i in idx {
+                classes[*i] = c;
+            }
+        }
+        let refs: Vec<&[Option<Vec<f64>>]> = standardised.iter().map(|s| s.as_slice()).collect();
+        let p = fit_lda(&refs, &classes, config.discriminant_dims, config.discriminant_ridge)?;
+        standardised =
+            standardised.iter().map(|s| s.iter().map(|x| x.as_ref().map(|x| p.apply(x))).collect()).collect();
+        Some(p)
+    } else {
+        None
+    };
+    let mut set = learn_from_features(&groups, &standardised, normalizer, projection, config)?;
+    // Count clips, not augmented copies.
+    let copies = 1 + config.augment_amplitudes.len();
+    match &mut set.models {
+        ClassModels::Gaussian { classes } => classes.iter_mut().for_each(|c| c.training_sequences /= copies),
+        ClassModels::Discrete { classes, .. } => {
+            classes.iter_mut().for_each(|c| c.training_sequences /= copies)
+        }
+    }
+    Ok(set)
+}
+
+/// Supervised learning: one HMM per class label (`voxtrack learn --motions DIR --out MODEL`).
+pub fn learn_supervised(clips: &[LabelledClip], config: &LearnConfig) -> Result<MotionModelSet, MotionError> {
+    config.validate()?;
+    if clips.is_empty() {
+        return Err(MotionError::NotEnoughData { what: "supervised learning".into(), why: "no clip".into() });
+    }
+    let raw = clips_features(clips, &config.features)?;
+    let labelled: Vec<(&str, &[Option<Vec<f64>>])> =
+        clips.iter().zip(&raw).map(|(c, r)| (c.label.as_str(), r.as_slice())).collect();
+    learn_from_raw(&labelled, config)
+}

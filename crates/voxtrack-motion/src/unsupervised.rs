@@ -1,0 +1,261 @@
+//! Unsupervised discovery of movement classes (thesis §5.3: learning without labels).
+//!
+//! 1. Initial partition, one of:
+//!    - [`ClusterInit::HmmDistance`] (Smyth 1997, "Clustering sequences with hidden Markov
+//!      models"): fit a small Gaussian HMM to each sequence alone, take the symmetrised
+//!      per-frame log-likelihood distance
+//!      `d(i, j) = ½ [(L_j(j) − L_i(j)) / T_j + (L_i(i) − L_j(i)) / T_i]`
+//!      (`L_m(s)`: log-likelihood of sequence `s` under the model of `m`), and cut an
+//!      average-linkage agglomerative tree into `K` clusters;
+//!    - [`ClusterInit::FeatureSummary`]: k-means over each sequence's mean and standard
+//!      deviation of its standardised features.
+//! 2. Refinement (k-means with HMMs as centroids): train one HMM per cluster, move every
+//!    sequence to the cluster whose HMM gives it the highest likelihood, repeat until no
+//!    sequence moves. A cluster left empty takes the sequence its own model explains worst.
+
+use crate::MotionError;
+use crate::emission::CovarianceKind;
+use crate::features::{Normalizer, clip_features};
+use crate::kmeans::{KMeansConfig, kmeans};
+use crate::model::{LearnConfig, MotionModelSet, Topology, learn_from_features, train_gaussian_hmm};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use voxtrack_core::JointPositions;
+
+/// How the initial partition is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClusterInit {
+    /// Agglomerative clustering on HMM likelihood distances.
+    HmmDistance,
+    /// k-means on per-sequence feature mean and standard deviation.
+    FeatureSummary,
+}
+
+/// Unsupervised learning settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UnsupervisedConfig {
+    /// Settings of the cluster HMMs (and the features).
+    pub learn: LearnConfig,
+    /// Initial partition. Default [`ClusterInit::HmmDistance`].
+    pub init: ClusterInit,
+    /// States of the per-sequence HMMs of [`ClusterInit::HmmDistance`]. Default 4.
+    pub init_states: usize,
+    /// Most refinement rounds. Default 10.
+    pub max_rounds: usize,
+}
+
+impl Default for UnsupervisedConfig {
+    fn default() -> Self {
+        Self { learn: LearnConfig::default(), init: ClusterInit::HmmDistance, init_states: 4, max_rounds: 10 }
+    }
+}
+
+/// Result of [`learn_unsupervised`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnsupervisedResult {
+    /// One HMM per discovered class, labelled `cluster-00` … (usable as a supervised model).
+    pub model: MotionModelSet,
+    /// Cluster of each input sequence after refinement.
+    pub assignments: Vec<usize>,
+    /// Cluster of each input sequence after the initial partition.
+    pub initial_assignments: Vec<usize>,
+    /// Refinement rounds run.
+    pub rounds: usize,
+}
+
+/// Label of discovered cluster `k`.
+pub fn cluster_label(k: usize) -> String {
+    format!("cluster-{k:02}")
+}
+
+/// Cluster purity: the fraction of sequences whose cluster's majority label is theirs.
+pub fn purity(assignments: &[usize], labels: &[&str]) -> f64 {
+    let mut counts: BTreeMap<usize, BTreeMap<&str, usize>> = BTreeMap::new();
+    for (a, l) in assignments.iter().zip(labels) {
+        *counts.entry(*a).or_default().entry(l).or_default() += 1;
+    }
+    let majority: usize = counts.values().map(|c| c.values().copied().max().unwrap_or(0)).sum();
+    majority as f64 / assignments.len().max(1) as f64
+}
+
+/// Average-linkage agglomerative clustering of a symmetric distance matrix into `k` clusters;
+/// clusters are numbered by their smallest member.
+pub fn agglomerative_average(distance: &[Vec<f64>], k: usize) -> Vec<usize> {
+    let n = distance.len();
+    let mut clusters: Vec<Vec<usize>> = (0..n).map(|i| vec![i]).collect();
+    let link = |a: &[usize], b: &[usize]| -> f64 {
+        let s: f64 = a.iter().flat_map(|i| b.iter().map(move |j| distance[*i][*j])).sum();
+        s / (a.len() * b.len()) as f64
+    };
+    while clusters.len() > k.max(1) {
+        let mut best = (0, 1, f64::INFINITY);
+        for a in 0..clusters.len() {
+            for b in a + 1..clusters.len() {
+                let d = link(&clusters[a], &clusters[b]);
+                if d < best.2 {
+                    best = (a, b, d);
+                }
+            }
+        }
+        let merged = clusters.swap_remove(best.1);
+        clusters[best.0].extend(merged);
+    }
+    for c in &mut clusters {
+        c.sort_unstable();
+    }
+    clusters.sort();
+    let mut out = vec![0; n];
+    for (ci, c) in clusters.iter().enumerate() {
+        for i in c {
+            out[*i] = ci;
+        }
+    }
+    out
+}
+
+fn groups_of(assignments: &[usize], k: usize) -> BTreeMap<String, Vec<usize>> {
+    let mut g = BTreeMap::new();
+    for c in 0..k {
+        g.insert(cluster_label(c), Vec::new());
+    }
+    for (i, a) in assignments.iter().enumerate() {
+        g.entry(cluster_label(*a)).or_insert_with(Vec::new).push(i);
+    }
+    g
+}
+
+/// Discovers `k` movement classes from unlabelled pose sequences `(poses, fps)`.
+pub fn learn_unsupervised(
+    sequences: &[(Vec<JointPositions>, f64)],
+    k: usize,
+    config: &UnsupervisedConfig,
+) -> Result<UnsupervisedResult, MotionError> {
+    if k == 0 || k > sequences.len() {
+        return Err(MotionError::InvalidParameter {
+            field: "k",
+            value: k.to_string(),
+            why: "must be between 1 and the number of sequences",
+        });
+    }
+    let fc = &config.learn.features;
+    let raw: Vec<Vec<Option<Vec<f64>>>> =
+        sequences.par_iter().map(|(p, fps)| clip_features(p, *fps, fc)).collect::<Result<_, _>>()?;
+    let normalizer = Normalizer::fit(raw.iter().map(|s| s.as_slice()), fc.dimension())?;
+    let z: Vec<Vec<Option<Vec<f64>>>> =
+        raw.iter().map(|s| normalizer.normalize_sequence(s)).collect::<Result<_, _>>()?;
+    let lengths: Vec<f64> = z.iter().map(|s| s.iter().flatten().count().max(1) as f64).collect();
+
+    let initial = match config.init {
+        ClusterInit::HmmDistance => {
+            let small = LearnConfig {
+                states: config.init_states.max(1),
+                topology: Topology::Ergodic,
+                ..config.learn.clone()
+            };
+            let models = z
+                .par_iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    train_gaussian_hmm(
+                        &[s.as_slice()],
+                        &small,
+                        CovarianceKind::Diagonal,
+                        &format!("sequence {i}"),
+                    )
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            // ll[m][s]: log-likelihood of sequence s under model m, per frame.
+            let ll: Vec<Vec<f64>> = models
+                .par_iter()
+                .map(|m| z.iter().zip(&lengths).map(|(s, t)| m.log_likelihood(s) / t).collect())
+                .collect();
+            let n = z.len();
+            let mut d = vec![vec![0.0; n]; n];
+            for i in 0..n {
+                for j in 0..n {
+                    d[i][j] = 0.5 * ((ll[j][j] - ll[i][j]) + (ll[i][i] - ll[j][i]));
+                }
+            }
+            agglomerative_average(&d, k)
+        }
+        ClusterInit::FeatureSummary => {
+            let dim = fc.dimension();
+            let summaries: Vec<Vec<f64>> = z
+                .iter()
+                .map(|s| {
+                    let frames: Vec<&Vec<f64>> = s.iter().flatten().collect();
+                    let n = frames.len().max(1) as f64;
+                    let mut mean = vec![0.0; dim];
+                    for x in &frames {
+                        for (m, v) in mean.iter_mut().zip(x.iter()) {
+                            *m += v / n;
+                        }
+                    }
+                    let mut sd = vec![0.0; dim];
+                    for x in &frames {
+                        for ((s, v), m) in sd.iter_mut().zip(x.iter()).zip(&mean) {
+                            *s += (v - m) * (v - m) / n;
+                        }
+                    }
+                    mean.extend(sd.into_iter().map(f64::sqrt));
+                    mean
+                })
+                .collect();
+            let refs: Vec<&[f64]> = summaries.iter().map(|s| s.as_slice()).collect();
+            kmeans(&refs, &KMeansConfig { seed: config.learn.seed, ..KMeansConfig::new(k) })?.assignments
+        }
+    };
+
+    let mut assignments = initial.clone();
+    let mut rounds = 0;
+    let mut model =
+        learn_from_features(&groups_of(&assignments, k), &z, normalizer.clone(), None, &config.learn);
+    while rounds < config.max_rounds {
+        let current = model?;
+        rounds += 1;
+        let scores: Vec<Vec<f64>> = z.par_iter().map(|s| current.class_log_likelihoods(s)).collect();
+        let mut next: Vec<usize> = scores
+            .iter()
+            .map(|s| s.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(c, _)| c))
+            .collect();
+        // Refill empty clusters with the sequence worst explained by its own cluster.
+        for c in 0..k {
+            if next.contains(&c) {
+                continue;
+            }
+            let mut counts = vec![0usize; k];
+            for a in &next {
+                counts[*a] += 1;
+            }
+            let worst = (0..next.len()).filter(|i| counts[next[*i]] > 1).min_by(|a, b| {
+                (scores[*a][next[*a]] / lengths[*a]).total_cmp(&(scores[*b][next[*b]] / lengths[*b]))
+            });
+            if let Some(w) = worst {
+                next[w] = c;
+            }
+        }
+        if next == assignments {
+            model = Ok(current);
+            break;
+        }
+        assignments = next;
+        model = learn_from_features(&groups_of(&assignments, k), &z, normalizer.clone(), None, &config.learn);
+    }
+    Ok(UnsupervisedResult { model: model?, assignments, initial_assignments: initial, rounds })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn purity_and_agglomeration() {
+        assert_eq!(purity(&[0, 0, 1, 1], &["a", "a", "b", "b"]), 1.0);
+        assert_eq!(purity(&[0, 0, 0, 0], &["a", "a", "b", "b"]), 0.5);
+        let pts: [f64; 6] = [0.0, 0.1, 0.2, 5.0, 5.1, 9.0];
+        let d: Vec<Vec<f64>> = pts.iter().map(|a| pts.iter().map(|b| (a - b).abs()).collect()).collect();
+        assert_eq!(agglomerative_average(&d, 3), vec![0, 0, 0, 1, 1, 2]);
+    }
+}
