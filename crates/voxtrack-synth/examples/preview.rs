@@ -15,12 +15,22 @@ fn main() {
     if args.get(4).map(String::as_str) == Some("capsules") {
         config.avatar = voxtrack_synth::AvatarChoice::Capsules;
     }
+    if let Ok(n) = std::env::var("FRAMES") {
+        config.frames = Some(n.parse().unwrap());
+    }
+    if std::env::var("DISTRACTOR").is_ok() {
+        config.distractor = Some(voxtrack_synth::DistractorSpec::default());
+    }
     let mut r = voxtrack_synth::SceneRenderer::new(config, track).unwrap();
     for w in r.warnings() {
         eprintln!("warning: {w}");
     }
     let f = r.render(frame).unwrap();
-    voxtrack_synth::contact_sheet_with_joints(&f, Some(r.rig())).save(&args[3]).unwrap();
+    if std::env::var("PLAIN").is_ok() {
+        voxtrack_synth::contact_sheet(&f).save(&args[3]).unwrap();
+    } else {
+        voxtrack_synth::contact_sheet_with_joints(&f, Some(r.rig())).save(&args[3]).unwrap();
+    }
     // Optional zoom: ZOOM=cam,x,y,w,h writes OUT.zoom.png scaled 3×.
     if let Ok(z) = std::env::var("ZOOM") {
         let v: Vec<usize> = z.split(',').map(|s| s.parse().unwrap()).collect();

@@ -514,14 +514,15 @@ impl MeshAvatar {
         /// Farthest a cross-section vertex may be from the joint, metres.
         const SLICE_RADIUS_M: f64 = 0.12;
         let limbs = [
-            (CJ::LKnee, CJ::LHip, ["LeftUpLeg", "LeftLeg"]),
-            (CJ::RKnee, CJ::RHip, ["RightUpLeg", "RightLeg"]),
-            (CJ::LAnkle, CJ::LKnee, ["LeftLeg", "LeftFoot"]),
-            (CJ::RAnkle, CJ::RKnee, ["RightLeg", "RightFoot"]),
-            (CJ::LElbow, CJ::LShoulder, ["LeftArm", "LeftForeArm"]),
-            (CJ::RElbow, CJ::RShoulder, ["RightArm", "RightForeArm"]),
-            (CJ::LWrist, CJ::LElbow, ["LeftForeArm", "LeftHand"]),
-            (CJ::RWrist, CJ::RElbow, ["RightForeArm", "RightHand"]),
+            (CJ::LKnee, CJ::LHip, &["LeftUpLeg", "LeftLeg"][..]),
+            (CJ::RKnee, CJ::RHip, &["RightUpLeg", "RightLeg"]),
+            (CJ::LAnkle, CJ::LKnee, &["LeftLeg", "LeftFoot"]),
+            (CJ::RAnkle, CJ::RKnee, &["RightLeg", "RightFoot"]),
+            (CJ::LElbow, CJ::LShoulder, &["LeftArm", "LeftForeArm"]),
+            (CJ::RElbow, CJ::RShoulder, &["RightArm", "RightForeArm"]),
+            // The skin around the wrist is mostly weighted to the finger base bone.
+            (CJ::LWrist, CJ::LElbow, &["LeftForeArm", "LeftHand", "LeftFingerBase"]),
+            (CJ::RWrist, CJ::RElbow, &["RightForeArm", "RightHand", "RightFingerBase"]),
         ];
         for (joint, parent, bones) in limbs {
             let ids: Vec<u16> = bones

@@ -15,6 +15,24 @@
 //! - [`contact_sheet`]: all views and masks of one frame set in one image.
 //! - [`demo_choreography`]: a 24 s motion authored in code on a CMU-named skeleton.
 //!
+//! # Example
+//! ```no_run
+//! use voxtrack_synth::{SceneRenderer, SynthConfig, clip_track_from_motion, contact_sheet, demo_choreography};
+//!
+//! let track = clip_track_from_motion(&demo_choreography())?;
+//! let config = SynthConfig { frames: Some(30), seed: 1, ..SynthConfig::default() };
+//! let mut renderer = SceneRenderer::new(config, track)?;
+//! for warning in renderer.warnings() {
+//!     eprintln!("warning: {warning}"); // e.g. no MakeHuman mesh: capsules drawn
+//! }
+//! let mut frame = renderer.blank_frame();
+//! for k in 0..renderer.frame_count() {
+//!     renderer.render_into(k, &mut frame)?; // frame.frame_set, frame.masks, frame.truth
+//! }
+//! contact_sheet(&frame).save("sheet.png")?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
 //! # Conventions
 //! - World: right-handed, metres, z up, floor at z = 0, room centred on the origin.
 //! - Cameras: OpenCV frame (x right, y down, z forward); pixel centres at integer

@@ -3,8 +3,11 @@
 //! Every random number is a pure function of (seed, stream, index), so frames can be
 //! rendered in any order, in parallel, and still be bit-identical for a seed.
 
-/// Number of entries in the Gaussian table (indexed by 16 hash bits).
-const GAUSSIAN_TABLE_LEN: usize = 1 << 16;
+/// Hash bits per Gaussian table index.
+const GAUSSIAN_TABLE_BITS: u32 = 12;
+/// Number of entries in the Gaussian table: 4096 `i16` (8 KB) stays in the L1 cache, and its
+/// 1/4096 probability steps are far finer than the whole grey levels it outputs.
+const GAUSSIAN_TABLE_LEN: usize = 1 << GAUSSIAN_TABLE_BITS;
 
 /// SplitMix64 finaliser: a good 64-bit mixing function.
 #[inline]
@@ -71,7 +74,7 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
-/// Additive Gaussian sensor noise in 8-bit levels: a table of 65,536 equally likely values
+/// Additive Gaussian sensor noise in 8-bit levels: a table of 4,096 equally likely values
 /// (the normal quantiles at the bin centres, scaled by σ and rounded), indexed by hash bits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NoiseTable {
@@ -96,10 +99,11 @@ impl NoiseTable {
     pub fn rgb(&self, key: u64, index: u64) -> [i16; 3] {
         let h = mix64(key ^ index.wrapping_mul(0xD6E8_FEB8_6659_FD93));
         let mask = (GAUSSIAN_TABLE_LEN - 1) as u64;
+        let b = GAUSSIAN_TABLE_BITS;
         [
             self.offsets[(h & mask) as usize],
-            self.offsets[((h >> 16) & mask) as usize],
-            self.offsets[((h >> 32) & mask) as usize],
+            self.offsets[((h >> b) & mask) as usize],
+            self.offsets[((h >> (2 * b)) & mask) as usize],
         ]
     }
 }

@@ -118,7 +118,9 @@ fn top_left_bias(ax: i64, ay: i64, bx: i64, by: i64) -> i64 {
 
 fn snap(v: f32) -> Option<i64> {
     if v.is_finite() && v.abs() <= MAX_COORDINATE_PX {
-        Some((v * SUBPIXEL_STEPS as f32).round() as i64)
+        // Round half away from zero, as f32::round, without the libm call.
+        let s = v * SUBPIXEL_STEPS as f32;
+        Some((s + 0.5f32.copysign(s)) as i64)
     } else {
         None
     }

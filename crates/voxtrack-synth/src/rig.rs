@@ -76,6 +76,13 @@ impl Default for RigSpec {
 }
 
 impl RigSpec {
+    /// This spec with another image size, the focal length scaled with the width so that the
+    /// field of view stays the same (what `--width/--height` should do).
+    pub fn with_image_size(self, width_px: u32, height_px: u32) -> Self {
+        let focal_px = self.focal_px * f64::from(width_px) / f64::from(self.width_px.max(1));
+        Self { width_px, height_px, focal_px, ..self }
+    }
+
     /// The camera placements this spec describes (the ring unless `placements` is set).
     pub fn placements(&self) -> Vec<CameraPlacement> {
         if let Some(p) = &self.placements {
@@ -190,6 +197,12 @@ mod tests {
             assert!(camera.contains(&camera.project(&Point3::new(0.0, 0.0, 0.0)).unwrap()));
             assert!(camera.contains(&camera.project(&Point3::new(0.0, 0.0, 1.9)).unwrap()));
         }
+    }
+
+    #[test]
+    fn resizing_keeps_the_field_of_view() {
+        let small = RigSpec::default().with_image_size(320, 240);
+        assert_eq!((small.width_px, small.height_px, small.focal_px), (320, 240, 250.0));
     }
 
     #[test]

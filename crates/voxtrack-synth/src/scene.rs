@@ -372,6 +372,42 @@ impl ShadowMap {
     }
 }
 
+/// Inclusive pixel box (x0, x1, y0, y1) of a camera's image that can see the shadow map's
+/// floor rectangle (its corners and edge midpoints projected, plus a margin); the whole
+/// image if a point does not project.
+fn shadow_pixel_box(map: &ShadowMap, ctx: &CameraContext) -> (usize, usize, usize, usize) {
+    const MARGIN_PX: f64 = 3.0;
+    let (w, h) = (ctx.target.width(), ctx.target.height());
+    let full = (0, w.saturating_sub(1), 0, h.saturating_sub(1));
+    if map.cols == 0 || w == 0 || h == 0 {
+        return (1, 0, 1, 0); // empty
+    }
+    let (sx, sy) = (map.cols as f64 * map.cell_m, map.rows as f64 * map.cell_m);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for (u, v) in
+        [(0.0, 0.0), (0.5, 0.0), (1.0, 0.0), (1.0, 0.5), (1.0, 1.0), (0.5, 1.0), (0.0, 1.0), (0.0, 0.5)]
+    {
+        let p = Point3::new((map.origin[0] + u * sx) as f32, (map.origin[1] + v * sy) as f32, 0.0);
+        let Some((x, y, _)) = ctx.project(&p) else { return full };
+        lo = [lo[0].min(x), lo[1].min(y)];
+        hi = [hi[0].max(x), hi[1].max(y)];
+    }
+    let clamp = |v: f64, max: usize| v.clamp(0.0, max as f64) as usize;
+    if hi[0] < -MARGIN_PX
+        || hi[1] < -MARGIN_PX
+        || lo[0] > (w as f64) + MARGIN_PX
+        || lo[1] > (h as f64) + MARGIN_PX
+    {
+        return (1, 0, 1, 0);
+    }
+    (
+        clamp(lo[0] - MARGIN_PX, w - 1),
+        clamp(hi[0] + MARGIN_PX, w - 1),
+        clamp(lo[1] - MARGIN_PX, h - 1),
+        clamp(hi[1] + MARGIN_PX, h - 1),
+    )
+}
+
 /// Writes the final image of one camera: background (shadowed) or drawn surfaces, times the
 /// illumination gain, plus sensor noise.
 fn composite(
@@ -385,28 +421,44 @@ fn composite(
     const GAIN_ONE: i32 = 256;
     let gain_q8 = (gain * f64::from(GAIN_ONE)).round().clamp(0.0, 16.0 * f64::from(GAIN_ONE)) as i32;
     let target = &ctx.target;
-    for (i, px) in out.chunks_exact_mut(3).enumerate() {
-        let base = if target.id[i] == ID_BACKGROUND {
-            let bg = ctx.plate.colour[i];
-            match shadow {
-                Some((map, strength)) => {
-                    let c = map.coverage_at(ctx.plate.floor_xy_m[i]);
-                    if c == 0 {
-                        bg
-                    } else {
-                        let keep = 1.0 - strength * f64::from(c) / 255.0;
-                        bg.map(|v| (f64::from(v) * keep) as u8)
-                    }
+    let width = target.width();
+    let (sx0, sx1, sy0, sy1) = match shadow {
+        Some((map, _)) => shadow_pixel_box(map, ctx),
+        None => (1, 0, 1, 0),
+    };
+    let rows = out
+        .chunks_exact_mut(3 * width.max(1))
+        .zip(target.id.chunks_exact(width.max(1)))
+        .zip(target.colour.chunks_exact(width.max(1)))
+        .zip(ctx.plate.colour.chunks_exact(width.max(1)))
+        .zip(ctx.plate.floor_xy_m.chunks_exact(width.max(1)));
+    for (y, ((((out_row, ids), colours), plate), floor)) in rows.enumerate() {
+        let shadow_row = y >= sy0 && y <= sy1;
+        let row_index = (y * width) as u64;
+        for (x, ((((px, id), colour), bg), xy)) in
+            out_row.chunks_exact_mut(3).zip(ids).zip(colours).zip(plate).zip(floor).enumerate()
+        {
+            let base = if *id != ID_BACKGROUND {
+                *colour
+            } else if shadow_row && x >= sx0 && x <= sx1 {
+                match shadow {
+                    Some((map, strength)) => match map.coverage_at(*xy) {
+                        0 => *bg,
+                        c => {
+                            let keep = 1.0 - strength * f64::from(c) / 255.0;
+                            bg.map(|v| (f64::from(v) * keep) as u8)
+                        }
+                    },
+                    None => *bg,
                 }
-                None => bg,
+            } else {
+                *bg
+            };
+            let n = noise.rgb(noise_key, row_index + x as u64);
+            for k in 0..3 {
+                let v = ((i32::from(base[k]) * gain_q8 + GAIN_ONE / 2) >> 8) + i32::from(n[k]);
+                px[k] = v.clamp(0, 255) as u8;
             }
-        } else {
-            target.colour[i]
-        };
-        let n = noise.rgb(noise_key, i as u64);
-        for k in 0..3 {
-            let v = ((i32::from(base[k]) * gain_q8 + GAIN_ONE / 2) >> 8) + i32::from(n[k]);
-            px[k] = v.clamp(0, 255) as u8;
         }
     }
 }
