@@ -1,4 +1,5 @@
-//! Scratch profiling loop: octree carving at 128³ × 4 on one thread.
+//! Profiling loop: octree carving of the synthetic scene on one thread, best of 20 batches of 100 carves.
+//! `cargo run --release -p voxtrack-hull --example profile -- CAMERAS RESOLUTION` (default 4 128).
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy};
 fn main() {

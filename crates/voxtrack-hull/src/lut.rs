@@ -10,8 +10,9 @@ use crate::project::Projector;
 use crate::reference::ViewPolicy;
 use crate::{HullError, Occupancy, VoxelGrid};
 
-/// Table entry for a voxel centre that a camera does not see.
-const UNSEEN_ENTRY: u32 = u32::MAX;
+/// Table entry for a voxel centre that a camera does not see (any valid bit index: the
+/// `seen` bits mask it out, so the lookup needs no branch).
+const UNSEEN_ENTRY: u32 = 0;
 /// x-rows per rayon task.
 const ROWS_PER_TASK: usize = 64;
 
@@ -22,9 +23,53 @@ pub struct LutCarver {
     grid: VoxelGrid,
     policy: ViewPolicy,
     sizes: Vec<(usize, usize)>,
-    /// Per camera, per voxel (memory order, x fastest): the mask bit index
-    /// `y * words_per_row * 64 + x`, or [`UNSEEN_ENTRY`].
+    /// Per camera, per voxel (memory order, x fastest, each x-row padded to a multiple of 64):
+    /// the mask bit index `y * words_per_row * 64 + x`, or [`UNSEEN_ENTRY`].
     tables: Vec<Vec<u32>>,
+    /// Per camera, which voxel centres it sees, packed like [`Occupancy`].
+    seen: Vec<Occupancy>,
+}
+
+/// Per-voxel counters, bit-sliced: bit `i` of `planes[b]` is bit `b` of voxel `i`'s count.
+#[derive(Debug, Clone, Copy, Default)]
+struct BitCounter {
+    planes: [u64; COUNTER_PLANES],
+}
+
+/// Counter planes: counts up to 63 cameras.
+const COUNTER_PLANES: usize = 6;
+
+impl BitCounter {
+    #[inline(always)]
+    fn add(&mut self, mut bits: u64) {
+        for p in &mut self.planes {
+            let carry = *p & bits;
+            *p ^= bits;
+            bits = carry;
+        }
+    }
+
+    /// Bits whose count is ≥ `k`.
+    #[inline(always)]
+    fn at_least(&self, k: usize) -> u64 {
+        if k == 0 {
+            return u64::MAX;
+        }
+        if k >= 1 << COUNTER_PLANES {
+            return 0;
+        }
+        let (mut greater, mut equal) = (0u64, u64::MAX);
+        for b in (0..COUNTER_PLANES).rev() {
+            let p = self.planes[b];
+            if (k >> b) & 1 == 1 {
+                equal &= p;
+            } else {
+                greater |= equal & p;
+                equal &= !p;
+            }
+        }
+        greater | equal
+    }
 }
 
 impl LutCarver {
@@ -37,9 +82,10 @@ impl LutCarver {
     pub fn new(grid: &VoxelGrid, rig: &CameraRig, policy: ViewPolicy) -> Result<Self, HullError> {
         let [nx, ny, nz] = grid.resolution();
         let mut tables = Vec::with_capacity(rig.len());
+        let mut seen_all = Vec::with_capacity(rig.len());
         for (index, camera) in rig.cameras.iter().enumerate() {
             let bits_per_row = (camera.width as usize).div_ceil(64) * 64;
-            if bits_per_row * camera.height as usize >= UNSEEN_ENTRY as usize {
+            if bits_per_row * camera.height as usize > u32::MAX as usize {
                 return Err(HullError::ImageTooLarge {
                     camera: index,
                     width: camera.width,
@@ -47,23 +93,28 @@ impl LutCarver {
                 });
             }
             let p = Projector::new(camera);
-            let mut table = vec![UNSEEN_ENTRY; nx * ny * nz];
-            table.par_chunks_mut(nx).enumerate().for_each(|(row, out)| {
+            let row_len = nx.div_ceil(64) * 64;
+            let mut table = vec![UNSEEN_ENTRY; row_len * ny * nz];
+            let mut seen = Occupancy::new(grid);
+            for (row, out) in table.chunks_mut(row_len).enumerate() {
                 let (j, k) = (row % ny, row / ny);
-                for (i, e) in out.iter_mut().enumerate() {
+                for (i, e) in out.iter_mut().take(nx).enumerate() {
                     let c = grid.centre(i, j, k);
                     if let Some((x, y)) = p.observe([c.x, c.y, c.z]) {
                         *e = (y as usize * bits_per_row + x as usize) as u32;
+                        seen.set(i, j, k, true);
                     }
                 }
-            });
+            }
             tables.push(table);
+            seen_all.push(seen);
         }
         Ok(Self {
             grid: *grid,
             policy,
             sizes: rig.cameras.iter().map(|c| (c.width as usize, c.height as usize)).collect(),
             tables,
+            seen: seen_all,
         })
     }
 
@@ -87,30 +138,31 @@ impl LutCarver {
                 occupancy: out.resolution(),
             });
         }
-        let nx = self.grid.resolution()[0];
         let wpr = out.words_per_row();
         let policy = self.policy;
-        out.words_mut().par_chunks_mut(wpr * ROWS_PER_TASK).enumerate().for_each(|(task, words)| {
-            words.fill(0);
-            for (r, row_words) in words.chunks_mut(wpr).enumerate() {
-                let base = (task * ROWS_PER_TASK + r) * nx;
-                for i in 0..nx {
-                    let (mut hits, mut misses) = (0, 0);
-                    for (table, mask) in self.tables.iter().zip(masks) {
-                        let e = table[base + i];
-                        if e != UNSEEN_ENTRY {
-                            let e = e as usize;
-                            if (mask.words()[e >> 6] >> (e & 63)) & 1 == 1 {
-                                hits += 1;
-                            } else {
-                                misses += 1;
-                            }
-                        }
+        let words_per_task = wpr * ROWS_PER_TASK;
+        let nx = self.grid.resolution()[0];
+        let last_word_bits = if nx % 64 == 0 { u64::MAX } else { (1u64 << (nx % 64)) - 1 };
+        out.words_mut().par_chunks_mut(words_per_task).enumerate().for_each(|(task, words)| {
+            for (w, word) in words.iter_mut().enumerate() {
+                let global = task * words_per_task + w;
+                // 64 voxels at a time: per camera, their mask bits and seen bits.
+                let (mut hits, mut misses) = (BitCounter::default(), BitCounter::default());
+                for ((table, seen), mask) in self.tables.iter().zip(&self.seen).zip(masks) {
+                    let entries = &table[global * 64..global * 64 + 64];
+                    let bits = mask.words();
+                    let mut hit = 0u64;
+                    for (t, &e) in entries.iter().enumerate() {
+                        let e = e as usize;
+                        hit |= ((bits[e >> 6] >> (e & 63)) & 1) << t;
                     }
-                    if policy.keeps(hits, misses) {
-                        row_words[i / 64] |= 1u64 << (i % 64);
-                    }
+                    let seen = seen.words()[global];
+                    hits.add(hit & seen);
+                    misses.add(!hit & seen);
                 }
+                // Bits past nx must stay zero (they would pass a policy with min_views = 0).
+                let valid = if global % wpr == wpr - 1 { last_word_bits } else { u64::MAX };
+                *word = hits.at_least(policy.min_views) & !misses.at_least(policy.max_misses + 1) & valid;
             }
         });
         Ok(())

@@ -100,10 +100,10 @@ fn random_rig(rng: &mut SplitMix64, n: usize, distorted: bool, grid: &VoxelGrid)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
     #[test]
     fn fast_matches_reference(seed in any::<u64>(), n in 1usize..6, nx in 1usize..40, ny in 1usize..40, nz in 1usize..40,
-                              distorted in any::<bool>(), min_views in 1usize..3, max_misses in 0usize..2) {
+                              distorted in any::<bool>(), min_views in 0usize..4, max_misses in 0usize..3) {
         let mut rng = SplitMix64(seed);
         let lo = Point3::new(rng.signed(), rng.signed(), rng.signed());
         let hi = lo + nalgebra::Vector3::new(0.2 + rng.unit() * 2.0, 0.2 + rng.unit() * 2.0, 0.2 + rng.unit() * 2.0);
