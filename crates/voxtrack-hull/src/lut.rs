@@ -142,7 +142,7 @@ impl LutCarver {
         let policy = self.policy;
         let words_per_task = wpr * ROWS_PER_TASK;
         let nx = self.grid.resolution()[0];
-        let last_word_bits = if nx % 64 == 0 { u64::MAX } else { (1u64 << (nx % 64)) - 1 };
+        let last_word_bits = if nx.is_multiple_of(64) { u64::MAX } else { (1u64 << (nx % 64)) - 1 };
         out.words_mut().par_chunks_mut(words_per_task).enumerate().for_each(|(task, words)| {
             for (w, word) in words.iter_mut().enumerate() {
                 let global = task * words_per_task + w;
