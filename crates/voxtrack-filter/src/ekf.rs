@@ -3,7 +3,9 @@
 
 use crate::FilterError;
 use crate::chi2::chi_square_quantile;
-use crate::linalg::{SolveMethod, check_finite_matrix, repair_covariance, solve_symmetric};
+use crate::linalg::{
+    SolveMethod, check_finite_matrix, check_finite_slice, repair_covariance, solve_symmetric,
+};
 use crate::model::{MeasurementModel, ProcessModel};
 use nalgebra::{DMatrix, DVector};
 
@@ -150,6 +152,32 @@ impl UpdateReport {
     }
 }
 
+/// Use the column-restricted products when at most this fraction of `H`'s columns is
+/// non-zero (below it the copies of the restricted matrices cost less than they save).
+const ACTIVE_COLUMN_FRACTION: f64 = 0.75;
+
+/// Indices of the non-zero columns of `h`, when few enough to be worth restricting to.
+fn active_columns(h: &DMatrix<f64>) -> Option<Vec<usize>> {
+    let cols: Vec<usize> = (0..h.ncols()).filter(|&j| h.column(j).iter().any(|v| *v != 0.0)).collect();
+    ((cols.len() as f64) <= ACTIVE_COLUMN_FRACTION * h.ncols() as f64).then_some(cols)
+}
+
+/// `H X` where `h` holds only the `active` columns of `H` (all columns when `None`).
+fn mul_h_x(h: &DMatrix<f64>, x: &DMatrix<f64>, active: Option<&[usize]>) -> DMatrix<f64> {
+    match active {
+        Some(cols) => h * x.select_rows(cols.iter()),
+        None => h * x,
+    }
+}
+
+/// `X Hᵀ` where `h` holds only the `active` columns of `H` (all columns when `None`).
+fn mul_x_ht(x: &DMatrix<f64>, h: &DMatrix<f64>, active: Option<&[usize]>) -> DMatrix<f64> {
+    match active {
+        Some(cols) => x.select_columns(cols.iter()) * h.transpose(),
+        None => x * h.transpose(),
+    }
+}
+
 /// Result of [`ExtendedKalmanFilter::predict`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PredictReport {
@@ -172,10 +200,7 @@ fn check_len(what: &'static str, expected: usize, actual: usize) -> Result<(), F
 }
 
 fn check_finite_vector(what: &'static str, v: &DVector<f64>) -> Result<(), FilterError> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite { what, index, value: v[index] }),
-        None => Ok(()),
-    }
+    check_finite_slice(what, v.as_slice())
 }
 
 impl ExtendedKalmanFilter {
@@ -403,6 +428,13 @@ impl ExtendedKalmanFilter {
         let row_scale: Vec<f64> =
             dims.iter().enumerate().flat_map(|(b, &d)| std::iter::repeat_n(r_scale[b].sqrt(), d)).collect();
         let h_p = lin.jacobian.select_rows(rows.iter());
+        // Columns of H that are not all zero (a forward-kinematics H has zero velocity
+        // columns, and each feature depends on one chain only): products skip the others.
+        let active = active_columns(&h_p);
+        let h_p = match &active {
+            Some(cols) => h_p.select_columns(cols.iter()),
+            None => h_p,
+        };
         let mut r_p = r_full.select_rows(rows.iter()).select_columns(rows.iter());
         for (i, &ri) in rows.iter().enumerate() {
             for (j, &rj) in rows.iter().enumerate() {
@@ -410,8 +442,8 @@ impl ExtendedKalmanFilter {
                 r_p[(i, j)] *= row_scale[ri] * row_scale[rj];
             }
         }
-        let hp = &h_p * &self.p;
-        let mut s = &hp * h_p.transpose();
+        let hp = mul_h_x(&h_p, &self.p, active.as_deref());
+        let mut s = mul_x_ht(&hp, &h_p, active.as_deref());
         s += &r_p;
 
         // Gate each present block on its marginal S_b.
@@ -477,7 +509,7 @@ impl ExtendedKalmanFilter {
         // M = P − K (H P);  P⁺ = M − (M Hᵀ) Kᵀ + K R Kᵀ = M − (M Hᵀ − K R) Kᵀ.
         let mut m_mat = self.p.clone();
         m_mat.gemm(-1.0, &k, &hp_a, 1.0);
-        let mut d = &m_mat * h_a.transpose();
+        let mut d = mul_x_ht(&m_mat, &h_a, active.as_deref());
         d.gemm(-1.0, &k, &r_a, 1.0);
         let mut p_new = m_mat;
         p_new.gemm(-1.0, &d, &k_t, 1.0);
@@ -518,5 +550,38 @@ impl ExtendedKalmanFilter {
         let t = chi_square_quantile(probability, dof)?;
         self.gate_thresholds[dof] = Some(t);
         Ok(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The column-restricted products equal the dense ones (the dense form is the reference).
+    #[test]
+    fn restricted_products_equal_dense() {
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (k, n) = (7, 20);
+        let zero_cols = [1, 2, 5, 8, 9, 10, 11, 12, 13, 17, 18, 19];
+        let h = DMatrix::from_fn(k, n, |_, j| if zero_cols.contains(&j) { 0.0 } else { next() });
+        let p = DMatrix::from_fn(n, n, |_, _| next());
+        let m = DMatrix::from_fn(n, n, |_, _| next());
+        let active = active_columns(&h);
+        assert_eq!(active.as_ref().map(Vec::len), Some(n - zero_cols.len()));
+        let cols = active.as_deref();
+        let h_r = match cols {
+            Some(c) => h.select_columns(c.iter()),
+            None => h.clone(),
+        };
+        let hp = mul_h_x(&h_r, &p, cols);
+        assert!((&hp - &h * &p).amax() < 1e-14);
+        assert!((mul_x_ht(&hp, &h_r, cols) - &hp * h.transpose()).amax() < 1e-14);
+        assert!((mul_x_ht(&m, &h_r, cols) - &m * h.transpose()).amax() < 1e-14);
+        // A dense H is not restricted.
+        assert_eq!(active_columns(&p), None);
     }
 }

@@ -31,12 +31,26 @@ pub(crate) fn symmetrize(m: &mut DMatrix<f64>) {
     }
 }
 
-/// First non-finite entry of a matrix, as an error about `what`.
-pub(crate) fn check_finite_matrix(what: &'static str, m: &DMatrix<f64>) -> Result<(), FilterError> {
-    match m.iter().position(|v| !v.is_finite()) {
-        Some(index) => Err(FilterError::NonFinite { what, index, value: m.as_slice()[index] }),
+/// Whether every value is finite. Branch-free (`x · 0` is NaN exactly for NaN and ±∞), so it
+/// vectorizes; a short-circuiting `all(is_finite)` is several times slower on 86 × 86.
+pub(crate) fn all_finite(values: &[f64]) -> bool {
+    values.iter().fold(0.0_f64, |acc, v| acc + v * 0.0) == 0.0
+}
+
+/// First non-finite entry of a slice, as an error about `what`.
+pub(crate) fn check_finite_slice(what: &'static str, values: &[f64]) -> Result<(), FilterError> {
+    if all_finite(values) {
+        return Ok(());
+    }
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(FilterError::NonFinite { what, index, value: values[index] }),
         None => Ok(()),
     }
+}
+
+/// First non-finite entry of a matrix (column-major index), as an error about `what`.
+pub(crate) fn check_finite_matrix(what: &'static str, m: &DMatrix<f64>) -> Result<(), FilterError> {
+    check_finite_slice(what, m.as_slice())
 }
 
 /// Eigen decomposition of a symmetric matrix with all eigenvalues floored at
@@ -74,8 +88,18 @@ pub(crate) fn solve_symmetric(
 ) -> Result<(DMatrix<f64>, SolveMethod), FilterError> {
     check_finite_matrix("innovation covariance S", s)?;
     if let Some(chol) = Cholesky::new(s.clone()) {
-        let x = chol.solve(b);
-        if x.iter().all(|v| v.is_finite()) {
+        // S⁻¹ from the factor, then one matrix product: for B with many columns (k × 86)
+        // this is 2–3× faster than nalgebra's column-by-column triangular solves, and as
+        // accurate as the rest of the update needs (the Joseph form is first-order
+        // insensitive to gain errors).
+        let x = if b.ncols() > s.nrows() {
+            let mut s_inv = chol.inverse();
+            symmetrize(&mut s_inv);
+            &s_inv * b
+        } else {
+            chol.solve(b)
+        };
+        if all_finite(x.as_slice()) {
             return Ok((x, SolveMethod::Cholesky));
         }
     }
