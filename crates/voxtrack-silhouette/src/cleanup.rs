@@ -1,5 +1,6 @@
 //! Silhouette clean-up on bit-packed masks (thesis §2.2.2 and §4.1): remove isolated
-//! pixels, fill small gaps by closing, keep the components that matter.
+//! pixels, optionally cut thin lines by opening, fill small gaps by closing, keep the
+//! components that matter.
 //!
 //! Conventions: 8-connectivity; structuring element of the closing is the square
 //! `(2r+1) × (2r+1)` (r passes of 3 × 3); dilation sees outside the image as empty and
@@ -18,6 +19,10 @@ use voxtrack_core::Mask;
 pub struct CleanupConfig {
     /// Clear set pixels with no set 8-neighbour (default true).
     pub remove_isolated: bool,
+    /// Radius of an opening before the closing, pixels; 0 = none (default 0). An opening
+    /// removes lines thinner than `2r + 1` (edges that moved between plate and video) and
+    /// cuts them from the silhouette.
+    pub opening_radius_px: usize,
     /// Radius of the closing, pixels; 0 = no closing (default 1).
     pub closing_radius_px: usize,
     /// Drop components smaller than this many pixels (default 64).
@@ -31,6 +36,7 @@ impl Default for CleanupConfig {
     fn default() -> Self {
         Self {
             remove_isolated: true,
+            opening_radius_px: 0,
             closing_radius_px: 1,
             min_component_area_px: 64,
             keep_fraction_of_largest: 0.1,
@@ -43,6 +49,7 @@ impl CleanupConfig {
     pub fn none() -> Self {
         Self {
             remove_isolated: false,
+            opening_radius_px: 0,
             closing_radius_px: 0,
             min_component_area_px: 0,
             keep_fraction_of_largest: 0.0,
@@ -179,6 +186,18 @@ pub fn close(mask: &mut Mask, radius_px: usize, tmp: &mut Mask, scratch: &mut Ve
     }
     for _ in 0..radius_px {
         erode(mask, tmp, scratch);
+        copy_mask(tmp, mask);
+    }
+}
+
+/// Opening by the `(2r+1)²` square, in place; `tmp` must have the mask's size.
+pub fn open(mask: &mut Mask, radius_px: usize, tmp: &mut Mask, scratch: &mut Vec<u64>) {
+    for _ in 0..radius_px {
+        erode(mask, tmp, scratch);
+        copy_mask(tmp, mask);
+    }
+    for _ in 0..radius_px {
+        dilate(mask, tmp, scratch);
         copy_mask(tmp, mask);
     }
 }
@@ -379,7 +398,7 @@ impl Cleaner {
         self.last_stats
     }
 
-    /// Cleans `mask` in place: isolated pixels, closing, components (in that order).
+    /// Cleans `mask` in place: isolated pixels, opening, closing, components (in that order).
     pub fn clean(&mut self, mask: &mut Mask) {
         if (self.tmp.width(), self.tmp.height()) != (mask.width(), mask.height()) {
             self.tmp = Mask::new(mask.width(), mask.height());
@@ -388,6 +407,7 @@ impl Cleaner {
             remove_isolated(mask, &mut self.tmp, &mut self.words);
             copy_mask(&self.tmp, mask);
         }
+        open(mask, self.config.opening_radius_px, &mut self.tmp, &mut self.words);
         close(mask, self.config.closing_radius_px, &mut self.tmp, &mut self.words);
         self.last_stats =
             if self.config.min_component_area_px > 0 || self.config.keep_fraction_of_largest > 0.0 {
@@ -468,6 +488,18 @@ pub mod reference {
         }
         for _ in 0..radius_px {
             m = erode(&m);
+        }
+        m
+    }
+
+    /// Opening by the `(2r+1)²` square.
+    pub fn open(src: &Mask, radius_px: usize) -> Mask {
+        let mut m = src.clone();
+        for _ in 0..radius_px {
+            m = erode(&m);
+        }
+        for _ in 0..radius_px {
+            m = dilate(&m);
         }
         m
     }

@@ -63,6 +63,14 @@ proptest! {
     }
 
     #[test]
+    fn open_matches(width in 1usize..150, height in 1usize..20, seed in any::<u64>(), radius in 0usize..3) {
+        let src = random_mask(width, height, seed, 3);
+        let mut fast = src.clone();
+        cleanup::open(&mut fast, radius, &mut Mask::new(width, height), &mut Vec::new());
+        prop_assert_eq!(&fast, &reference::open(&src, radius));
+    }
+
+    #[test]
     fn components_match(
         width in 1usize..200,
         height in 1usize..24,
