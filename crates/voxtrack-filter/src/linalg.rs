@@ -34,7 +34,18 @@ pub(crate) fn symmetrize(m: &mut DMatrix<f64>) {
 /// Whether every value is finite. Branch-free (`x · 0` is NaN exactly for NaN and ±∞), so it
 /// vectorizes; a short-circuiting `all(is_finite)` is several times slower on 86 × 86.
 pub(crate) fn all_finite(values: &[f64]) -> bool {
-    values.iter().fold(0.0_f64, |acc, v| acc + v * 0.0) == 0.0
+    // Independent lanes: a single running sum could not be reordered into SIMD.
+    const LANES: usize = 8;
+    let mut acc = [0.0_f64; LANES];
+    let chunks = values.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for chunk in chunks {
+        for (a, v) in acc.iter_mut().zip(chunk) {
+            *a += v * 0.0;
+        }
+    }
+    let tail_sum: f64 = tail.iter().map(|v| v * 0.0).sum();
+    acc.iter().sum::<f64>() + tail_sum == 0.0
 }
 
 /// First non-finite entry of a slice, as an error about `what`.
@@ -137,4 +148,32 @@ pub(crate) fn repair_covariance(
     symmetrize(&mut repaired);
     *p = repaired;
     Ok(true)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The branch-free finite check agrees with the plain `all(is_finite)` at every position
+    /// and length (including the chunk remainder).
+    #[test]
+    fn all_finite_matches_plain_check() {
+        for len in 0..40 {
+            for bad_at in 0..len {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut v: Vec<f64> = (0..len).map(|i| i as f64 * 1e300 - 3.0).collect();
+                    assert_eq!(all_finite(&v), v.iter().all(|x| x.is_finite()));
+                    v[bad_at] = bad;
+                    assert!(!all_finite(&v));
+                    assert_eq!(
+                        check_finite_slice("v", &v)
+                            .err()
+                            .map(|e| matches!(e, FilterError::NonFinite { index, .. } if index == bad_at)),
+                        Some(true)
+                    );
+                }
+            }
+        }
+        assert!(all_finite(&[f64::MAX, -f64::MAX, f64::MIN_POSITIVE]));
+    }
 }
