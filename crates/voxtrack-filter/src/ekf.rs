@@ -178,6 +178,15 @@ fn mul_x_ht(x: &DMatrix<f64>, h: &DMatrix<f64>, active: Option<&[usize]>) -> DMa
     }
 }
 
+/// Result of [`ExtendedKalmanFilter::expected_measurement`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpectedMeasurement {
+    /// `ẑ = h(x)`, all blocks.
+    pub predicted: DVector<f64>,
+    /// Innovation covariance `S = H P Hᵀ + R` (nominal `R`), all blocks.
+    pub covariance: DMatrix<f64>,
+}
+
 /// Result of [`ExtendedKalmanFilter::predict`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PredictReport {
@@ -299,6 +308,34 @@ impl ExtendedKalmanFilter {
         self.x = x_pred;
         self.p = p_pred;
         Ok(PredictReport { covariance_repaired })
+    }
+
+    /// Expected measurement `ẑ = h(x)` and its covariance `S = H P Hᵀ + R` at the current
+    /// estimate (after [`predict`](Self::predict): the a priori ones), without updating. For
+    /// data association before the update, e.g. which blob is the left hand: a candidate
+    /// `z_b` for block `b` is plausible when `(z_b − ẑ_b)ᵀ S_bb⁻¹ (z_b − ẑ_b)` is below the gate.
+    pub fn expected_measurement<M: MeasurementModel + ?Sized>(
+        &self,
+        model: &M,
+    ) -> Result<ExpectedMeasurement, FilterError> {
+        let n = self.x.len();
+        check_len("measurement model state_dim", n, model.state_dim())?;
+        let m = model.measurement_dim();
+        let lin = model.linearize(&self.x);
+        check_len("predicted measurement", m, lin.predicted.len())?;
+        check_len("measurement Jacobian rows", m, lin.jacobian.nrows())?;
+        check_len("measurement Jacobian columns", n, lin.jacobian.ncols())?;
+        check_finite_vector("predicted measurement", &lin.predicted)?;
+        check_finite_matrix("measurement Jacobian", &lin.jacobian)?;
+        let r = model.noise(&self.x);
+        check_len("measurement noise R rows", m, r.nrows())?;
+        check_len("measurement noise R columns", m, r.ncols())?;
+        check_finite_matrix("measurement noise R", &r)?;
+        let hp = &lin.jacobian * &self.p;
+        let mut covariance = &hp * lin.jacobian.transpose();
+        covariance += r;
+        crate::linalg::symmetrize(&mut covariance);
+        Ok(ExpectedMeasurement { predicted: lin.predicted, covariance })
     }
 
     /// Measurement update (eqs. 5.3–5.5) with every block's `R` at its nominal scale.

@@ -41,7 +41,7 @@
 //! # Example
 //! ```
 //! use nalgebra::{DMatrix, DVector};
-//! use voxtrack_filter::{ConstantVelocity, EkfConfig, ExtendedKalmanFilter, LinearMeasurement};
+//! use voxtrack_filter::{ConstantVelocity, EkfConfig, ExpectedMeasurement, ExtendedKalmanFilter, LinearMeasurement};
 //!
 //! // One coordinate: state [p, v]; measure p with variance 0.01.
 //! let process = ConstantVelocity::new(1, 0.5)?;
@@ -73,8 +73,8 @@ pub use chi2::{chi_square_cdf, chi_square_quantile};
 pub use constant_velocity::{ConstantVelocity, ControlInput};
 pub use ekf::{
     BlockReport, BlockStatus, DEFAULT_COVARIANCE_ABS_EIGEN_FLOOR, DEFAULT_COVARIANCE_REL_EIGEN_FLOOR,
-    DEFAULT_GATE_PROBABILITY, DEFAULT_INNOVATION_REL_EIGEN_FLOOR, EkfConfig, ExtendedKalmanFilter,
-    PositiveDefiniteCheck, PredictReport, UpdateReport,
+    DEFAULT_GATE_PROBABILITY, DEFAULT_INNOVATION_REL_EIGEN_FLOOR, EkfConfig, ExpectedMeasurement,
+    ExtendedKalmanFilter, PositiveDefiniteCheck, PredictReport, UpdateReport,
 };
 pub use error::FilterError;
 pub use linalg::SolveMethod;

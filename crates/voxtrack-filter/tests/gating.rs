@@ -123,3 +123,21 @@ fn gating_off_accepts_everything() {
     let mut bad = ekf.clone();
     assert!(bad.set_config(EkfConfig { gate_probability: Some(1.0), ..EkfConfig::default() }).is_err());
 }
+
+#[test]
+fn expected_measurement_matches_the_update_gate() {
+    let (ekf, sensor, mut r) = setup(21);
+    let expected = ekf.expected_measurement(&sensor).unwrap();
+    let h = sensor.observation_matrix();
+    let s = h * ekf.covariance() * h.transpose() + sensor.noise_covariance();
+    assert!(max_abs_diff(&expected.covariance, &s) < 1e-12);
+    assert!((&expected.predicted - h * ekf.state()).amax() < 1e-12);
+    // The block Mahalanobis distance from it equals the one the update reports.
+    let z = draw_z(&ekf, &sensor, &mut r);
+    let y = z.rows(3, 3) - expected.predicted.rows(3, 3);
+    let s_b = expected.covariance.view((3, 3), (3, 3)).into_owned();
+    let d2 = (y.transpose() * s_b.try_inverse().unwrap() * &y)[0];
+    let mut f = ekf.clone();
+    let report = f.update(&sensor, &z, &[true; 3]).unwrap();
+    assert!((report.blocks[1].mahalanobis_sq.unwrap() - d2).abs() < 1e-9 * (1.0 + d2));
+}
