@@ -41,7 +41,7 @@
 //! # Example
 //! ```
 //! use nalgebra::{DMatrix, DVector};
-//! use voxtrack_filter::{ConstantVelocity, EkfConfig, ExpectedMeasurement, ExtendedKalmanFilter, LinearMeasurement};
+//! use voxtrack_filter::{ConstantVelocity, EkfConfig, ExtendedKalmanFilter, LinearMeasurement};
 //!
 //! // One coordinate: state [p, v]; measure p with variance 0.01.
 //! let process = ConstantVelocity::new(1, 0.5)?;
