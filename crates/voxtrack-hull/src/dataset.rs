@@ -1,18 +1,20 @@
 //! Multi-view silhouette datasets and the `voxtrack hull` outputs.
 //!
-//! Layout read today (that of `../shared/data/multiview/dancer-8view`):
-//! `calibration/camNN.xml` holding a 3×4 projection matrix (12 numbers, row-major, inside
-//! `<camera>`), and `silhouettes/*camNN*.pbm`, one PBM per camera per frame; files with the same
-//! name once `camNN` is removed form one frame. Silhouettes are white (PBM 0) on black.
-//!
-//! The projection matrices are decomposed here (`P = K [R | t]`, RQ by Gram–Schmidt from the
-//! last row) — a local adapter until `voxtrack-camera` ships its importer.
+//! Two layouts are read:
+//! - **voxtrack** (`DESIGN.md`, written by `voxtrack-synth`): `calibration.toml` (the camera
+//!   crate's native rig) and `masks/camNN/NNNNNN.png` (8-bit grey, > 127 = person). The hull is
+//!   carved in the default workspace (2.5 × 2.5 × 2.2 m, floor at z = 0) at `resolution`³.
+//! - **silhouette set** (`../shared/data/multiview/dancer-8view`): `calibration/camNN.xml`
+//!   holding a 3×4 projection matrix (read with `voxtrack_camera::load_many`; the image size
+//!   is taken from the silhouettes) and `silhouettes/*camNN*.pbm`, one PBM per camera per
+//!   frame, white (PBM 0) on black; files with the same name once `camNN` is removed form one
+//!   frame. The workspace is unknown, so it is fitted to the subject ([`fit_workspace`]).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Matrix3, Point2, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use voxtrack_camera::{Camera, CameraRig, Distortion, Intrinsics};
+use nalgebra::{Point2, Point3, Vector3};
+use voxtrack_camera::{Camera, CameraRig, ImageSize, ImportOptions};
 use voxtrack_core::Mask;
 
 use crate::{
@@ -59,75 +61,6 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> HullError + '_ {
     move |source| HullError::Io { path: path.to_path_buf(), source }
 }
 
-/// A camera from a 3×4 projection matrix `P` (row-major), for an image of `width × height`.
-///
-/// `P` is scaled so that `K[2][2] = 1` with a positive diagonal of K and det R = +1; the world
-/// unit is whatever `P` uses (dancer-8view: metres). No distortion.
-pub fn camera_from_projection(
-    name: &str,
-    p: &[f64; 12],
-    width: u32,
-    height: u32,
-    path: &Path,
-) -> Result<Camera, HullError> {
-    let bad = |reason: String| HullError::Calibration { path: path.to_path_buf(), reason };
-    let mut m = Matrix3::new(p[0], p[1], p[2], p[4], p[5], p[6], p[8], p[9], p[10]);
-    let mut p4 = Vector3::new(p[3], p[7], p[11]);
-    if m.determinant() < 0.0 {
-        m = -m;
-        p4 = -p4;
-    }
-    if m.determinant().abs() <= f64::EPSILON || !m.determinant().is_finite() {
-        return Err(bad("projection matrix has a singular left 3×3 block".into()));
-    }
-    // RQ: M = K R, K upper triangular, R orthonormal, from the last row up.
-    let (m1, m2, m3) = (m.row(0).transpose(), m.row(1).transpose(), m.row(2).transpose());
-    let k33 = m3.norm();
-    let r3 = m3 / k33;
-    let k23 = m2.dot(&r3);
-    let r2u = m2 - r3 * k23;
-    let k22 = r2u.norm();
-    let r2 = r2u / k22;
-    let k13 = m1.dot(&r3);
-    let k12 = m1.dot(&r2);
-    let r1u = m1 - r3 * k13 - r2 * k12;
-    let k11 = r1u.norm();
-    let r1 = r1u / k11;
-    let k = Matrix3::new(k11, k12, k13, 0.0, k22, k23, 0.0, 0.0, k33);
-    let r = Matrix3::from_rows(&[r1.transpose(), r2.transpose(), r3.transpose()]);
-    let k_inv = k.try_inverse().ok_or_else(|| bad("intrinsic matrix is singular".into()))?;
-    let t = k_inv * p4;
-    let kn = k / k33;
-    let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
-    Ok(Camera {
-        name: name.to_string(),
-        width,
-        height,
-        intrinsics: Intrinsics {
-            fx_px: kn[(0, 0)],
-            fy_px: kn[(1, 1)],
-            cx_px: kn[(0, 2)],
-            cy_px: kn[(1, 2)],
-            skew_px: kn[(0, 1)],
-        },
-        distortion: Distortion::default(),
-        camera_from_world: Isometry3::from_parts(Translation3::from(t), rotation),
-    })
-}
-
-/// The 12 numbers of a `<camera>…</camera>` projection-matrix file.
-fn read_projection_xml(path: &Path) -> Result<[f64; 12], HullError> {
-    let text = std::fs::read_to_string(path).map_err(io_error(path))?;
-    let bad = |reason: String| HullError::Calibration { path: path.to_path_buf(), reason };
-    let start = text.find("<camera>").ok_or_else(|| bad("no <camera> element".into()))? + "<camera>".len();
-    let end = text[start..].find("</camera>").ok_or_else(|| bad("no </camera>".into()))? + start;
-    let numbers: Vec<f64> = text[start..end]
-        .split_whitespace()
-        .map(|t| t.parse::<f64>().map_err(|e| bad(format!("{t:?}: {e}"))))
-        .collect::<Result<_, _>>()?;
-    numbers.try_into().map_err(|v: Vec<f64>| bad(format!("{} numbers, expected 12", v.len())))
-}
-
 /// The camera tag (`cam00`) in a file name, if any.
 fn camera_tag(name: &str) -> Option<String> {
     let at = name.find("cam")?;
@@ -135,7 +68,90 @@ fn camera_tag(name: &str) -> Option<String> {
     (!digits.is_empty()).then(|| format!("cam{digits}"))
 }
 
-/// Loads a dataset in the layout described in the module docs.
+/// Which layout a dataset folder has (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DatasetLayout {
+    /// `calibration.toml` + `masks/camNN/NNNNNN.png`.
+    Voxtrack,
+    /// `calibration/camNN.xml` (projection matrices) + `silhouettes/*camNN*.pbm`.
+    SilhouetteSet,
+}
+
+/// The layout of `dir`, if it is one of the two.
+pub fn detect_layout(dir: &Path) -> Option<DatasetLayout> {
+    if dir.join("calibration.toml").is_file() && dir.join("masks").is_dir() {
+        Some(DatasetLayout::Voxtrack)
+    } else if dir.join("calibration").is_dir() && dir.join("silhouettes").is_dir() {
+        Some(DatasetLayout::SilhouetteSet)
+    } else {
+        None
+    }
+}
+
+/// Loads a dataset of either layout.
+pub fn load_dataset(dir: &Path) -> Result<(DatasetLayout, SilhouetteSet), HullError> {
+    match detect_layout(dir) {
+        Some(DatasetLayout::Voxtrack) => Ok((DatasetLayout::Voxtrack, load_voxtrack_dataset(dir)?)),
+        Some(DatasetLayout::SilhouetteSet) => Ok((DatasetLayout::SilhouetteSet, load_silhouette_set(dir)?)),
+        None => Err(HullError::Dataset {
+            path: dir.to_path_buf(),
+            reason: "neither calibration.toml + masks/ nor calibration/ + silhouettes/".into(),
+        }),
+    }
+}
+
+/// Reads an 8-bit mask PNG (grey or colour; a pixel is set when its first channel is > 127).
+pub fn read_png_mask(path: &Path) -> Result<Mask, HullError> {
+    let img = image::open(path)
+        .map_err(|e| HullError::Image { path: path.to_path_buf(), reason: e.to_string() })?;
+    let grey = img.to_luma8();
+    Ok(Mask::from_fn(grey.width() as usize, grey.height() as usize, |x, y| {
+        grey.get_pixel(x as u32, y as u32).0[0] > MASK_PNG_THRESHOLD
+    }))
+}
+
+/// A mask PNG pixel above this is the person.
+const MASK_PNG_THRESHOLD: u8 = 127;
+
+/// Loads the voxtrack layout: `calibration.toml` and `masks/<camera name>/*.png`.
+pub fn load_voxtrack_dataset(dir: &Path) -> Result<SilhouetteSet, HullError> {
+    let calib = dir.join("calibration.toml");
+    let rig = voxtrack_camera::read_rig(&calib)
+        .map_err(|e| HullError::Calibration { path: calib.clone(), reason: e.to_string() })?;
+    let mut names: Option<Vec<String>> = None;
+    let mut per_camera = Vec::with_capacity(rig.len());
+    for cam in &rig.cameras {
+        let folder = dir.join("masks").join(&cam.name);
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&folder)
+            .map_err(io_error(&folder))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("png")))
+            .collect();
+        files.sort();
+        let stems: Vec<String> =
+            files.iter().filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned())).collect();
+        match &names {
+            None => names = Some(stems),
+            Some(n) if *n != stems => {
+                return Err(HullError::Dataset {
+                    path: folder,
+                    reason: "mask files differ from the first camera's".into(),
+                });
+            }
+            Some(_) => {}
+        }
+        per_camera.push(files);
+    }
+    let names = names.unwrap_or_default();
+    let mut frames = Vec::with_capacity(names.len());
+    for (f, name) in names.into_iter().enumerate() {
+        let masks = per_camera.iter().map(|files| read_png_mask(&files[f])).collect::<Result<Vec<_>, _>>()?;
+        frames.push(SilhouetteFrame { name, masks });
+    }
+    Ok(SilhouetteSet { rig, frames })
+}
+
+/// Loads the silhouette-set layout described in the module docs.
 pub fn load_silhouette_set(dir: &Path) -> Result<SilhouetteSet, HullError> {
     let missing = |what: &str, path: PathBuf| HullError::Dataset { path, reason: format!("no {what}") };
     let calib_dir = dir.join("calibration");
@@ -187,14 +203,17 @@ pub fn load_silhouette_set(dir: &Path) -> Result<SilhouetteSet, HullError> {
         }
         if cameras.is_empty() {
             for ((tag, path), mask) in calibrations.iter().zip(&masks) {
-                let p = read_projection_xml(path)?;
-                cameras.push(camera_from_projection(
-                    tag,
-                    &p,
-                    mask.width() as u32,
-                    mask.height() as u32,
-                    path,
-                )?);
+                let options = ImportOptions {
+                    image_size: Some(ImageSize {
+                        width_px: mask.width() as u32,
+                        height_px: mask.height() as u32,
+                    }),
+                    camera_name: Some(tag.clone()),
+                    ..ImportOptions::default()
+                };
+                let rig = voxtrack_camera::load_many(&[path], &options)
+                    .map_err(|e| HullError::Calibration { path: path.clone(), reason: e.to_string() })?;
+                cameras.extend(rig.cameras);
             }
         }
         out_frames.push(SilhouetteFrame { name, masks });
@@ -473,19 +492,34 @@ pub fn carve_frame(
 }
 
 /// `voxtrack hull DATASET --out DIR [--resolution R]`: for every frame writes `DIR/NAME.ply`
-/// (marching-tetrahedra mesh of the hull, binary PLY, world units) and `DIR/NAME.png`
-/// (front / side / top depth views), and returns what it measured.
+/// (marching-tetrahedra mesh of the hull's largest component, binary PLY, world units) and
+/// `DIR/NAME.png` (front / side / top depth views), and returns what it measured. Either
+/// layout of the module docs.
 pub fn hull_dataset(
     dataset: &Path,
     out_dir: &Path,
     config: &HullConfig,
 ) -> Result<Vec<FrameHull>, HullError> {
-    let set = load_silhouette_set(dataset)?;
+    let (layout, set) = load_dataset(dataset)?;
     std::fs::create_dir_all(out_dir).map_err(io_error(out_dir))?;
     let (up, _) = up_axis(&set.rig);
     let mut report = Vec::new();
+    // The voxtrack layout has a known workspace: one carver for every frame.
+    let mut fixed = match layout {
+        DatasetLayout::Voxtrack => {
+            let grid = VoxelGrid::default_workspace(config.resolution)?;
+            Some((grid, OctreeCarver::new(&grid, &set.rig, config.policy)?, Occupancy::new(&grid)))
+        }
+        DatasetLayout::SilhouetteSet => None,
+    };
     for frame in &set.frames {
-        let (grid, occ) = carve_frame(&set.rig, &frame.masks, config)?;
+        let (grid, occ) = match &mut fixed {
+            Some((grid, carver, occ)) => {
+                carver.carve(&frame.masks, occ)?;
+                (*grid, largest_component(occ))
+            }
+            None => carve_frame(&set.rig, &frame.masks, config)?,
+        };
         let name = if frame.name.is_empty() { "frame".to_string() } else { frame.name.clone() };
         let ply = out_dir.join(format!("{name}.ply"));
         Mesh::from_occupancy(&grid, &occ).write_ply(&ply)?;
