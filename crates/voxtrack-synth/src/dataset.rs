@@ -157,6 +157,7 @@ pub fn write_dataset_from_track(
         "shadow_strength": config.shadow.map(|s| s.strength),
         "distractor_appears_s": config.distractor.map(|d| d.appear_at_secs),
         "recentred": config.recentre,
+        "floor_shift_m": renderer.floor_shift_m(),
         "warnings": renderer.warnings(),
     });
     let meta_path = out_dir.join("synth.json");

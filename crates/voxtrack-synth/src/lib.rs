@@ -49,7 +49,8 @@
 //! pixel = clamp(gain(t) · surface + noise): `surface` is the person's shaded albedo
 //! (ambient + Lambert), the distractor box's, or the room's plate colour darkened by the
 //! person's cast shadow; `gain(t) = 1 + a sin(2π t / T)` (default ±20 %, T = 10 s); noise is
-//! additive Gaussian, σ = 2 levels by default, independent per pixel and channel.
+//! additive Gaussian, σ = 2 levels by default, independent per pixel and channel (read from a
+//! seeded noise texture at a random offset per frame and camera: see `NoiseField`).
 
 pub mod avatar;
 mod contact;

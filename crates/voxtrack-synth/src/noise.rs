@@ -108,6 +108,47 @@ impl NoiseTable {
     }
 }
 
+/// Side of the noise texture, texels (a power of two).
+pub const NOISE_FIELD_SIZE: usize = 1024;
+
+/// Per-pixel sensor noise for whole images, cheaply: a seeded `NOISE_FIELD_SIZE²` texture of
+/// independent Gaussian RGB values (from [`NoiseTable`]), read at a random offset per
+/// (frame, camera) stream and wrapped. Within an image every pixel gets its own texel, so the
+/// noise is independent across pixels and channels; two images use different offsets (20
+/// random bits each), so a pixel's noise is independent from frame to frame. Values are
+/// clamped to ±127 levels (σ up to about 40).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseField {
+    texels: Vec<[i8; 3]>,
+}
+
+impl NoiseField {
+    /// The texture for noise of σ = `sigma_levels`, from `seed`.
+    pub fn new(sigma_levels: f64, seed: u64) -> Self {
+        let table = NoiseTable::new(sigma_levels);
+        let key = stream_key(seed, 0x0015_E7E1, 0, 0);
+        let texels = (0..NOISE_FIELD_SIZE * NOISE_FIELD_SIZE)
+            .map(|i| table.rgb(key, i as u64).map(|v| v.clamp(-127, 127) as i8))
+            .collect();
+        Self { texels }
+    }
+
+    /// The texel offset (x, y) of a stream.
+    pub fn offset(key: u64) -> (usize, usize) {
+        let h = mix64(key);
+        let m = (NOISE_FIELD_SIZE - 1) as u64;
+        ((h & m) as usize, ((h >> 32) & m) as usize)
+    }
+
+    /// The row of texels that pixel row `y` reads at `offset` (index it with
+    /// `(x + offset.0) & (NOISE_FIELD_SIZE - 1)`).
+    #[inline]
+    pub fn row(&self, y: usize, offset: (usize, usize)) -> &[[i8; 3]] {
+        let r = (y + offset.1) & (NOISE_FIELD_SIZE - 1);
+        &self.texels[r * NOISE_FIELD_SIZE..(r + 1) * NOISE_FIELD_SIZE]
+    }
+}
+
 /// Smooth 2-D value noise in [0, 1) on a unit lattice (smoothstep-blended lattice hashes).
 pub fn value_noise(key: u64, x: f64, y: f64) -> f64 {
     let (xf, yf) = (x.floor(), y.floor());
@@ -134,6 +175,22 @@ mod tests {
         assert!(mean.abs() < 1e-3);
         assert!((var.sqrt() - 3.0).abs() < 0.05, "{}", var.sqrt());
         assert!(NoiseTable::new(0.0).offsets.iter().all(|v| *v == 0));
+    }
+
+    #[test]
+    fn noise_field_is_gaussian_and_offsets_differ() {
+        let f = NoiseField::new(2.0, 3);
+        let n = f.texels.len() as f64;
+        let var = f.texels.iter().map(|t| f64::from(t[1]).powi(2)).sum::<f64>() / n;
+        assert!((var.sqrt() - 2.0).abs() < 0.05, "{}", var.sqrt());
+        // Neighbouring texels and channels are uncorrelated.
+        let cov = f.texels.windows(2).map(|w| f64::from(w[0][0]) * f64::from(w[1][0])).sum::<f64>() / n;
+        let cross = f.texels.iter().map(|t| f64::from(t[0]) * f64::from(t[2])).sum::<f64>() / n;
+        assert!(cov.abs() < 0.02 * var && cross.abs() < 0.02 * var, "{cov} {cross}");
+        let offsets: std::collections::HashSet<_> =
+            (0..100).map(|k| NoiseField::offset(stream_key(1, 2, k, 0))).collect();
+        assert_eq!(offsets.len(), 100);
+        assert_eq!(f, NoiseField::new(2.0, 3));
     }
 
     #[test]

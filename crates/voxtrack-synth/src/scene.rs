@@ -4,7 +4,7 @@ use crate::SynthError;
 use crate::avatar::{
     Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir,
 };
-use crate::noise::{NoiseTable, stream_key};
+use crate::noise::{NOISE_FIELD_SIZE, NoiseField, stream_key};
 use crate::raster::{
     Cull, ID_BACKGROUND, ID_DISTRACTOR, ID_PERSON, RasterTarget, ScreenVertex, draw_triangles,
 };
@@ -141,7 +141,8 @@ pub struct SynthConfig {
     pub avatar: AvatarChoice,
     /// Number of frame sets (`None`: the whole clip).
     pub frames: Option<usize>,
-    /// Output frame rate (`None`: the clip's own); clip frames are sampled nearest in time.
+    /// Output frame rate (`None`: the clip's own, snapped to a whole number when within
+    /// 0.01 % of one); clip frames are sampled nearest in time.
     pub fps: Option<f64>,
     /// First clip frame used.
     pub start_frame: usize,
@@ -160,6 +161,11 @@ pub struct SynthConfig {
     /// Move the clip horizontally so that the centre of its pelvis path (bounding box over the
     /// frames rendered) is at the workspace centre (world x = y = 0). The truth moves with it.
     pub recentre: bool,
+    /// Move the clip vertically so that the avatar's soles touch the floor: the 10th
+    /// percentile, over (up to 100 evenly spread) frames rendered, of the per-frame lowest
+    /// avatar vertex goes to z = 0. Skeletons put their ankle joints at different heights,
+    /// so without this the mesh floats or sinks by a few centimetres. The truth moves with it.
+    pub place_on_floor: bool,
 }
 
 impl Default for SynthConfig {
@@ -178,6 +184,7 @@ impl Default for SynthConfig {
             shadow: Some(ShadowSpec::default()),
             distractor: None,
             recentre: true,
+            place_on_floor: true,
         }
     }
 }
@@ -413,28 +420,33 @@ fn shadow_pixel_box(map: &ShadowMap, ctx: &CameraContext) -> (usize, usize, usiz
 fn composite(
     ctx: &CameraContext,
     gain: f64,
-    noise: &NoiseTable,
+    noise: &NoiseField,
     noise_key: u64,
     shadow: Option<(&ShadowMap, f64)>,
     out: &mut [u8],
 ) {
     const GAIN_ONE: i32 = 256;
+    const WRAP: usize = NOISE_FIELD_SIZE - 1;
     let gain_q8 = (gain * f64::from(GAIN_ONE)).round().clamp(0.0, 16.0 * f64::from(GAIN_ONE)) as i32;
+    // value × gain for every 8-bit value, rounded.
+    let lut: [i16; 256] =
+        std::array::from_fn(|v| ((v as i32 * gain_q8 + GAIN_ONE / 2) >> 8).min(i32::from(i16::MAX)) as i16);
     let target = &ctx.target;
-    let width = target.width();
+    let width = target.width().max(1);
     let (sx0, sx1, sy0, sy1) = match shadow {
         Some((map, _)) => shadow_pixel_box(map, ctx),
         None => (1, 0, 1, 0),
     };
+    let offset = NoiseField::offset(noise_key);
     let rows = out
-        .chunks_exact_mut(3 * width.max(1))
-        .zip(target.id.chunks_exact(width.max(1)))
-        .zip(target.colour.chunks_exact(width.max(1)))
-        .zip(ctx.plate.colour.chunks_exact(width.max(1)))
-        .zip(ctx.plate.floor_xy_m.chunks_exact(width.max(1)));
+        .chunks_exact_mut(3 * width)
+        .zip(target.id.chunks_exact(width))
+        .zip(target.colour.chunks_exact(width))
+        .zip(ctx.plate.colour.chunks_exact(width))
+        .zip(ctx.plate.floor_xy_m.chunks_exact(width));
     for (y, ((((out_row, ids), colours), plate), floor)) in rows.enumerate() {
+        let texels = noise.row(y, offset);
         let shadow_row = y >= sy0 && y <= sy1;
-        let row_index = (y * width) as u64;
         for (x, ((((px, id), colour), bg), xy)) in
             out_row.chunks_exact_mut(3).zip(ids).zip(colours).zip(plate).zip(floor).enumerate()
         {
@@ -454,10 +466,9 @@ fn composite(
             } else {
                 *bg
             };
-            let n = noise.rgb(noise_key, row_index + x as u64);
+            let n = texels[(x + offset.0) & WRAP];
             for k in 0..3 {
-                let v = ((i32::from(base[k]) * gain_q8 + GAIN_ONE / 2) >> 8) + i32::from(n[k]);
-                px[k] = v.clamp(0, 255) as u8;
+                px[k] = (lut[base[k] as usize] + i16::from(n[k])).clamp(0, 255) as u8;
             }
         }
     }
@@ -520,6 +531,29 @@ fn shade(albedo: &[f32; 3], normal: &Vector3<f32>, to_light: &Vector3<f32>, ligh
     albedo.map(|a| a * k)
 }
 
+/// The height of the avatar's soles over the rendered frames: the 10th percentile of the
+/// per-frame lowest vertex, over up to 100 evenly spread frames.
+fn sole_height_m(avatar: &Avatar, fit: &AvatarFit, track: &ClipTrack, frames: &[usize]) -> f64 {
+    const SAMPLES: usize = 100;
+    const PERCENTILE: f64 = 0.1;
+    let stride = frames.len().div_ceil(SAMPLES).max(1);
+    let mut mesh = PosedMesh::default();
+    let mut lows: Vec<f64> = frames
+        .iter()
+        .step_by(stride)
+        .map(|&f| {
+            avatar.pose(&track.frames[f], fit, &mut mesh);
+            mesh.positions.iter().map(|p| f64::from(p.z)).fold(f64::INFINITY, f64::min)
+        })
+        .filter(|z| z.is_finite())
+        .collect();
+    if lows.is_empty() {
+        return 0.0;
+    }
+    lows.sort_by(f64::total_cmp);
+    lows[((lows.len() - 1) as f64 * PERCENTILE).round() as usize]
+}
+
 /// Shifts a track horizontally so that the bounding box of its pelvis path over `frames` is
 /// centred on the origin.
 fn recentre(track: &mut ClipTrack, frames: &[usize]) {
@@ -551,9 +585,10 @@ pub struct SceneRenderer {
     avatar: Avatar,
     track: ClipTrack,
     fit: AvatarFit,
+    floor_shift_m: f64,
     frame_count: usize,
     fps: f64,
-    noise: NoiseTable,
+    noise: NoiseField,
     contexts: Vec<CameraContext>,
     posed: PosedMesh,
     colours: Vec<[f32; 3]>,
@@ -582,7 +617,12 @@ impl SceneRenderer {
         if config.start_frame >= track.frames.len() {
             return Err(SynthError::FrameOutOfRange { frame: config.start_frame, count: track.frames.len() });
         }
-        let clip_fps = 1.0 / track.frame_time_secs;
+        // BVH frame times are printed rounded (`.0083333`): snap a rate within 0.01 % of a
+        // whole number to it, so a 120 fps clip gives a 120 fps dataset.
+        let clip_fps = {
+            let raw = 1.0 / track.frame_time_secs;
+            if (raw - raw.round()).abs() < 1e-4 * raw { raw.round() } else { raw }
+        };
         let fps = match config.fps {
             Some(f) if f.is_finite() && f > 0.0 => f,
             Some(f) => {
@@ -629,6 +669,18 @@ impl SceneRenderer {
             },
         };
         let fit = avatar.fit(&track.frames[config.start_frame..]);
+        let mut floor_shift_m = 0.0;
+        if config.place_on_floor {
+            floor_shift_m = -sole_height_m(&avatar, &fit, &track, &renderer_frames);
+            for d in &mut track.frames {
+                for p in &mut d.joints.positions {
+                    p.z += floor_shift_m;
+                }
+                for toe in [&mut d.left_toe, &mut d.right_toe].into_iter().flatten() {
+                    toe.z += floor_shift_m;
+                }
+            }
+        }
         let contexts = rig
             .cameras
             .par_iter()
@@ -654,12 +706,13 @@ impl SceneRenderer {
             (p, colours, t)
         });
         Ok(Self {
-            noise: NoiseTable::new(config.noise_sigma_levels),
+            noise: NoiseField::new(config.noise_sigma_levels, config.seed),
             config,
             rig,
             avatar,
             track,
             fit,
+            floor_shift_m,
             frame_count,
             fps,
             contexts,
@@ -699,6 +752,11 @@ impl SceneRenderer {
     /// How the avatar was fitted to the clip (body scale, neutral head direction).
     pub fn avatar_fit(&self) -> &AvatarFit {
         &self.fit
+    }
+
+    /// The vertical shift applied to the clip by [`SynthConfig::place_on_floor`], metres.
+    pub fn floor_shift_m(&self) -> f64 {
+        self.floor_shift_m
     }
 
     /// Messages for the user (e.g. the mesh avatar fell back to capsules).
@@ -871,5 +929,58 @@ impl SceneRenderer {
     /// The last posed avatar mesh (world metres).
     pub fn posed_mesh(&self) -> &PosedMesh {
         &self.posed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use proptest::prelude::*;
+
+    fn context() -> CameraContext {
+        let rig = RigSpec::default().build().unwrap();
+        let camera = rig.cameras[1].clone();
+        let m = camera.camera_from_world.to_homogeneous();
+        CameraContext {
+            matrix: [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)], m[(r, 3)]]),
+            max_r2: monotonic_radius2(&camera),
+            plate: render_background(
+                &RigSpec { width_px: 4, height_px: 3, ..RigSpec::default() }.build().unwrap().cameras[0],
+                &RoomSpec::default(),
+            ),
+            target: RasterTarget::new(4, 3),
+            screen: Vec::new(),
+            box_screen: Vec::new(),
+            camera,
+        }
+    }
+
+    proptest! {
+        /// Mesh vertices are projected exactly as `Camera::project` does (distortion included).
+        #[test]
+        fn vertex_projection_is_camera_project(x in -2.0f32..2.0, y in -2.0f32..2.0, z in 0.0f32..2.2) {
+            let ctx = context();
+            let p = Point3::new(x, y, z);
+            let reference = ctx.camera.project(&p.cast::<f64>());
+            match (ctx.project(&p), reference) {
+                (Some((px, py, inv_z)), Some(r)) => {
+                    prop_assert!((px - r.x).abs() < 1e-9 && (py - r.y).abs() < 1e-9);
+                    let depth = (ctx.camera.camera_from_world * p.cast::<f64>()).z;
+                    prop_assert!((inv_z * depth - 1.0).abs() < 1e-12);
+                }
+                (None, _) => {} // nearer than the near plane or past the lens fold
+                (Some(_), None) => prop_assert!(false, "projected a point Camera::project refuses"),
+            }
+        }
+    }
+
+    #[test]
+    fn drift_has_the_configured_amplitude_and_period() {
+        let d = DriftSpec::default();
+        assert!((d.gain(0.0) - 1.0).abs() < 1e-12);
+        assert!((d.gain(2.5) - 1.2).abs() < 1e-12);
+        assert!((d.gain(7.5) - 0.8).abs() < 1e-12);
+        assert!((d.gain(10.0) - 1.0).abs() < 1e-9);
     }
 }
