@@ -5,8 +5,9 @@
 //! 20 s; each frame the end point is measured with σ = 1 cm noise, 10 % of frames have no
 //! measurement, 2 % carry a 20 cm outlier. Printed: RMS end-point error of the raw
 //! measurements and of the filter (a posteriori), and of two one-frame-ahead predictions
-//! (hold the last measurement, vs the EKF's prediction `x⁻`), plus how many measurements
-//! the gate rejected.
+//! (all outside the gap)
+//! (hold the last measurement, vs the EKF's prediction `x⁻`), how many measurements the
+//! gate rejected, and how the filter rides through a 0.5 s gap with no measurement.
 //!
 //! Run: `cargo run --release -p voxtrack-filter --example arm [q_rad2_per_s3]`
 
@@ -27,6 +28,12 @@ const NOISE_M: f64 = 0.01;
 const MISSING_FRACTION: f64 = 0.10;
 const OUTLIER_FRACTION: f64 = 0.02;
 const OUTLIER_M: f64 = 0.20;
+/// A gap with no measurement at all (like hands hidden for 0.5 s), start and length in s.
+const GAP_START_SECS: f64 = 10.0;
+const GAP_SECS: f64 = 0.5;
+/// After the gap, "recovered" = filtered end-point error below this many times the run's
+/// median filtered error, for 3 frames in a row.
+const RECOVERED_FACTOR: f64 = 2.0;
 /// Angular acceleration noise density of the constant-velocity model (rad² / s³): about the
 /// mean squared angular acceleration of the simulated motion (≈ 2 rad²/s⁴) times its
 /// correlation time (≈ 1 s). Pass another value as the first argument to compare.
@@ -82,20 +89,24 @@ fn main() -> Result<(), FilterError> {
         (Rms::new(), Rms::new(), Rms::new(), Rms::new(), Rms::new());
     let (mut measured, mut outliers, mut rejected, mut rejected_outliers) = (0, 0, 0, 0);
     let mut last_z: Option<DVector<f64>> = None;
+    let mut errors: Vec<(f64, f64)> = Vec::new();
     let frames = (DURATION_SECS * RATE_HZ) as usize;
     for k in 1..=frames {
         let t = k as f64 * dt;
         let [t1, t2] = true_angles(t);
         let truth = arm.end_point(t1, t2);
 
+        let in_gap = (GAP_START_SECS..GAP_START_SECS + GAP_SECS).contains(&t);
         ekf.predict(&process, None, dt)?;
         let predicted = arm.measure(ekf.state());
-        ekf_pred.add(dist(truth, &predicted));
-        if let Some(z) = &last_z {
-            hold_pred.add(dist(truth, z));
+        if !in_gap {
+            ekf_pred.add(dist(truth, &predicted));
+            if let Some(z) = &last_z {
+                hold_pred.add(dist(truth, z));
+            }
         }
 
-        let present = rng.random::<f64>() >= MISSING_FRACTION;
+        let present = rng.random::<f64>() >= MISSING_FRACTION && !in_gap;
         let is_outlier = present && rng.random::<f64>() < OUTLIER_FRACTION;
         let mut z = DVector::from_column_slice(&[
             truth[0] + NOISE_M * normal(&mut rng),
@@ -120,8 +131,12 @@ fn main() -> Result<(), FilterError> {
                 rejected_outliers += usize::from(is_outlier);
             }
         }
-        filtered.add(dist(truth, &arm.measure(ekf.state())));
-        if t > 1.0 {
+        let err_m = dist(truth, &arm.measure(ekf.state()));
+        if !in_gap {
+            filtered.add(err_m);
+        }
+        errors.push((t, err_m));
+        if t > 1.0 && !in_gap {
             angle.add(((ekf.state()[0] - t1).powi(2) + (ekf.state()[1] - t2).powi(2)).sqrt());
         }
     }
@@ -136,10 +151,27 @@ fn main() -> Result<(), FilterError> {
     println!("acceleration noise density q = {q} rad²/s³");
     println!("end-point RMS error, raw measurements (present frames): {:6.2} mm", raw.mm());
     println!("end-point RMS error, raw measurements without outliers: {:6.2} mm", raw_inliers.mm());
-    println!("end-point RMS error, EKF a posteriori (all frames):     {:6.2} mm", filtered.mm());
+    println!("end-point RMS error, EKF a posteriori (outside the gap):{:6.2} mm", filtered.mm());
     println!("one-frame-ahead prediction RMS, hold last measurement:  {:6.2} mm", hold_pred.mm());
     println!("one-frame-ahead prediction RMS, EKF x⁻:                 {:6.2} mm", ekf_pred.mm());
     println!("joint-angle RMS error (norm of both, after 1 s), EKF:   {:6.4} rad", angle.mm() / 1e3);
+    let mut sorted: Vec<f64> = errors.iter().map(|e| e.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    let median_m = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+    let gap_end = GAP_START_SECS + GAP_SECS;
+    let worst_gap_m =
+        errors.iter().filter(|(t, _)| (GAP_START_SECS..gap_end).contains(t)).map(|e| e.1).fold(0.0, f64::max);
+    let after: Vec<f64> = errors.iter().filter(|(t, _)| *t >= gap_end).map(|e| e.1).collect();
+    let recovered_after = after
+        .windows(3)
+        .position(|w| w.iter().all(|e| *e < RECOVERED_FACTOR * median_m))
+        .map_or_else(|| "never".to_string(), |f| format!("{} frames", f + 1));
+    println!(
+        "{GAP_SECS:.1} s gap at {GAP_START_SECS} s: worst error in the gap {:.1} mm (median of the run {:.1} mm); \
+         below {RECOVERED_FACTOR}× median {recovered_after} after measurements return",
+        worst_gap_m * 1e3,
+        median_m * 1e3
+    );
     println!(
         "measured {measured}, outliers {outliers}, gate rejected {rejected} ({rejected_outliers} of them outliers)"
     );

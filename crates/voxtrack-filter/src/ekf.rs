@@ -594,31 +594,39 @@ impl ExtendedKalmanFilter {
 mod tests {
     use super::*;
 
-    /// The column-restricted products equal the dense ones (the dense form is the reference).
+    /// The column-restricted products equal the dense ones (the dense form is the reference),
+    /// over random sizes and random zero-column patterns.
     #[test]
     fn restricted_products_equal_dense() {
         let mut state = 12345u64;
-        let mut next = || {
+        let mut next = move || {
             state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let (k, n) = (7, 20);
-        let zero_cols = [1, 2, 5, 8, 9, 10, 11, 12, 13, 17, 18, 19];
-        let h = DMatrix::from_fn(k, n, |_, j| if zero_cols.contains(&j) { 0.0 } else { next() });
-        let p = DMatrix::from_fn(n, n, |_, _| next());
-        let m = DMatrix::from_fn(n, n, |_, _| next());
-        let active = active_columns(&h);
-        assert_eq!(active.as_ref().map(Vec::len), Some(n - zero_cols.len()));
-        let cols = active.as_deref();
-        let h_r = match cols {
-            Some(c) => h.select_columns(c.iter()),
-            None => h.clone(),
-        };
-        let hp = mul_h_x(&h_r, &p, cols);
-        assert!((&hp - &h * &p).amax() < 1e-14);
-        assert!((mul_x_ht(&hp, &h_r, cols) - &hp * h.transpose()).amax() < 1e-14);
-        assert!((mul_x_ht(&m, &h_r, cols) - &m * h.transpose()).amax() < 1e-14);
-        // A dense H is not restricted.
-        assert_eq!(active_columns(&p), None);
+        let mut restricted_cases = 0;
+        for _ in 0..300 {
+            let k = 1 + (next() * 12.0) as usize;
+            let n = 1 + (next() * 30.0) as usize;
+            let zero_prob = next();
+            let zero: Vec<bool> = (0..n).map(|_| next() < zero_prob).collect();
+            let h = DMatrix::from_fn(k, n, |_, j| if zero[j] { 0.0 } else { next() - 0.5 });
+            let p = DMatrix::from_fn(n, n, |_, _| next() - 0.5);
+            let m = DMatrix::from_fn(n, n, |_, _| next() - 0.5);
+            let active = active_columns(&h);
+            let cols = active.as_deref();
+            if let Some(c) = cols {
+                restricted_cases += 1;
+                assert_eq!(c.to_vec(), (0..n).filter(|&j| !zero[j]).collect::<Vec<_>>());
+            }
+            let h_r = match cols {
+                Some(c) => h.select_columns(c.iter()),
+                None => h.clone(),
+            };
+            let hp = mul_h_x(&h_r, &p, cols);
+            assert!((&hp - &h * &p).amax() < 1e-13);
+            assert!((mul_x_ht(&hp, &h_r, cols) - &hp * h.transpose()).amax() < 1e-13);
+            assert!((mul_x_ht(&m, &h_r, cols) - &m * h.transpose()).amax() < 1e-13);
+        }
+        assert!(restricted_cases > 50, "{restricted_cases}");
     }
 }

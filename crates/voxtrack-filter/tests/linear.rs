@@ -122,3 +122,15 @@ fn all_missing_leaves_the_prediction() {
     assert_eq!(report.blocks[0].status, BlockStatus::Missing);
     assert_eq!(sensor.measurement_dim(), 3);
 }
+
+#[test]
+fn models_work_as_trait_objects() {
+    let process: Box<dyn ProcessModel> = Box::new(ConstantVelocity::new(2, 1.0).unwrap());
+    let sensor: Box<dyn MeasurementModel> =
+        Box::new(LinearMeasurement::selecting(4, &[0, 1], &[0.01, 0.01], vec![2]).unwrap());
+    let mut ekf =
+        ExtendedKalmanFilter::new(DVector::zeros(4), DMatrix::identity(4, 4), EkfConfig::default()).unwrap();
+    ekf.predict(process.as_ref(), None, 0.1).unwrap();
+    let report = ekf.update(sensor.as_ref(), &DVector::from_element(2, 0.1), &[true]).unwrap();
+    assert_eq!(report.accepted_blocks(), vec![0]);
+}
