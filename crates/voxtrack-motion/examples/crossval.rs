@@ -40,6 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut symbols = 64;
     let mut kind = "gaussian".to_string();
     let mut styles_only = false;
+    let mut clips_only = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--folds" => folds = args.next().ok_or("--folds N")?.parse()?,
@@ -57,6 +58,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--lda" => config.discriminant_dims = args.next().ok_or("--lda P")?.parse()?,
             "--ridge" => config.discriminant_ridge = args.next().ok_or("--ridge R")?.parse()?,
+            "--smoothing" => {
+                config.features.velocity_smoothing_secs = args.next().ok_or("--smoothing S")?.parse()?
+            }
+            "--window" => config.features.velocity_window_secs = args.next().ok_or("--window S")?.parse()?,
+            "--self" => config.initial_self_transition = args.next().ok_or("--self P")?.parse()?,
+            "--clips-only" => clips_only = true,
             "--styles-only" => styles_only = true,
             "--angles" => config.features.joint_angles = true,
             "--no-root" => config.features.root_motion = false,
@@ -105,6 +112,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("({:.1} s)", t.elapsed().as_secs_f64());
     }
 
+    if clips_only {
+        return Ok(());
+    }
     let styles: Vec<&str> = clips.iter().map(|c| c.style.as_deref().unwrap_or("?")).collect();
     let style_folds = group_folds(&styles);
     let t = Instant::now();

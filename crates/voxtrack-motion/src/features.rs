@@ -58,7 +58,7 @@ pub struct FeatureConfig {
     /// Velocity: difference against the latest valid frame at least this far back (s).
     /// Default 0.1 s (3 frames at 30 fps).
     pub velocity_window_secs: f64,
-    /// Time constant of the velocity's exponential smoothing (s); 0 = none. Default 0.1 s.
+    /// Time constant of the velocity's exponential smoothing (s); 0 = none. Default 0.3 s.
     pub velocity_smoothing_secs: f64,
     /// Longest gap of missing poses a velocity is computed across (s). Default 0.5 s.
     pub max_gap_secs: f64,
@@ -72,7 +72,7 @@ impl Default for FeatureConfig {
     fn default() -> Self {
         Self {
             velocity_window_secs: 0.1,
-            velocity_smoothing_secs: 0.1,
+            velocity_smoothing_secs: 0.3,
             max_gap_secs: 0.5,
             root_motion: true,
             joint_angles: false,
@@ -550,7 +550,8 @@ mod tests {
 
     #[test]
     fn features_are_invariant_to_heading_position_and_size() {
-        let config = FeatureConfig { joint_angles: true, ..FeatureConfig::default() };
+        let config =
+            FeatureConfig { joint_angles: true, velocity_smoothing_secs: 0.1, ..FeatureConfig::default() };
         let base: Vec<JointPositions> = (0..20)
             .map(|t| {
                 let mut p = standing(Vector3::new(0.03 * t as f64, 0.0, 0.0), 0.02 * t as f64);

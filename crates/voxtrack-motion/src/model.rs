@@ -61,13 +61,14 @@ pub struct LearnConfig {
     pub features: FeatureConfig,
     /// Emission model. Default Gaussian, diagonal covariance.
     pub kind: ModelKind,
-    /// States per class HMM. Default 8.
+    /// States per class HMM. Default 12.
     pub states: usize,
     /// Transition structure. Default ergodic.
     pub topology: Topology,
     /// Initial self-transition probability. Default 0.9 (a state lasts ≈ 10 frames).
     pub initial_self_transition: f64,
-    /// Variance floor of the Gaussian states, in standardised units. Default 0.01.
+    /// Variance floor of the Gaussian states, in standardised units. Default 0.3 (large: it
+    /// keeps the states broad enough to generalise to unseen clips and styles).
     pub min_variance: f64,
     /// Laplace pseudocount of the discrete emissions. Default 0.1.
     pub discrete_pseudocount: f64,
@@ -91,10 +92,10 @@ impl Default for LearnConfig {
         Self {
             features: FeatureConfig::default(),
             kind: ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
-            states: 8,
+            states: 12,
             topology: Topology::Ergodic,
             initial_self_transition: 0.9,
-            min_variance: 0.01,
+            min_variance: 0.3,
             discrete_pseudocount: 0.1,
             baum_welch: BaumWelchConfig::default(),
             seed: 0,
@@ -143,6 +144,9 @@ pub struct ClassModel<E> {
     pub hmm: Hmm<E>,
     /// Number of training sequences.
     pub training_sequences: usize,
+    /// Per state, the posterior-weighted mean of the standardised (not projected) feature
+    /// vectors of the training frames: what [`crate::predict_next`] expects in that state.
+    pub state_feature_means: Vec<Vec<f64>>,
 }
 
 /// The class HMMs of a model set.
@@ -239,24 +243,8 @@ impl MotionModelSet {
     /// Expected standardised feature vector of each state of class `class`.
     pub(crate) fn state_means(&self, class: usize) -> Vec<Vec<f64>> {
         match &self.models {
-            ClassModels::Gaussian { classes } => classes[class].hmm.emission().means().to_vec(),
-            ClassModels::Discrete { codebook, classes } => {
-                let e = classes[class].hmm.emission();
-                let m = e.symbols();
-                let dim = self.normalizer.dimension();
-                e.probs()
-                    .chunks(m)
-                    .map(|row| {
-                        let mut mean = vec![0.0; dim];
-                        for (p, c) in row.iter().zip(&codebook.centroids) {
-                            for (v, x) in mean.iter_mut().zip(c) {
-                                *v += p * x;
-                            }
-                        }
-                        mean
-                    })
-                    .collect()
-            }
+            ClassModels::Gaussian { classes } => classes[class].state_feature_means.clone(),
+            ClassModels::Discrete { classes, .. } => classes[class].state_feature_means.clone(),
         }
     }
 
@@ -323,6 +311,7 @@ impl MotionModelSet {
         {
             return bad("projection".into(), format!("must map dimension {dim} to at least 1"));
         }
+        let full_dim = dim;
         let dim = self.observation_dimension();
         let labels = self.labels();
         if labels.windows(2).any(|w| w[0] >= w[1]) {
@@ -332,6 +321,7 @@ impl MotionModelSet {
             ClassModels::Gaussian { classes } => {
                 for c in classes {
                     c.hmm.validate().map_err(|e| prefix(&c.label, e))?;
+                    check_feature_means(&c.label, &c.state_feature_means, c.hmm.n_states(), full_dim)?;
                     if c.hmm.emission().dimension() != dim {
                         return bad(format!("class {}", c.label), "emission dimension".into());
                     }
@@ -343,6 +333,7 @@ impl MotionModelSet {
                 }
                 for c in classes {
                     c.hmm.validate().map_err(|e| prefix(&c.label, e))?;
+                    check_feature_means(&c.label, &c.state_feature_means, c.hmm.n_states(), full_dim)?;
                     if c.hmm.emission().symbols() != codebook.k() {
                         return bad(format!("class {}", c.label), "alphabet size".into());
                     }
@@ -402,6 +393,21 @@ impl MotionModelSet {
             std::fs::read_to_string(path).map_err(|source| MotionError::Io { path: path.into(), source })?;
         Self::from_json_str(&text, path)
     }
+}
+
+fn check_feature_means(
+    label: &str,
+    means: &[Vec<f64>],
+    states: usize,
+    dim: usize,
+) -> Result<(), MotionError> {
+    if means.len() != states || means.iter().any(|m| m.len() != dim || m.iter().any(|v| !v.is_finite())) {
+        return Err(MotionError::InvalidModel {
+            field: format!("class {label}: state_feature_means"),
+            why: format!("need {states} finite vectors of dimension {dim}"),
+        });
+    }
+    Ok(())
 }
 
 fn prefix(label: &str, e: MotionError) -> MotionError {
@@ -568,6 +574,7 @@ pub fn learn_codebook(
 pub(crate) fn learn_from_features(
     groups: &BTreeMap<String, Vec<usize>>,
     standardised: &[Vec<Option<Vec<f64>>>],
+    full_features: &[Vec<Option<Vec<f64>>>],
     normalizer: Normalizer,
     projection: Option<Projection>,
     config: &LearnConfig,
@@ -576,14 +583,23 @@ pub(crate) fn learn_from_features(
     let seqs_of = |idx: &[usize]| -> Vec<&[Option<Vec<f64>>]> {
         idx.iter().map(|i| standardised[*i].as_slice()).collect()
     };
+    let full_of = |idx: &[usize]| -> Vec<&[Option<Vec<f64>>]> {
+        idx.iter().map(|i| full_features[*i].as_slice()).collect()
+    };
     let models = match config.kind {
         ModelKind::Gaussian { covariance } => {
             let classes = entries
                 .par_iter()
                 .map(|(label, idx)| {
-                    let hmm =
-                        train_gaussian_hmm(&seqs_of(idx), config, covariance, &format!("class {label}"))?;
-                    Ok(ClassModel { label: (*label).clone(), hmm, training_sequences: idx.len() })
+                    let seqs = seqs_of(idx);
+                    let hmm = train_gaussian_hmm(&seqs, config, covariance, &format!("class {label}"))?;
+                    let state_feature_means = feature_means(&hmm, &seqs, &full_of(idx));
+                    Ok(ClassModel {
+                        label: (*label).clone(),
+                        hmm,
+                        training_sequences: idx.len(),
+                        state_feature_means,
+                    })
                 })
                 .collect::<Result<Vec<_>, MotionError>>()?;
             ClassModels::Gaussian { classes }
@@ -598,7 +614,13 @@ pub(crate) fn learn_from_features(
                     let sym: Vec<&[Option<usize>]> = idx.iter().map(|i| symbol_seqs[*i].as_slice()).collect();
                     let hmm =
                         train_discrete_hmm(&seqs_of(idx), &sym, symbols, config, &format!("class {label}"))?;
-                    Ok(ClassModel { label: (*label).clone(), hmm, training_sequences: idx.len() })
+                    let state_feature_means = feature_means(&hmm, &sym, &full_of(idx));
+                    Ok(ClassModel {
+                        label: (*label).clone(),
+                        hmm,
+                        training_sequences: idx.len(),
+                        state_feature_means,
+                    })
                 })
                 .collect::<Result<Vec<_>, MotionError>>()?;
             ClassModels::Discrete { codebook, classes }
@@ -613,6 +635,48 @@ pub(crate) fn learn_from_features(
     };
     set.validate()?;
     Ok(set)
+}
+
+/// Posterior-weighted mean feature vector of every state (the state's mean for states with
+/// no posterior mass: the mean of all frames).
+fn feature_means<E: Emission>(
+    hmm: &Hmm<E>,
+    observations: &[&[Option<E::Obs>]],
+    full: &[&[Option<Vec<f64>>]],
+) -> Vec<Vec<f64>> {
+    let n = hmm.n_states();
+    let dim = full.iter().flat_map(|s| s.iter().flatten()).next().map_or(0, Vec::len);
+    let mut sums = vec![vec![0.0; dim]; n];
+    let mut weights = vec![0.0; n];
+    let mut all = vec![0.0; dim];
+    let mut count = 0.0;
+    for (obs, feats) in observations.iter().zip(full) {
+        let post = hmm.posteriors(obs, crate::hmm::Recursion::LogSpace);
+        for (t, x) in feats.iter().enumerate() {
+            let Some(x) = x else { continue };
+            count += 1.0;
+            for (a, v) in all.iter_mut().zip(x) {
+                *a += v;
+            }
+            for i in 0..n {
+                let g = post.gamma[t * n + i];
+                weights[i] += g;
+                for (s, v) in sums[i].iter_mut().zip(x) {
+                    *s += g * v;
+                }
+            }
+        }
+    }
+    sums.into_iter()
+        .zip(weights)
+        .map(|(s, w)| {
+            if w > crate::emission::MIN_STATE_WEIGHT {
+                s.iter().map(|v| v / w).collect()
+            } else {
+                all.iter().map(|v| v / f64::max(count, 1.0)).collect()
+            }
+        })
+        .collect()
 }
 
 /// Raw (not standardised) features of every clip.
@@ -641,6 +705,7 @@ pub(crate) fn learn_from_raw(
     let normalizer = Normalizer::fit(sequences.iter().map(|s| s.as_slice()), config.features.dimension())?;
     let mut standardised: Vec<Vec<Option<Vec<f64>>>> =
         sequences.iter().map(|s| normalizer.normalize_sequence(s)).collect::<Result<_, _>>()?;
+    let full = standardised.clone();
     let projection = if config.discriminant_dims > 0 {
         let mut classes = vec![0; standardised.len()];
         for (c, idx) in groups.values().enumerate() {
@@ -656,7 +721,7 @@ pub(crate) fn learn_from_raw(
     } else {
         None
     };
-    let mut set = learn_from_features(&groups, &standardised, normalizer, projection, config)?;
+    let mut set = learn_from_features(&groups, &standardised, &full, normalizer, projection, config)?;
     // Count clips, not augmented copies.
     let copies = 1 + config.augment_amplitudes.len();
     match &mut set.models {

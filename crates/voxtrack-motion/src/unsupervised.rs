@@ -211,7 +211,7 @@ pub fn learn_unsupervised(
     let mut assignments = initial.clone();
     let mut rounds = 0;
     let mut model =
-        learn_from_features(&groups_of(&assignments, k), &z, normalizer.clone(), None, &config.learn);
+        learn_from_features(&groups_of(&assignments, k), &z, &z, normalizer.clone(), None, &config.learn);
     while rounds < config.max_rounds {
         let current = model?;
         rounds += 1;
@@ -241,7 +241,8 @@ pub fn learn_unsupervised(
             break;
         }
         assignments = next;
-        model = learn_from_features(&groups_of(&assignments, k), &z, normalizer.clone(), None, &config.learn);
+        model =
+            learn_from_features(&groups_of(&assignments, k), &z, &z, normalizer.clone(), None, &config.learn);
     }
     Ok(UnsupervisedResult { model: model?, assignments, initial_assignments: initial, rounds })
 }
