@@ -64,13 +64,38 @@ pub struct RasterTarget {
     pub id: Vec<u8>,
     /// Colour of the nearest surface per pixel (undefined where `id` is [`ID_BACKGROUND`]).
     pub colour: Vec<[u8; 3]>,
+    /// Inclusive pixel box (x0, x1, y0, y1) containing every pixel drawn since the last
+    /// [`RasterTarget::clear`], or `None`.
+    drawn_box: Option<(usize, usize, usize, usize)>,
 }
 
 impl RasterTarget {
     /// Empty buffers for a `width × height` image.
     pub fn new(width: usize, height: usize) -> Self {
         let n = width * height;
-        Self { width, height, inv_depth: vec![0.0; n], id: vec![ID_BACKGROUND; n], colour: vec![[0; 3]; n] }
+        Self {
+            width,
+            height,
+            inv_depth: vec![0.0; n],
+            id: vec![ID_BACKGROUND; n],
+            colour: vec![[0; 3]; n],
+            drawn_box: None,
+        }
+    }
+
+    /// Inclusive pixel box (x0, x1, y0, y1) that contains every pixel drawn since the last
+    /// clear (`None` if nothing was drawn).
+    pub fn drawn_box(&self) -> Option<(usize, usize, usize, usize)> {
+        self.drawn_box
+    }
+
+    fn grow_drawn_box(&mut self, s: &Setup) {
+        let (x0, x1) = s.x_range;
+        let (y0, y1) = s.y_range;
+        self.drawn_box = Some(match self.drawn_box {
+            None => (x0, x1, y0, y1),
+            Some((a, b, c, d)) => (a.min(x0), b.max(x1), c.min(y0), d.max(y1)),
+        });
     }
 
     /// Width in pixels.
@@ -87,6 +112,7 @@ impl RasterTarget {
     pub fn clear(&mut self) {
         self.inv_depth.fill(0.0);
         self.id.fill(ID_BACKGROUND);
+        self.drawn_box = None;
     }
 }
 
@@ -129,6 +155,15 @@ fn snap(v: f32) -> Option<i64> {
 fn setup(v: [&ScreenVertex; 3], cull: Cull, width: usize, height: usize) -> Option<Setup> {
     if width == 0 || height == 0 || !(v[0].valid && v[1].valid && v[2].valid) {
         return None;
+    }
+    if cull == Cull::BackFacesOfCcwMesh {
+        // Cheap early test in floating point; near-zero areas go on to the exact test.
+        const CLEARLY_BACK_AREA_PX2: f32 = 1e-3;
+        let area = (v[1].x_px - v[0].x_px) * (v[2].y_px - v[0].y_px)
+            - (v[1].y_px - v[0].y_px) * (v[2].x_px - v[0].x_px);
+        if area > CLEARLY_BACK_AREA_PX2 {
+            return None;
+        }
     }
     let mut x = [snap(v[0].x_px)?, snap(v[1].x_px)?, snap(v[2].x_px)?];
     let mut y = [snap(v[0].y_px)?, snap(v[1].y_px)?, snap(v[2].y_px)?];
@@ -236,6 +271,7 @@ pub fn draw_triangles(
     for tri in triangles {
         let Some(v) = triangle(vertices, tri) else { continue };
         let Some(s) = setup(v, cull, width, height) else { continue };
+        target.grow_drawn_box(&s);
         // d(edge)/d(px) for one pixel step.
         let y = &s.y;
         let dx = [-(y[2] - y[1]) * step, -(y[0] - y[2]) * step, -(y[1] - y[0]) * step];
@@ -277,6 +313,9 @@ pub fn draw_triangles_reference(
             Some((setup(v, cull, width, height)?, v))
         })
         .collect();
+    for (s, _) in &setups {
+        target.grow_drawn_box(s);
+    }
     for py in 0..height {
         for px in 0..width {
             let i = py * width + px;

@@ -415,8 +415,18 @@ fn shadow_pixel_box(map: &ShadowMap, ctx: &CameraContext) -> (usize, usize, usiz
     )
 }
 
+/// `out = clamp(round(src · gain) + noise)` over equal-length byte runs (auto-vectorized).
+#[inline]
+fn gain_and_noise(out: &mut [u8], src: &[u8], noise: &[i8], gain_q8: i32) {
+    for ((o, s), n) in out.iter_mut().zip(src).zip(noise) {
+        *o = (((i32::from(*s) * gain_q8 + 128) >> 8) + i32::from(*n)).clamp(0, 255) as u8;
+    }
+}
+
 /// Writes the final image of one camera: background (shadowed) or drawn surfaces, times the
-/// illumination gain, plus sensor noise.
+/// illumination gain, plus sensor noise. Three passes: the whole plate (a vectorized loop),
+/// then the drawn pixels inside the raster target's drawn box, then the shadowed background
+/// pixels inside the shadow's pixel box.
 fn composite(
     ctx: &CameraContext,
     gain: f64,
@@ -425,50 +435,55 @@ fn composite(
     shadow: Option<(&ShadowMap, f64)>,
     out: &mut [u8],
 ) {
-    const GAIN_ONE: i32 = 256;
+    const GAIN_ONE: f64 = 256.0;
     const WRAP: usize = NOISE_FIELD_SIZE - 1;
-    let gain_q8 = (gain * f64::from(GAIN_ONE)).round().clamp(0.0, 16.0 * f64::from(GAIN_ONE)) as i32;
-    // value × gain for every 8-bit value, rounded.
-    let lut: [i16; 256] =
-        std::array::from_fn(|v| ((v as i32 * gain_q8 + GAIN_ONE / 2) >> 8).min(i32::from(i16::MAX)) as i16);
+    let gain_q8 = (gain * GAIN_ONE).round().clamp(0.0, 16.0 * GAIN_ONE) as i32;
     let target = &ctx.target;
     let width = target.width().max(1);
-    let (sx0, sx1, sy0, sy1) = match shadow {
-        Some((map, _)) => shadow_pixel_box(map, ctx),
-        None => (1, 0, 1, 0),
-    };
     let offset = NoiseField::offset(noise_key);
-    let rows = out
-        .chunks_exact_mut(3 * width)
-        .zip(target.id.chunks_exact(width))
-        .zip(target.colour.chunks_exact(width))
-        .zip(ctx.plate.colour.chunks_exact(width))
-        .zip(ctx.plate.floor_xy_m.chunks_exact(width));
-    for (y, ((((out_row, ids), colours), plate), floor)) in rows.enumerate() {
-        let texels = noise.row(y, offset);
-        let shadow_row = y >= sy0 && y <= sy1;
-        for (x, ((((px, id), colour), bg), xy)) in
-            out_row.chunks_exact_mut(3).zip(ids).zip(colours).zip(plate).zip(floor).enumerate()
-        {
-            let base = if *id != ID_BACKGROUND {
-                *colour
-            } else if shadow_row && x >= sx0 && x <= sx1 {
-                match shadow {
-                    Some((map, strength)) => match map.coverage_at(*xy) {
-                        0 => *bg,
-                        c => {
-                            let keep = 1.0 - strength * f64::from(c) / 255.0;
-                            bg.map(|v| (f64::from(v) * keep) as u8)
-                        }
-                    },
-                    None => *bg,
+    let plate = ctx.plate.colour.as_flattened();
+    for (y, (out_row, plate_row)) in
+        out.chunks_exact_mut(3 * width).zip(plate.chunks_exact(3 * width)).enumerate()
+    {
+        let texels = noise.row(y, offset).as_flattened();
+        let start = 3 * offset.0;
+        let first = (texels.len() - start).min(3 * width);
+        gain_and_noise(&mut out_row[..first], &plate_row[..first], &texels[start..start + first], gain_q8);
+        let mut done = first;
+        while done < 3 * width {
+            let n = (3 * width - done).min(texels.len());
+            gain_and_noise(&mut out_row[done..done + n], &plate_row[done..done + n], &texels[..n], gain_q8);
+            done += n;
+        }
+    }
+    let mut put = |x: usize, y: usize, rgb: [u8; 3]| {
+        let n = noise.row(y, offset)[(x + offset.0) & WRAP];
+        let i = 3 * (y * width + x);
+        gain_and_noise(&mut out[i..i + 3], &rgb, &n, gain_q8);
+    };
+    if let Some((x0, x1, y0, y1)) = target.drawn_box() {
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let i = y * width + x;
+                if target.id[i] != ID_BACKGROUND {
+                    put(x, y, target.colour[i]);
                 }
-            } else {
-                *bg
-            };
-            let n = texels[(x + offset.0) & WRAP];
-            for k in 0..3 {
-                px[k] = (lut[base[k] as usize] + i16::from(n[k])).clamp(0, 255) as u8;
+            }
+        }
+    }
+    if let Some((map, strength)) = shadow {
+        let (x0, x1, y0, y1) = shadow_pixel_box(map, ctx);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let i = y * width + x;
+                if target.id[i] != ID_BACKGROUND {
+                    continue;
+                }
+                let c = map.coverage_at(ctx.plate.floor_xy_m[i]);
+                if c > 0 {
+                    let keep = 1.0 - strength * f64::from(c) / 255.0;
+                    put(x, y, ctx.plate.colour[i].map(|v| (f64::from(v) * keep) as u8));
+                }
             }
         }
     }
