@@ -5,40 +5,46 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use voxtrack_core::Mask;
-use voxtrack_silhouette::bench::{ABS_DIFF_THRESHOLD, abs_diff_threshold, vga_frames};
+use voxtrack_silhouette::bench::{ABS_DIFF_THRESHOLD, BENCH_FRAMES, abs_diff_threshold, vga_frames};
 use voxtrack_silhouette::{
     BackgroundModel, Cleaner, CleanupConfig, Mixture, MixtureConfig, RunningAverage, RunningAverageConfig,
 };
 
 fn bench_models(c: &mut Criterion) {
-    let (plate, images) = vga_frames(4);
+    let (plate, images) = vga_frames(BENCH_FRAMES);
     let mut mask = Mask::new(plate.width(), plate.height());
     let mut group = c.benchmark_group("silhouette_vga");
 
     group.bench_function("baseline_abs_diff", |b| {
         let mut i = 0;
         b.iter(|| {
-            abs_diff_threshold(black_box(&images[i % 4]), &plate, ABS_DIFF_THRESHOLD, &mut mask);
+            abs_diff_threshold(black_box(&images[i % BENCH_FRAMES]), &plate, ABS_DIFF_THRESHOLD, &mut mask);
             i += 1;
         })
     });
 
     let mut average = RunningAverage::new(RunningAverageConfig::default()).unwrap();
     average.learn(&plate).unwrap();
+    for image in &images {
+        average.apply(image, &mut mask).unwrap();
+    }
     group.bench_function("running_average", |b| {
         let mut i = 0;
         b.iter(|| {
-            average.apply(black_box(&images[i % 4]), &mut mask).unwrap();
+            average.apply(black_box(&images[i % BENCH_FRAMES]), &mut mask).unwrap();
             i += 1;
         })
     });
 
     let mut mixture = Mixture::new(MixtureConfig::default()).unwrap();
     mixture.learn(&plate).unwrap();
+    for image in &images {
+        mixture.apply(image, &mut mask).unwrap();
+    }
     group.bench_function("mixture", |b| {
         let mut i = 0;
         b.iter(|| {
-            mixture.apply(black_box(&images[i % 4]), &mut mask).unwrap();
+            mixture.apply(black_box(&images[i % BENCH_FRAMES]), &mut mask).unwrap();
             i += 1;
         })
     });

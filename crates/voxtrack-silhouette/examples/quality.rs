@@ -7,13 +7,13 @@
 //! Conditions: `clean` (σ = 2 noise only), `drift` (±20 % light, 10 s period), `noise`
 //! (σ = 6), `shadow` (cast shadow), `distractor` (a box appears at 3 s and stays), `all`
 //! (everything, σ = 4). Every run: 4 cameras, 640×480, the embedded demo choreography,
-//! one background plate per camera. `--dump DIR` also writes the frames, plates and truth
+//! one background plate per camera. Times are the thread's on-CPU time around `apply`. `--dump DIR` also writes the frames, plates and truth
 //! masks of the `--condition` as PNGs plus `DIR/ours.json` for `benches/mog2_compare.py`.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 use voxtrack_core::{Mask, RgbImage};
+use voxtrack_silhouette::bench::ThreadClock;
 use voxtrack_silhouette::{
     BackgroundModel, Cleaner, CleanupConfig, Mixture, MixtureConfig, QualityAccumulator, RunningAverage,
     RunningAverageConfig,
@@ -236,13 +236,13 @@ fn main() {
                 for run in &mut runs {
                     for cam in 0..args.cameras {
                         let image = &frame.frame_set.images[cam];
-                        let start = Instant::now();
+                        let clock = ThreadClock::start();
                         if run.mixtures.is_empty() {
                             run.models[cam].apply(image, &mut raw_masks[cam]).unwrap();
                         } else {
                             run.mixtures[cam].apply(image, &mut raw_masks[cam]).unwrap();
                         }
-                        run.apply_secs += start.elapsed().as_secs_f64();
+                        run.apply_secs += clock.elapsed_secs();
                         if let Some(m) = run.mixtures.get(cam) {
                             run.slow_pixels += m.slow_pixels();
                             run.plain_pixels += m.plain_pixels();

@@ -26,7 +26,7 @@
 //! Shadow pixels are not foreground in the output mask and are not learned.
 //!
 //! **Illumination compensation** (on by default): before each frame a per-channel gain
-//! `g_c = Σμ₀,c / ΣI_c` is estimated over a 1-in-16 subsample of the pixels whose heaviest
+//! `g_c = Σμ₀,c / ΣI_c` is estimated over a 1-in-64 subsample of the pixels whose heaviest
 //! mode matches, and the frame is scaled by it, so a global drift of the light is absorbed
 //! at once instead of leaking into the foreground while the means catch up.
 //!
@@ -37,14 +37,18 @@
 //! matches" (which implies background and needs no re-sorting). For the other pixels a
 //! second branch-free pass classifies them and handles plain foreground (candidate
 //! tracking) and shadow; the rare rest (a lighter mode matches, a new mode, absorption)
-//! runs the plain per-pixel step ([`PixelMixture::step`]). The passes perform the same f32
-//! operations in the same order as the plain step, so [`reference::PlainMixture`] gives
+//! runs the plain per-pixel step ([`PixelMixture::step`]). The fields the first pass streams
+//! (every weight, the heaviest mode's variance and mean) are stored in i16 fixed point
+//! ([`WEIGHT_SCALE`], [`VARIANCE_SCALE`], [`MEAN_SCALE`]: 1/16384, 1/16 level², 1/64 level),
+//! which halves the memory traffic; the plain step rounds the same fields the same way
+//! after each update. The passes perform the same f32 operations in the same order as the
+//! plain step, so [`reference::PlainMixture`] gives
 //! bit-identical states and masks (checked by a property test).
 
 use crate::SilhouetteError;
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
 use voxtrack_core::{Mask, RgbImage};
-use wide::f32x8;
+use wide::{f32x8, i16x8, i32x8};
 
 /// Modes per pixel.
 pub const MAX_MODES: usize = 3;
@@ -55,12 +59,37 @@ pub const ABSORBED_WEIGHT: f32 = 0.5;
 pub const CANDIDATE_WINDOW_FRAMES: u32 = 16;
 /// Illumination gain is estimated on every `GAIN_STRIDE_PX`-th pixel of every
 /// `GAIN_STRIDE_PX`-th row.
-pub const GAIN_STRIDE_PX: usize = 4;
+pub const GAIN_STRIDE_PX: usize = 8;
 /// The gain is updated only when at least this fraction of the samples match the
 /// background.
 pub const GAIN_MIN_MATCHED_FRACTION: f64 = 0.05;
-/// Range of the illumination gain.
-pub const GAIN_RANGE: (f32, f32) = (0.25, 4.0);
+/// Range of the illumination gain (scaled pixels stay below the mean's storage range).
+pub const GAIN_RANGE: (f32, f32) = (0.5, 2.0);
+/// Fixed-point scale of stored weights (Q1.14).
+pub const WEIGHT_SCALE: f32 = 16384.0;
+/// Fixed-point scale of the stored variance of the heaviest mode (Q11.4).
+pub const VARIANCE_SCALE: f32 = 16.0;
+/// Fixed-point scale of the stored mean of the heaviest mode (Q9.6).
+pub const MEAN_SCALE: f32 = 64.0;
+/// Largest `var_max` the variance storage holds.
+pub const VAR_MAX_LIMIT: f32 = 2047.0;
+
+/// `x` as stored in i16 fixed point with `scale` (round half to even, saturating).
+#[inline(always)]
+fn quantize(x: f32, scale: f32) -> i16 {
+    (x * scale).round_ties_even().clamp(-32768.0, 32767.0) as i16
+}
+
+#[inline(always)]
+fn dequantize(q: i16, scale: f32) -> f32 {
+    f32::from(q) * (1.0 / scale)
+}
+
+/// `x` after a round trip through storage.
+#[inline(always)]
+fn stored(x: f32, scale: f32) -> f32 {
+    dequantize(quantize(x, scale), scale)
+}
 
 /// Settings of the [`Mixture`] model (defaults follow MOG2 where they exist).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,8 +181,8 @@ impl MixtureConfig {
         check(
             "var_max",
             self.var_max,
-            self.var_max >= self.var_min && self.var_max.is_finite(),
-            "must be >= var_min",
+            self.var_max >= self.var_min && self.var_max <= VAR_MAX_LIMIT,
+            "must be in [var_min, 2047]",
         )?;
         check(
             "var_init",
@@ -301,6 +330,24 @@ impl PixelMixture {
     /// Classifies `px` (already scaled by the illumination gain) and updates the pixel:
     /// the plain per-pixel algorithm.
     pub(crate) fn step(&mut self, px: [f32; 3], s: &MixtureStep) -> Label {
+        let label = self.step_unquantized(px, s);
+        self.quantize_hot();
+        label
+    }
+
+    /// Rounds the fields the fast pass stores in fixed point (every weight, the heaviest
+    /// mode's variance and mean) to their stored values.
+    pub(crate) fn quantize_hot(&mut self) {
+        for w in &mut self.weight {
+            *w = stored(*w, WEIGHT_SCALE);
+        }
+        self.variance[0] = stored(self.variance[0], VARIANCE_SCALE);
+        for m in &mut self.mean[0] {
+            *m = stored(*m, MEAN_SCALE);
+        }
+    }
+
+    fn step_unquantized(&mut self, px: [f32; 3], s: &MixtureStep) -> Label {
         let mut d2 = [0f32; MAX_MODES];
         for (k, d) in d2.iter_mut().enumerate() {
             let dr = px[0] - self.mean[k][0];
@@ -459,12 +506,36 @@ fn set_lane(v: &mut Lanes, l: usize, x: f32) {
     v[l / 8].as_mut_array()[l % 8] = x;
 }
 
-/// The fields of 64 pixels that the first pass reads and writes (streamed every frame).
+/// Eight lanes of a fixed-point block field.
+type QLanes = [i16x8; VECS];
+
+/// The fields of 64 pixels that the first pass reads and writes (streamed every frame),
+/// in i16 fixed point to halve the memory traffic.
 #[derive(Debug, Clone)]
 struct Hot {
-    weight: [Lanes; MAX_MODES],
-    variance0: Lanes,
-    mean0: [Lanes; 3],
+    weight: [QLanes; MAX_MODES],
+    variance0: QLanes,
+    mean0: [QLanes; 3],
+}
+
+#[inline(always)]
+fn qlane(v: &QLanes, l: usize, scale: f32) -> f32 {
+    dequantize(v[l / 8].as_array()[l % 8], scale)
+}
+
+#[inline(always)]
+fn set_qlane(v: &mut QLanes, l: usize, x: f32, scale: f32) {
+    v[l / 8].as_mut_array()[l % 8] = quantize(x, scale);
+}
+
+#[inline(always)]
+fn load_q(q: i16x8, inv_scale: f32x8) -> f32x8 {
+    f32x8::from_i32x8(i32x8::from_i16x8(q)) * inv_scale
+}
+
+#[inline(always)]
+fn store_q(x: f32x8, scale: f32x8) -> i16x8 {
+    i16x8::from_i32x8_saturate((x * scale).round_int())
 }
 
 /// The fields of 64 pixels that only the slow lanes touch.
@@ -481,7 +552,7 @@ struct Cold {
 
 impl Default for Hot {
     fn default() -> Self {
-        let zero = [f32x8::ZERO; VECS];
+        let zero = [i16x8::splat(0); VECS];
         Self { weight: [zero; MAX_MODES], variance0: zero, mean0: [zero; 3] }
     }
 }
@@ -500,26 +571,19 @@ impl Default for Cold {
     }
 }
 
-/// Mode `k`'s variance lanes.
-#[inline(always)]
-fn variance_of<'a>(hot: &'a Hot, cold: &'a Cold, k: usize) -> &'a Lanes {
-    if k == 0 { &hot.variance0 } else { &cold.variance[k - 1] }
-}
-
-/// Mode `k`'s mean lanes.
-#[inline(always)]
-fn mean_of<'a>(hot: &'a Hot, cold: &'a Cold, k: usize) -> &'a [Lanes; 3] {
-    if k == 0 { &hot.mean0 } else { &cold.mean[k - 1] }
-}
-
 fn get_pixel(hot: &Hot, cold: &Cold, l: usize) -> PixelMixture {
     let mut p = PixelMixture::default();
     for k in 0..MAX_MODES {
-        p.weight[k] = lane(&hot.weight[k], l);
-        p.variance[k] = lane(variance_of(hot, cold, k), l);
-        let mean = mean_of(hot, cold, k);
+        p.weight[k] = qlane(&hot.weight[k], l, WEIGHT_SCALE);
+    }
+    p.variance[0] = qlane(&hot.variance0, l, VARIANCE_SCALE);
+    for c in 0..3 {
+        p.mean[0][c] = qlane(&hot.mean0[c], l, MEAN_SCALE);
+    }
+    for k in 1..MAX_MODES {
+        p.variance[k] = lane(&cold.variance[k - 1], l);
         for c in 0..3 {
-            p.mean[k][c] = lane(&mean[c], l);
+            p.mean[k][c] = lane(&cold.mean[k - 1][c], l);
         }
     }
     p.candidate = cold.candidate[l];
@@ -530,15 +594,16 @@ fn get_pixel(hot: &Hot, cold: &Cold, l: usize) -> PixelMixture {
 
 fn put_pixel(hot: &mut Hot, cold: &mut Cold, l: usize, p: &PixelMixture) {
     for k in 0..MAX_MODES {
-        set_lane(&mut hot.weight[k], l, p.weight[k]);
-        let (variance, mean) = if k == 0 {
-            (&mut hot.variance0, &mut hot.mean0)
-        } else {
-            (&mut cold.variance[k - 1], &mut cold.mean[k - 1])
-        };
-        set_lane(variance, l, p.variance[k]);
+        set_qlane(&mut hot.weight[k], l, p.weight[k], WEIGHT_SCALE);
+    }
+    set_qlane(&mut hot.variance0, l, p.variance[0], VARIANCE_SCALE);
+    for c in 0..3 {
+        set_qlane(&mut hot.mean0[c], l, p.mean[0][c], MEAN_SCALE);
+    }
+    for k in 1..MAX_MODES {
+        set_lane(&mut cold.variance[k - 1], l, p.variance[k]);
         for c in 0..3 {
-            set_lane(&mut mean[c], l, p.mean[k][c]);
+            set_lane(&mut cold.mean[k - 1][c], l, p.mean[k][c]);
         }
     }
     cold.candidate[l] = p.candidate;
@@ -690,11 +755,16 @@ impl Mixture {
                 let block = &self.hot[y * self.words_per_row + x / LANES];
                 let l = x % LANES;
                 samples += 1;
-                let mean0 = [lane(&block.mean0[0], l), lane(&block.mean0[1], l), lane(&block.mean0[2], l)];
+                let mean0 = [
+                    qlane(&block.mean0[0], l, MEAN_SCALE),
+                    qlane(&block.mean0[1], l, MEAN_SCALE),
+                    qlane(&block.mean0[2], l, MEAN_SCALE),
+                ];
                 let s = scaled(px, &self.gain);
                 let (dr, dg, db) = (s[0] - mean0[0], s[1] - mean0[1], s[2] - mean0[2]);
-                if lane(&block.weight[0], l) > 0.0
-                    && dr * dr + dg * dg + db * db < self.config.var_threshold_gen * lane(&block.variance0, l)
+                if qlane(&block.weight[0], l, WEIGHT_SCALE) > 0.0
+                    && dr * dr + dg * dg + db * db
+                        < self.config.var_threshold_gen * qlane(&block.variance0, l, VARIANCE_SCALE)
                 {
                     matched += 1;
                     for c in 0..3 {
@@ -852,11 +922,21 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
     let (keep, prune, alpha) = (f32x8::splat(s.keep), f32x8::splat(s.prune), f32x8::splat(s.alpha));
     let (tg, var_min, var_max) = (f32x8::splat(s.tg), f32x8::splat(s.var_min), f32x8::splat(s.var_max));
     let one = f32x8::ONE;
+    let (ws, vs, ms) = (f32x8::splat(WEIGHT_SCALE), f32x8::splat(VARIANCE_SCALE), f32x8::splat(MEAN_SCALE));
+    let (iws, ivs, ims) = (
+        f32x8::splat(1.0 / WEIGHT_SCALE),
+        f32x8::splat(1.0 / VARIANCE_SCALE),
+        f32x8::splat(1.0 / MEAN_SCALE),
+    );
     let mut slow = 0u64;
     for v in 0..VECS {
-        let (w0, w1, w2) = (block.weight[0][v], block.weight[1][v], block.weight[2][v]);
-        let v0 = block.variance0[v];
-        let (m0r, m0g, m0b) = (block.mean0[0][v], block.mean0[1][v], block.mean0[2][v]);
+        let w0 = load_q(block.weight[0][v], iws);
+        let w1 = load_q(block.weight[1][v], iws);
+        let w2 = load_q(block.weight[2][v], iws);
+        let v0 = load_q(block.variance0[v], ivs);
+        let m0r = load_q(block.mean0[0][v], ims);
+        let m0g = load_q(block.mean0[1][v], ims);
+        let m0b = load_q(block.mean0[2][v], ims);
         let dr = px[0][v] - m0r;
         let dg = px[1][v] - m0g;
         let db = px[2][v] - m0b;
@@ -870,13 +950,14 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
         let nw0 = a0 * inv;
         let rate = alpha / nw0;
         let nv = clamp_vars(v0 + rate * (d2 - v0), var_min, var_max);
-        block.weight[0][v] = fast.bitselect(nw0, w0);
-        block.weight[1][v] = fast.bitselect(a1 * inv, w1);
-        block.weight[2][v] = fast.bitselect(a2 * inv, w2);
-        block.mean0[0][v] = fast.bitselect(m0r + rate * dr, m0r);
-        block.mean0[1][v] = fast.bitselect(m0g + rate * dg, m0g);
-        block.mean0[2][v] = fast.bitselect(m0b + rate * db, m0b);
-        block.variance0[v] = fast.bitselect(nv, v0);
+        // Lanes left alone keep their stored values (a round trip is exact for them).
+        block.weight[0][v] = store_q(fast.bitselect(nw0, w0), ws);
+        block.weight[1][v] = store_q(fast.bitselect(a1 * inv, w1), ws);
+        block.weight[2][v] = store_q(fast.bitselect(a2 * inv, w2), ws);
+        block.mean0[0][v] = store_q(fast.bitselect(m0r + rate * dr, m0r), ms);
+        block.mean0[1][v] = store_q(fast.bitselect(m0g + rate * dg, m0g), ms);
+        block.mean0[2][v] = store_q(fast.bitselect(m0b + rate * db, m0b), ms);
+        block.variance0[v] = store_q(fast.bitselect(nv, v0), vs);
         slow |= u64::from(!fast.to_bitmask() & 0xFF) << (8 * v);
     }
     slow
@@ -888,6 +969,11 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
 fn classify_pass(px: &[Lanes; 3], hot: &Hot, cold: &Cold, s: &MixtureStep, slow: u64) -> (u64, u64) {
     let (tb, tau, ratio) = (f32x8::splat(s.tb), f32x8::splat(s.tau), f32x8::splat(s.background_ratio));
     let zero = f32x8::ZERO;
+    let (iws, ivs, ims) = (
+        f32x8::splat(1.0 / WEIGHT_SCALE),
+        f32x8::splat(1.0 / VARIANCE_SCALE),
+        f32x8::splat(1.0 / MEAN_SCALE),
+    );
     let (mut background_bits, mut shadow_bits) = (0u64, 0u64);
     for v in 0..VECS {
         if (slow >> (8 * v)) & 0xFF == 0 {
@@ -899,9 +985,18 @@ fn classify_pass(px: &[Lanes; 3], hot: &Hot, cold: &Cold, s: &MixtureStep, slow:
         let mut shadow = background;
         let mut cumulative = zero;
         for k in 0..MAX_MODES {
-            let mean = mean_of(hot, cold, k);
-            let (mr, mg, mb) = (mean[0][v], mean[1][v], mean[2][v]);
-            let (w, var) = (hot.weight[k][v], variance_of(hot, cold, k)[v]);
+            let (mr, mg, mb, var) = if k == 0 {
+                (
+                    load_q(hot.mean0[0][v], ims),
+                    load_q(hot.mean0[1][v], ims),
+                    load_q(hot.mean0[2][v], ims),
+                    load_q(hot.variance0[v], ivs),
+                )
+            } else {
+                let m = &cold.mean[k - 1];
+                (m[0][v], m[1][v], m[2][v], cold.variance[k - 1][v])
+            };
+            let w = load_q(hot.weight[k][v], iws);
             let dr = x0 - mr;
             let dg = x1 - mg;
             let db = x2 - mb;
