@@ -1,4 +1,4 @@
-//! The human body model: 17 capsule bones on 43 DOFs, sized by [`BodyDimensions`].
+//! The human body model: 19 capsule bones on 43 DOFs, sized by [`BodyDimensions`].
 //!
 //! Model frame (all angles zero): standing upright, arms hanging at the sides, facing +x,
 //! left side towards +y, z up. The root is six DOFs (x, y, z translation, then yaw about z,
@@ -224,6 +224,9 @@ impl Builder {
     }
 }
 
+/// Lateral offset of the twin trunk capsules, as a fraction of the torso radius.
+const TRUNK_HALF_SPREAD: f64 = 0.45;
+
 /// Workspace limits of the root translation (metres); wide enough for any capture volume.
 const ROOT_TRANSLATION_LIMIT_M: f64 = 100.0;
 
@@ -283,14 +286,25 @@ pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
         Vector3::new(0.0, d.hip_half_width_m, -0.3 * d.pelvis_up_m),
         d.torso_radius_m * 0.85,
     );
-    b.bone("abdomen".into(), lumbar, zero, Vector3::new(0.0, 0.0, d.lumbar_m), d.torso_radius_m * 0.9);
-    b.bone(
-        "chest".into(),
-        thoracic,
-        Vector3::new(0.0, 0.0, 0.15 * d.thoracic_m),
-        Vector3::new(0.0, 0.0, d.thoracic_m - d.clavicle_drop_m),
-        d.torso_radius_m,
-    );
+    // The trunk is wider than it is deep: each of abdomen and chest is two parallel capsules,
+    // left and right of the spine (together about 0.30 × 0.20 of the height scale).
+    for (side, name) in [(1.0, "l"), (-1.0, "r")] {
+        let y = side * TRUNK_HALF_SPREAD * d.torso_radius_m;
+        b.bone(
+            format!("{name}_abdomen"),
+            lumbar,
+            Vector3::new(0.0, y, 0.0),
+            Vector3::new(0.0, y, d.lumbar_m),
+            d.torso_radius_m * 0.75,
+        );
+        b.bone(
+            format!("{name}_chest"),
+            thoracic,
+            Vector3::new(0.0, y, 0.15 * d.thoracic_m),
+            Vector3::new(0.0, y, d.thoracic_m - d.clavicle_drop_m),
+            d.torso_radius_m * 0.8,
+        );
+    }
     b.bone("neck".into(), neck, zero, Vector3::new(0.0, 0.0, d.neck_m), d.head_radius_m * 0.45);
     b.bone(
         "head".into(),

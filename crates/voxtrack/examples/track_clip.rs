@@ -18,8 +18,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         per_frame.iter().step_by(10).map(|f| f.mean_mm.map_or("-".into(), |m| format!("{m:.0}"))).collect();
     println!("mean error every 10th frame (mm): {}", line.join(" "));
     println!(
-        "timings per frame: hull {:.2} ms, fit {:.2} ms → {:.1} fps",
-        result.mean_timings.hull_ms, result.mean_timings.fit_ms, result.fps
+        "timings per frame: hull {:.2} ms, fit {:.2} ms → {:.1} fps; {} initializations",
+        result.mean_timings.hull_ms, result.mean_timings.fit_ms, result.fps, result.initializations
     );
     Ok(())
 }

@@ -107,6 +107,8 @@ pub struct ClipResult {
     pub lost_frames: usize,
     /// Tracker frames per second (silhouettes + hull + fit, not rendering).
     pub fps: f64,
+    /// Frames where the model was (re-)initialized.
+    pub initializations: usize,
     /// Mean ms per stage.
     #[serde(skip)]
     pub mean_timings: StageTimings,
@@ -148,12 +150,14 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let mut truth_frames = Vec::new();
     let mut track_frames = Vec::new();
     let mut total = StageTimings::default();
+    let mut initializations = 0;
     let every = config.every.max(1);
     let count = renderer.frame_count();
     for index in (0..count).step_by(every) {
         renderer.render_into(index, &mut rendered).map_err(synth_err)?;
         let timestamp = rendered.frame_set.timestamp;
         let state = tracker.step_masks(index, timestamp, &rendered.masks).map_err(tracker_err)?;
+        initializations += usize::from(state.initialized);
         total.silhouette_ms += state.timings.silhouette_ms;
         total.hull_ms += state.timings.hull_ms;
         total.fit_ms += state.timings.fit_ms;
@@ -208,6 +212,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         pck50: report.pck50,
         lost_frames: report.lost_frames,
         fps: tracker_fps,
+        initializations,
         mean_timings,
         report,
         track,

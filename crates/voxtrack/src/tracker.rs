@@ -226,10 +226,11 @@ impl Tracker {
         self.field.rebuild(self.component.iter().map(|[i, j, k]| grid.centre(i, j, k)));
         let mut initialized = false;
         if self.subject.is_none() {
-            let all_stride = voxels.div_ceil(4 * self.config.max_fit_points.max(1)).max(1);
+            // Initialization searches many hypotheses: twice the points of a frame-to-frame fit.
+            let all_stride = surface_count.div_ceil(2 * self.config.max_fit_points.max(1)).max(1);
             self.all_points.clear();
             self.all_points
-                .extend(self.component.iter().step_by(all_stride).map(|[i, j, k]| grid.centre(i, j, k)));
+                .extend(self.surface.iter().step_by(all_stride).map(|[i, j, k]| grid.centre(i, j, k)));
             self.subject =
                 initialize(&self.all_points, Some(&self.field), &self.config.fit, &self.config.init)
                     .map(|init| Subject { skeleton: init.skeleton, q: init.q, previous_q: None });
