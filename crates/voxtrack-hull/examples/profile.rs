@@ -1,24 +1,43 @@
-//! Profiling loop: octree carving of the synthetic scene on one thread, best of 20 batches of 100 carves.
-//! `cargo run --release -p voxtrack-hull --example profile -- CAMERAS RESOLUTION` (default 4 128).
+//! Profiling loop: octree carving of the synthetic scene on one thread.
+//! `cargo run --release -p voxtrack-hull --example profile -- CAMERAS RESOLUTION [CARVES]`
+//! (default 4 128 2000). Prints wall time (best of 10 batches) and this thread's CPU time
+//! (from /proc/thread-self/stat, 10 ms ticks), which a loaded machine inflates much less.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy};
+
+/// utime + stime of the calling thread, seconds (Linux; 0 elsewhere).
+fn thread_cpu_s() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/thread-self/stat") else { return 0.0 };
+    let Some(after) = stat.rsplit(')').next() else { return 0.0 };
+    let fields: Vec<&str> = after.split_whitespace().collect();
+    // After the command: state is field 3, utime 14, stime 15 (1-based over the whole line).
+    let ticks: f64 = fields[11].parse::<f64>().unwrap() + fields[12].parse::<f64>().unwrap();
+    ticks / 100.0
+}
+
 fn main() {
-    let cams: usize = std::env::args().nth(1).map(|a| a.parse().unwrap()).unwrap_or(4);
-    let res: usize = std::env::args().nth(2).map(|a| a.parse().unwrap()).unwrap_or(128);
-    let s = voxtrack_hull::synth::scene(cams, res, 7).unwrap();
+    let arg = |n: usize, d: usize| std::env::args().nth(n).map_or(d, |a| a.parse().unwrap());
+    let (cams, res, carves) = (arg(1, 4), arg(2, 128), arg(3, 2000));
+    let s = voxtrack_hull::synth::scene(cams, res, voxtrack_hull::bench::BENCH_SEED).unwrap();
     let mut c = OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default()).unwrap();
     let mut out = Occupancy::new(&s.grid);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     pool.install(|| {
-        let batches: usize = std::env::var("BATCHES").ok().and_then(|b| b.parse().ok()).unwrap_or(20);
+        c.carve(&s.masks, &mut out).unwrap();
+        let batch = (carves / 10).max(1);
         let mut best = f64::INFINITY;
-        for _ in 0..batches {
+        let cpu0 = thread_cpu_s();
+        for _ in 0..10 {
             let t = std::time::Instant::now();
-            for _ in 0..(if batches < 20 { 10 } else { 100 }) {
+            for _ in 0..batch {
                 c.carve(&s.masks, &mut out).unwrap();
             }
-            best = best.min(t.elapsed().as_secs_f64() * 1e3 / (if batches < 20 { 10.0 } else { 100.0 }));
+            best = best.min(t.elapsed().as_secs_f64() * 1e3 / batch as f64);
         }
-        println!("{best:.3} ms/carve (min of 20 batches of 100), {} voxels", out.count_ones());
+        let cpu_ms = (thread_cpu_s() - cpu0) * 1e3 / (10 * batch) as f64;
+        println!(
+            "{res}^3 x {cams}: wall {best:.3} ms/carve (best batch), cpu {cpu_ms:.3} ms/carve; {} voxels",
+            out.count_ones()
+        );
     });
 }

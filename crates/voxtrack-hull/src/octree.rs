@@ -5,8 +5,8 @@ use rayon::prelude::*;
 use voxtrack_camera::CameraRig;
 use voxtrack_core::Mask;
 
-use crate::project::{PixelRect, Projector};
-use crate::reference::{ViewPolicy, check_masks, pixel_of};
+use crate::project::{FOOTPRINT_SLACK_PX, PixelRect, Projector};
+use crate::reference::{ViewPolicy, check_masks, floor_i64, pixel_of};
 use crate::sat::IntegralImage;
 use crate::{HullError, Occupancy, VoxelGrid};
 
@@ -16,6 +16,10 @@ pub const MAX_CAMERAS: usize = 32;
 pub const TOP_EDGE: usize = 16;
 /// Nodes with no edge longer than this are decided voxel by voxel.
 pub const LEAF_EDGE: usize = 2;
+
+/// Nodes reaching closer than this to the camera plane (metres of depth) are not classified
+/// by the fast footprint bound: it needs a positive minimum depth.
+const MIN_FAST_DEPTH_M: f64 = 1e-3;
 
 /// What the voxel centres of a node can be in one camera: a set of these bits.
 const UNSEEN: u8 = 1;
@@ -84,7 +88,13 @@ impl GridAffine {
     #[inline(always)]
     fn at(&self, i: usize, j: usize, k: usize) -> [f64; 3] {
         // Through i64: an unsigned 64-bit → f64 conversion is several instructions on x86-64.
-        let (i, j, k) = (i as i64 as f64, j as i64 as f64, k as i64 as f64);
+        self.at_f64(&[i as i64 as f64, j as i64 as f64, k as i64 as f64])
+    }
+
+    /// As [`GridAffine::at`] with the index already in floating point.
+    #[inline(always)]
+    fn at_f64(&self, index: &[f64; 3]) -> [f64; 3] {
+        let [i, j, k] = *index;
         let (o, s) = (&self.origin, &self.step);
         [
             o[0] + i * s[0][0] + j * s[1][0] + k * s[2][0],
@@ -191,26 +201,68 @@ impl Ctx<'_> {
 
     /// What the centres of `node` can be in camera `cam`.
     #[inline]
-    fn classify(&self, cam: usize, node: &Node) -> u8 {
+    fn classify(&self, cam: usize, lo: &[f64; 3], extent: &[f64; 3]) -> u8 {
         let p = &self.carver.projectors[cam];
         let g = &self.carver.affine[cam];
-        let (a, b) = (node.lo, node.hi);
-        let base = g.at(a[0], a[1], a[2]);
+        let base = g.at_f64(lo);
         let span = |axis: usize| -> [f64; 3] {
-            let n = (b[axis] - a[axis] - 1) as i64 as f64;
+            let n = extent[axis];
             let s = g.step[axis];
             [s[0] * n, s[1] * n, s[2] * n]
         };
         let (dx, dy, dz) = (span(0), span(1), span(2));
-        let add = |p: [f64; 3], d: [f64; 3]| [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
-        let c1 = add(base, dx);
-        let c2 = add(base, dy);
-        let c3 = add(c1, dy);
-        let cc = [base, c1, c2, c3, add(base, dz), add(c1, dz), add(c2, dz), add(c3, dz)];
-        let rect = match p.footprint(&cc) {
-            Ok(r) => r,
-            Err(true) => return UNSEEN,
-            Err(false) => return ANY,
+        let rect = if p.is_distorted() {
+            let add = |p: [f64; 3], d: [f64; 3]| [p[0] + d[0], p[1] + d[1], p[2] + d[2]];
+            let c1 = add(base, dx);
+            let c2 = add(base, dy);
+            let c3 = add(c1, dy);
+            let cc = [base, c1, c2, c3, add(base, dz), add(c1, dz), add(c2, dz), add(c3, dz)];
+            match p.footprint(&cc) {
+                Ok(r) => r,
+                Err(true) => return UNSEEN,
+                Err(false) => return ANY,
+            }
+        } else {
+            // Work space is K·p: a corner's pixel is (q0, q1) / q2 with q = centre ± half spans.
+            // x − x_c = (δ0 − x_c δ2) / (q2_c + δ2), whose numerator over the box's corners is
+            // at most Σ|h0 − x_c h2| and whose denominator is at least q2_c − Σ|h2|: a
+            // rectangle around the centre's pixel that contains all 8 corners' pixels, at
+            // 2 divisions instead of 8 (and looser than their bounding box by the relative depth
+            // spread, ~1 % for the smallest nodes).
+            let h = [
+                [dx[0] * 0.5, dx[1] * 0.5, dx[2] * 0.5],
+                [dy[0] * 0.5, dy[1] * 0.5, dy[2] * 0.5],
+                [dz[0] * 0.5, dz[1] * 0.5, dz[2] * 0.5],
+            ];
+            let qc = [
+                base[0] + h[0][0] + h[1][0] + h[2][0],
+                base[1] + h[0][1] + h[1][1] + h[2][1],
+                base[2] + h[0][2] + h[1][2] + h[2][2],
+            ];
+            let depth_spread = h[0][2].abs() + h[1][2].abs() + h[2][2].abs();
+            let min_depth = qc[2] - depth_spread;
+            if min_depth <= MIN_FAST_DEPTH_M {
+                if qc[2] + depth_spread <= 0.0 {
+                    return UNSEEN;
+                }
+                return ANY;
+            }
+            let inv = 1.0 / qc[2];
+            let (xc, yc) = (qc[0] * inv, qc[1] * inv);
+            let nx = (h[0][0] - xc * h[0][2]).abs()
+                + (h[1][0] - xc * h[1][2]).abs()
+                + (h[2][0] - xc * h[2][2]).abs();
+            let ny = (h[0][1] - yc * h[0][2]).abs()
+                + (h[1][1] - yc * h[1][2]).abs()
+                + (h[2][1] - yc * h[2][2]).abs();
+            let inv_min = 1.0 / min_depth;
+            let (rx, ry) = (nx * inv_min, ny * inv_min);
+            PixelRect {
+                x0: floor_i64(xc - rx + 0.5 - FOOTPRINT_SLACK_PX),
+                x1: floor_i64(xc + rx + 0.5 + FOOTPRINT_SLACK_PX),
+                y0: floor_i64(yc - ry + 0.5 - FOOTPRINT_SLACK_PX),
+                y1: floor_i64(yc + ry + 0.5 + FOOTPRINT_SLACK_PX),
+            }
         };
         let (w, h) = (i64::from(p.width), i64::from(p.height));
         if rect.x1 < 0 || rect.y1 < 0 || rect.x0 >= w || rect.y0 >= h {
@@ -237,6 +289,7 @@ impl Ctx<'_> {
     fn visit(&mut self, node: Node, parent: &CamStates) {
         let policy = self.carver.policy;
         let (a, b) = (node.lo, node.hi);
+        let size = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         // Try first the camera that rejected the previous node: neighbours tend to fall outside
         // the same silhouette, and one rejection ends the node.
         let mut order = *parent;
@@ -245,6 +298,10 @@ impl Ctx<'_> {
             order.sets.swap(0, p);
         }
         let parent = &order;
+        // The node's lowest voxel and its extent minus one, as floats, shared by every camera.
+        let lo_f = [a[0] as i64 as f64, a[1] as i64 as f64, a[2] as i64 as f64];
+        let extent_f =
+            [(size[0] - 1) as i64 as f64, (size[1] - 1) as i64 as f64, (size[2] - 1) as i64 as f64];
         let mut st = CamStates {
             ids: [0; MAX_CAMERAS],
             sets: [0; MAX_CAMERAS],
@@ -262,7 +319,7 @@ impl Ctx<'_> {
                 rest_hit -= 1;
             }
             // A child's centres are a subset of its parent's.
-            let set = match self.classify(cam, &node) & pset {
+            let set = match self.classify(cam, &lo_f, &extent_f) & pset {
                 0 => pset,
                 s => s,
             };
@@ -289,7 +346,6 @@ impl Ctx<'_> {
             self.fill(&node);
             return;
         }
-        let size = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
         if size.iter().all(|s| *s <= LEAF_EDGE) {
             self.leaf(&node, &st);
             return;

@@ -58,7 +58,7 @@ pub(crate) struct PixelRect {
 
 /// Slack added to footprint bounding boxes, pixels, so that floating-point rounding in the
 /// corner projections can never make a footprint miss a pixel that a voxel centre hits.
-const FOOTPRINT_SLACK_PX: f64 = 1e-6;
+pub(crate) const FOOTPRINT_SLACK_PX: f64 = 1e-6;
 
 impl Projector {
     pub(crate) fn new(camera: &Camera) -> Self {
@@ -89,6 +89,12 @@ impl Projector {
             p.compute_distortion_bounds(camera);
         }
         p
+    }
+
+    /// Whether the camera has lens distortion (then work space is the camera frame).
+    #[inline(always)]
+    pub(crate) fn is_distorted(&self) -> bool {
+        self.distorted
     }
 
     /// World point → camera frame.
