@@ -177,7 +177,10 @@ fn main() -> Result<(), FilterError> {
     let fit_var: Vec<f64> =
         prismatic.iter().map(|&p| if p { FIT_ROOT_NOISE_M.powi(2) } else { FIT_NOISE_RAD.powi(2) }).collect();
     let indices: Vec<usize> = (0..n).collect();
-    let fit = LinearMeasurement::selecting(2 * n, &indices, &fit_var, vec![1; n])?;
+    // The fitted yaw may jump by 2π on re-initialization: wrap its innovation.
+    let yaw_rows: Vec<usize> = skeleton.dof_index("root_yaw").into_iter().collect();
+    let fit =
+        LinearMeasurement::selecting(2 * n, &indices, &fit_var, vec![1; n])?.with_angle_rows(yaw_rows)?;
     let q_noise: Vec<f64> = prismatic
         .iter()
         .map(|&p| if p { ROOT_ACCEL_NOISE_DENSITY } else { ANGLE_ACCEL_NOISE_DENSITY })

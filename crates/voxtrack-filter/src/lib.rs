@@ -78,7 +78,7 @@ pub use ekf::{
 };
 pub use error::FilterError;
 pub use linalg::SolveMethod;
-pub use linear::{LinearMeasurement, LinearProcess};
+pub use linear::{LinearMeasurement, LinearProcess, wrap_angle_rad};
 pub use model::{
     FINITE_DIFFERENCE_REL_STEP, MeasurementLinearization, MeasurementModel, ProcessModel,
     numerical_measurement_jacobian, numerical_process_jacobian,

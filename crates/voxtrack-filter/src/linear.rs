@@ -84,6 +84,8 @@ pub struct LinearMeasurement {
     h: DMatrix<f64>,
     r: DMatrix<f64>,
     block_dims: Vec<usize>,
+    /// Rows whose residual is an angle difference, wrapped to (−π, π].
+    angle_rows: Vec<usize>,
 }
 
 impl LinearMeasurement {
@@ -101,7 +103,7 @@ impl LinearMeasurement {
                 actual: total,
             });
         }
-        Ok(Self { h, r, block_dims })
+        Ok(Self { h, r, block_dims, angle_rows: Vec::new() })
     }
 
     /// Observe state entries `indices` directly (row `i` of `H` picks `x[indices[i]]`), with
@@ -148,6 +150,20 @@ impl LinearMeasurement {
         &self.h
     }
 
+    /// Treat measurement rows `rows` as angles: their innovation `z − ẑ` is wrapped to
+    /// (−π, π], so a fitted yaw that jumped by 2π (re-initialization) is not an outlier.
+    pub fn with_angle_rows(mut self, rows: Vec<usize>) -> Result<Self, FilterError> {
+        if let Some(&bad) = rows.iter().find(|&&r| r >= self.h.nrows()) {
+            return Err(FilterError::DimensionMismatch {
+                what: "angle row (must be < measurement rows)",
+                expected: self.h.nrows(),
+                actual: bad,
+            });
+        }
+        self.angle_rows = rows;
+        Ok(self)
+    }
+
     /// `R`.
     pub fn noise_covariance(&self) -> &DMatrix<f64> {
         &self.r
@@ -175,7 +191,24 @@ impl MeasurementModel for LinearMeasurement {
         MeasurementLinearization { predicted: &self.h * x, jacobian: self.h.clone() }
     }
 
+    fn residual(&self, z: &DVector<f64>, predicted: &DVector<f64>) -> DVector<f64> {
+        let mut y = z - predicted;
+        for &row in &self.angle_rows {
+            if let Some(v) = y.get_mut(row) {
+                *v = wrap_angle_rad(*v);
+            }
+        }
+        y
+    }
+
     fn noise(&self, _x: &DVector<f64>) -> DMatrix<f64> {
         self.r.clone()
     }
+}
+
+/// `angle_rad` wrapped to (−π, π].
+pub fn wrap_angle_rad(angle_rad: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let wrapped = angle_rad - tau * (angle_rad / tau).round();
+    if wrapped <= -std::f64::consts::PI { wrapped + tau } else { wrapped }
 }

@@ -134,3 +134,29 @@ fn models_work_as_trait_objects() {
     let report = ekf.update(sensor.as_ref(), &DVector::from_element(2, 0.1), &[true]).unwrap();
     assert_eq!(report.accepted_blocks(), vec![0]);
 }
+
+#[test]
+fn angle_rows_wrap_the_innovation() {
+    use std::f64::consts::{PI, TAU};
+    let plain = LinearMeasurement::selecting(2, &[0], &[0.01], vec![1]).unwrap();
+    let wrapped = plain.clone().with_angle_rows(vec![0]).unwrap();
+    let mut a = ExtendedKalmanFilter::new(
+        DVector::from_element(2, 3.0),
+        DMatrix::identity(2, 2) * 0.01,
+        EkfConfig::default(),
+    )
+    .unwrap();
+    let mut b = a.clone();
+    // The fit says yaw = 3.1 − 2π (the same heading): wrapped, a small innovation.
+    let z = DVector::from_element(1, 3.1 - TAU);
+    let rb = b.update(&wrapped, &z, &[true]).unwrap();
+    assert_eq!(rb.accepted_blocks(), vec![0]);
+    assert!((rb.innovation[0] - 0.1).abs() < 1e-12);
+    assert!(b.state()[0] > 3.0 && b.state()[0] < 3.1);
+    let ra = a.update(&plain, &z, &[true]).unwrap();
+    assert_eq!(ra.rejected_blocks(), vec![0]);
+    for (v, w) in [(0.0, 0.0), (PI, PI), (-PI, PI), (3.0 * PI, PI), (TAU + 0.5, 0.5), (-TAU - 0.5, -0.5)] {
+        assert!((voxtrack_filter::wrap_angle_rad(v) - w).abs() < 1e-12, "{v}");
+    }
+    assert!(plain.with_angle_rows(vec![1]).is_err());
+}
