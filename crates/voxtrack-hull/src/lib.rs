@@ -30,14 +30,19 @@
 //!
 //! # Fast == reference
 //! The octree classifies a node (a box of voxels) by a pixel rectangle that provably contains
-//! the pixel of every voxel centre in it (the projected corners of the box spanned by the
-//! corner voxels' centres; with lens distortion, the boundary of that rectangle in normalized
-//! coordinates sampled and padded by a second-derivative bound — see `project.rs`), and decides
-//! leaves by projecting each centre. So it is exact, up to one caveat: the fast projection
-//! uses a rotation matrix where [`voxtrack_camera::Camera::project`] uses a quaternion, so a
-//! voxel centre whose projection lies within ~1e-9 px of a pixel boundary can land in the
-//! neighbouring pixel. The property tests require fast == reference except at such voxels,
-//! and count them (none seen so far).
+//! the pixel of every voxel centre in it, then decides leaves (≤ 2 × 2 × 2) by projecting each
+//! centre. The rectangle is, without distortion, a box around the pixel of the node's centre
+//! bounded through the node's minimum depth (2 divisions, see `octree.rs`); with distortion,
+//! the boundary of the undistorted normalized rectangle of the 8 corners, sampled and padded
+//! by a second-derivative bound of the distortion inside the disk where it is a local
+//! diffeomorphism (see `project.rs`; nodes outside that disk are subdivided down to
+//! leaves). So the octree is exact, with one caveat: the fast projection uses a rotation
+//! matrix (and `K` premultiplied) where [`voxtrack_camera::Camera::project`] uses a
+//! quaternion, so a voxel centre whose projection lies within ~1e-9 px of a pixel boundary
+//! could land in the neighbouring pixel. The property test (`tests/carve.rs`) allows a
+//! difference only at voxels within 1e-6 px of a pixel boundary in some camera; in 1000
+//! random cases (random rigs with and without distortion, grids, masks, policies) there was
+//! no difference at all.
 //!
 #![doc = include_str!("../README.md")]
 

@@ -100,7 +100,11 @@ fn random_rig(rng: &mut SplitMix64, n: usize, distorted: bool, grid: &VoxelGrid)
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, .. ProptestConfig::default() })]
+    // PROPTEST_CASES overrides the 96 cases.
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(96),
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn fast_matches_reference(seed in any::<u64>(), n in 1usize..6, nx in 1usize..40, ny in 1usize..40, nz in 1usize..40,
                               distorted in any::<bool>(), min_views in 0usize..4, max_misses in 0usize..3) {
