@@ -43,6 +43,7 @@
 use crate::SynthError;
 use crate::raster::Cull;
 use nalgebra::{Matrix3, Point3, Rotation3, Unit, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use voxtrack_core::{CanonicalJoint as CJ, JointPositions};
@@ -51,6 +52,8 @@ use voxtrack_core::{CanonicalJoint as CJ, JointPositions};
 pub const BODY_VERTEX_COUNT: usize = 13_380;
 /// Skinning influences kept per vertex (the largest weights, renormalised).
 pub const MAX_INFLUENCES: usize = 4;
+/// Vertices per parallel skinning task.
+const SKINNING_CHUNK: usize = 2048;
 /// Rest-pose height (rig frame, metres) above which the torso is shirt rather than trousers.
 const WAISTBAND_Z_M: f64 = 0.10;
 /// Directions shorter than this (metres) are treated as undefined.
@@ -648,17 +651,22 @@ impl MeshAvatar {
             let t = clip_p.coords - m * rig_p.coords;
             bones.push((m.cast::<f32>(), t.cast::<f32>()));
         }
-        out.positions.clear();
-        out.positions.extend(self.rest_positions.iter().zip(&self.influences).map(|(p, inf)| {
-            let mut acc = Vector3::<f32>::zeros();
-            for &(b, w) in inf {
-                if w > 0.0 {
-                    let (a, t) = &bones[b as usize];
-                    acc += (a * p.coords + t) * w;
+        // Linear blend skinning, in parallel chunks (reuses `out.positions`' allocation).
+        self.rest_positions
+            .par_iter()
+            .zip(self.influences.par_iter())
+            .with_min_len(SKINNING_CHUNK)
+            .map(|(p, inf)| {
+                let mut acc = Vector3::<f32>::zeros();
+                for &(b, w) in inf {
+                    if w > 0.0 {
+                        let (a, t) = &bones[b as usize];
+                        acc += (a * p.coords + t) * w;
+                    }
                 }
-            }
-            Point3::from(acc)
-        }));
+                Point3::from(acc)
+            })
+            .collect_into_vec(&mut out.positions);
         if out.triangles.len() != self.triangles.len() {
             out.triangles.clone_from(&self.triangles);
             out.albedo.clone_from(&self.albedo);

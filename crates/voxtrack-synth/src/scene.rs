@@ -844,43 +844,53 @@ impl SceneRenderer {
         self.colours.extend(
             self.posed.albedo.iter().zip(&self.posed.normals).map(|(a, n)| shade(a, n, &l32, &light)),
         );
-        let shadow = match self.config.shadow {
-            Some(spec) => {
-                self.shadow.build(&self.posed, &to_light);
-                Some((&self.shadow, spec.strength.clamp(0.0, 1.0)))
-            }
-            None => None,
-        };
+        let shadow_strength = self.config.shadow.map(|spec| spec.strength.clamp(0.0, 1.0));
         let distractor = match (&self.box_mesh, &self.config.distractor) {
             (Some(m), Some(d)) if t_secs >= d.appear_at_secs => Some(m),
             _ => None,
         };
         let gain = self.config.drift.gain(t_secs);
         let cull = self.avatar.cull();
-        let (posed, colours, noise, seed) = (&self.posed, &self.colours, &self.noise, self.config.seed);
         self.ensure_frame_shape(frame);
-        self.contexts
+        let (posed, colours, noise, seed) = (&self.posed, &self.colours, &self.noise, self.config.seed);
+        let (contexts, shadow_map) = (&mut self.contexts, &mut self.shadow);
+        // Phase 1: the floor shadow (one task) alongside projection and rasterization (one
+        // task per camera).
+        rayon::join(
+            || {
+                if shadow_strength.is_some() {
+                    shadow_map.build(posed, &to_light);
+                }
+            },
+            || {
+                contexts.par_iter_mut().for_each(|ctx| {
+                    let mut screen = std::mem::take(&mut ctx.screen);
+                    ctx.project_all(&posed.positions, colours, &mut screen);
+                    ctx.target.clear();
+                    draw_triangles(&mut ctx.target, &screen, &posed.triangles, ID_PERSON, cull);
+                    ctx.screen = screen;
+                    if let Some((positions, box_colours, triangles)) = distractor {
+                        let mut screen = std::mem::take(&mut ctx.box_screen);
+                        ctx.project_all(positions, box_colours, &mut screen);
+                        draw_triangles(
+                            &mut ctx.target,
+                            &screen,
+                            triangles,
+                            ID_DISTRACTOR,
+                            Cull::BackFacesOfCcwMesh,
+                        );
+                        ctx.box_screen = screen;
+                    }
+                })
+            },
+        );
+        // Phase 2: compose the images and pack the masks.
+        let shadow = shadow_strength.map(|strength| (&*shadow_map, strength));
+        contexts
             .par_iter_mut()
             .zip(frame.frame_set.images.par_iter_mut().zip(frame.masks.par_iter_mut()))
             .enumerate()
             .for_each(|(cam, (ctx, (image, mask)))| {
-                let mut screen = std::mem::take(&mut ctx.screen);
-                ctx.project_all(&posed.positions, colours, &mut screen);
-                ctx.target.clear();
-                draw_triangles(&mut ctx.target, &screen, &posed.triangles, ID_PERSON, cull);
-                ctx.screen = screen;
-                if let Some((positions, box_colours, triangles)) = distractor {
-                    let mut screen = std::mem::take(&mut ctx.box_screen);
-                    ctx.project_all(positions, box_colours, &mut screen);
-                    draw_triangles(
-                        &mut ctx.target,
-                        &screen,
-                        triangles,
-                        ID_DISTRACTOR,
-                        Cull::BackFacesOfCcwMesh,
-                    );
-                    ctx.box_screen = screen;
-                }
                 let key = stream_key(seed, STREAM_FRAMES, index as u64, cam as u64);
                 composite(ctx, gain, noise, key, shadow, image.as_raw_mut());
                 mask_from_ids(&ctx.target.id, ctx.target.width(), mask);
