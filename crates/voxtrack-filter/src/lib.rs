@@ -38,6 +38,18 @@
 //! - Errors, never panics, on bad dimensions, non-finite input or an unrepairable covariance
 //!   ([`FilterError`]).
 //!
+//! # For the body tracker (issue 8)
+//! State `[q (43), q̇ (43)]` with [`ConstantVelocity::with_noise_densities`] (angles and root
+//! position get their own densities; the control `u` of the recognizer as
+//! [`ControlInput::PositionOffset`] or [`ControlInput::Acceleration`], `None` until it exists).
+//! Per frame: `predict` → `state()` rows `0..43` are the fit's starting pose → update with the
+//! fitted pose ([`LinearMeasurement::selecting`] over the 43 DOFs, one block per DOF or per
+//! limb, yaw row wrapped with [`LinearMeasurement::with_angle_rows`]) → update with hands and
+//! head (a [`MeasurementModel`] over forward kinematics, blocks `[3, 3, 3]`, `R` from the
+//! triangulation covariances stored in the model before the call, `present` = blob seen).
+//! [`AdaptiveTrust`] per source gives the `r_scale` of [`ExtendedKalmanFilter::update_scaled`].
+//! `examples/body.rs` (feature `body-example`) does all of this on `voxtrack-body`'s model.
+//!
 //! # Example
 //! ```
 //! use nalgebra::{DMatrix, DVector};
