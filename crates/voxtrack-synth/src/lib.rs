@@ -13,7 +13,19 @@
 //! - [`write_dataset`]: a dataset directory (`calibration.toml`, `camNN/NNNNNN.png`,
 //!   `background/camNN.png`, `masks/camNN/NNNNNN.png`, `truth.json`).
 //! - [`contact_sheet`]: all views and masks of one frame set in one image.
-//! - [`demo_choreography`]: a 24 s motion authored in code on a CMU-named skeleton.
+//! - [`demo_choreography`]: a 25.5 s motion authored in code on a CMU-named skeleton.
+//! - [`clip_track_from_motion`]: what the renderer needs from any `voxtrack_mocap::Motion`.
+//!
+//! # Scene placement
+//! By default the clip is moved horizontally so that its pelvis path is centred on the
+//! workspace, and vertically so that the avatar's soles touch the floor
+//! ([`SynthConfig::recentre`], [`SynthConfig::place_on_floor`]); the truth moves with it, so
+//! truth and images always agree.
+//!
+//! # Speed
+//! Four 640 × 480 views of the MakeHuman mesh (13,380 vertices, 26,756 triangles) take about
+//! 9 ms of CPU per frame set in a release build (see `benches/render.rs` and
+//! `examples/throughput.rs`); setup (avatar load and ray-cast room plates) about 1 s.
 //!
 //! # Example
 //! ```no_run
@@ -44,6 +56,8 @@
 //!   values treated as linear (no gamma).
 //! - Randomness (sensor noise) is a pure function of (seed, frame, camera, pixel): frames are
 //!   identical whatever the order or thread count.
+//! - Masks are the visible person: where the distractor box is in front of the person, those
+//!   pixels are not in the mask.
 //!
 //! # Image model
 //! pixel = clamp(gain(t) · surface + noise): `surface` is the person's shaded albedo

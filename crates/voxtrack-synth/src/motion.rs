@@ -447,6 +447,23 @@ mod tests {
         // foot's peak speed in a walk is about 4 m/s).
         assert!(max_step_m < 0.12, "largest per-frame joint step {max_step_m} m (frame, joint) = {worst:?}");
         eprintln!("largest per-frame joint step {max_step_m:.3} m at (frame, joint) {worst:?}");
+        // Foot sliding: horizontal speed of the planted (lower) toe while it is within 1 cm of
+        // the floor clearance, averaged over the clip.
+        let (mut slide_m, mut planted) = (0.0, 0usize);
+        for w in track.frames.windows(2) {
+            for (a, b) in [
+                (w[0].left_toe.unwrap(), w[1].left_toe.unwrap()),
+                (w[0].right_toe.unwrap(), w[1].right_toe.unwrap()),
+            ] {
+                if a.z < TOE_CLEARANCE_M + 0.01 && b.z < TOE_CLEARANCE_M + 0.01 {
+                    slide_m += ((b.x - a.x).powi(2) + (b.y - a.y).powi(2)).sqrt();
+                    planted += 1;
+                }
+            }
+        }
+        let slide_m_s = slide_m / planted.max(1) as f64 * DEMO_FPS;
+        eprintln!("demo: mean planted-toe slide {slide_m_s:.3} m/s over {planted} foot-frames");
+        assert!(slide_m_s < 0.3, "planted feet slide at {slide_m_s} m/s");
         // Standing height: the head centre of a 1.75 m performer.
         let head = track.frames[0].joints.get(CJ::Head).z;
         assert!((1.5..1.7).contains(&head), "{head}");
