@@ -26,8 +26,9 @@
 //!   eq. 5.5 for the optimal gain but positive semi-definite by construction; `P` is then
 //!   symmetrized and, if its Cholesky fails, its eigenvalues are floored (Cholesky check after
 //!   each update by default, see [`PositiveDefiniteCheck`]).
-//! - `S` is solved by Cholesky; if that fails (near-singular or slightly indefinite `S`) by the
-//!   symmetric eigen decomposition with eigenvalues floored at `1e-10 · λ_max`
+//! - `S` is solved by Cholesky; if that fails, or its pivots span more than 1e10 (numerically
+//!   singular `S`), by the symmetric eigen decomposition with eigenvalues floored at
+//!   `1e-10 · λ_max`
 //!   ([`SolveMethod`] in the report says which).
 //! - Gating: a block of size `d` is rejected when `yᵀ S_b⁻¹ y` exceeds the chi-square `d`
 //!   quantile of [`EkfConfig::gate_probability`] (default [`DEFAULT_GATE_PROBABILITY`] = 99.7 %,

@@ -14,8 +14,9 @@ const EIGEN_MAX_ITER: usize = 10_000;
 pub enum SolveMethod {
     /// `S` was positive definite: Cholesky.
     Cholesky,
-    /// Cholesky failed (near-singular or slightly indefinite `S`): the symmetric eigen
-    /// decomposition with eigenvalues floored (see [`crate::EkfConfig::innovation_rel_eigen_floor`]).
+    /// Cholesky failed (slightly indefinite `S`) or its pivots showed `S` numerically singular
+    /// (pivot ratio below [`crate::EkfConfig::innovation_rel_eigen_floor`]): the symmetric
+    /// eigen decomposition with eigenvalues floored at that fraction of the largest.
     EigenClamped,
 }
 
@@ -89,7 +90,23 @@ fn clamped_eigen(
     Ok(eig)
 }
 
-/// Solve `S X = B` for symmetric `S`: Cholesky, else eigen decomposition with floored
+/// Whether the Cholesky pivots `L_ii²` span less than `1 / rel_floor`. Each pivot lies in
+/// `[λ_min, λ_max]`, so a smaller ratio proves `λ_min / λ_max < rel_floor`: `S` is numerically
+/// singular and a "successful" Cholesky has pivots made of rounding noise (two nearly equal
+/// rows with no noise give a gain off by O(1)). Such an `S` goes to the eigen-floor path.
+fn pivots_well_conditioned(chol: &Cholesky<f64, nalgebra::Dyn>, rel_floor: f64) -> bool {
+    let l = chol.l_dirty();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0_f64);
+    for i in 0..l.nrows() {
+        let d = l[(i, i)] * l[(i, i)];
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    lo >= rel_floor * hi
+}
+
+/// Solve `S X = B` for symmetric `S`: Cholesky (when its pivots show `S` is not numerically
+/// singular, see [`pivots_well_conditioned`]), else eigen decomposition with floored
 /// eigenvalues (`λ ← max(λ, rel_floor · λ_max)`), which solves the nearest well-conditioned
 /// SPD system instead of failing or blowing up as LU would on an indefinite `S`.
 pub(crate) fn solve_symmetric(
@@ -98,7 +115,9 @@ pub(crate) fn solve_symmetric(
     rel_floor: f64,
 ) -> Result<(DMatrix<f64>, SolveMethod), FilterError> {
     check_finite_matrix("innovation covariance S", s)?;
-    if let Some(chol) = Cholesky::new(s.clone()) {
+    if let Some(chol) = Cholesky::new(s.clone())
+        && pivots_well_conditioned(&chol, rel_floor)
+    {
         // S⁻¹ from the factor, then one matrix product: for B with many columns (k × 86)
         // this is 2–3× faster than nalgebra's column-by-column triangular solves, and as
         // accurate as the rest of the update needs (the Joseph form is first-order

@@ -169,3 +169,26 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn nearly_duplicate_rows_with_tiny_noise_stay_finite() {
+    // Two nearly parallel measurements with almost no noise: S is near-singular (Cholesky may
+    // pass with a tiny pivot or fail and fall back); the result must stay finite and SPD.
+    for eps in [1e-6, 1e-9, 1e-12, 1e-15] {
+        let h = DMatrix::from_row_slice(2, 3, &[1.0, 2.0, 0.0, 1.0, 2.0 + eps, 0.0]);
+        let sensor = LinearMeasurement::new(h, DMatrix::identity(2, 2) * 1e-20, vec![1, 1]).unwrap();
+        let config = EkfConfig { gate_probability: None, ..EkfConfig::default() };
+        let mut ekf = ExtendedKalmanFilter::new(DVector::zeros(3), DMatrix::identity(3, 3), config).unwrap();
+        let z = DVector::from_column_slice(&[1.0, 1.0]);
+        let report = ekf.update(&sensor, &z, &[true, true]).unwrap();
+        let x = ekf.state();
+        assert!(x.iter().all(|v| v.is_finite() && v.abs() < 10.0), "eps {eps}: {x} ({:?})", report.solve);
+        // S has condition ≥ 1e13: the eigen floor treats it as rank 1, so the common
+        // combination is pinned and the nearly unobservable difference left alone.
+        println!("eps {eps:e}: x = {:?}, solve {:?}", x.as_slice(), report.solve);
+        assert_eq!(report.solve, Some(SolveMethod::EigenClamped));
+        assert!((x[0] + 2.0 * x[1] - 1.0).abs() < 1e-6, "eps {eps}: {x}");
+        assert!(x[2].abs() < 1e-9);
+        assert!(is_spd(ekf.covariance()), "eps {eps}");
+    }
+}
