@@ -17,11 +17,16 @@ fn main() {
         ..voxtrack_synth::SynthConfig::default()
     };
     let t0 = Instant::now();
-    let summary = voxtrack_synth::write_dataset(&config, &motion, std::path::Path::new(&args[2]), &mut |done, total| {
-        if done % 30 == 0 || done == total {
-            eprint!("\rframe {done}/{total}");
-        }
-    })
+    let summary = voxtrack_synth::write_dataset(
+        &config,
+        &motion,
+        std::path::Path::new(&args[2]),
+        &mut |done, total| {
+            if done % 30 == 0 || done == total {
+                eprint!("\rframe {done}/{total}");
+            }
+        },
+    )
     .unwrap();
     eprintln!();
     for w in &summary.warnings {

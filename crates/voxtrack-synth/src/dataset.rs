@@ -6,7 +6,8 @@
 //! DIR/background/camNN.png      empty-room plates (t = 0 lighting, own noise draw)
 //! DIR/masks/camNN/NNNNNN.png    exact person masks, 8-bit grey, 0 or 255
 //! DIR/truth.json                canonical joints per frame (voxtrack-mocap track format)
-//! DIR/synth.json                how the scene was made (clip, avatar, seed, options)
+//! DIR/synth.json                how the scene was made (clip, clip frames used, avatar,
+//!                               seed, options, `clip_shift_m`: truth = BVH joints + shift)
 //! ```
 
 use crate::SynthError;
@@ -157,7 +158,7 @@ pub fn write_dataset_from_track(
         "shadow_strength": config.shadow.map(|s| s.strength),
         "distractor_appears_s": config.distractor.map(|d| d.appear_at_secs),
         "recentred": config.recentre,
-        "floor_shift_m": renderer.floor_shift_m(),
+        "clip_shift_m": [renderer.clip_shift_m().x, renderer.clip_shift_m().y, renderer.clip_shift_m().z],
         "warnings": renderer.warnings(),
     });
     let meta_path = out_dir.join("synth.json");

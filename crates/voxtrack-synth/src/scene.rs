@@ -489,6 +489,41 @@ fn composite(
     }
 }
 
+/// The plain per-pixel reference for [`composite`] (for tests): each pixel's surface chosen
+/// directly, shadow looked up everywhere on the floor.
+#[cfg(test)]
+fn composite_reference(
+    ctx: &CameraContext,
+    gain: f64,
+    noise: &NoiseField,
+    noise_key: u64,
+    shadow: Option<(&ShadowMap, f64)>,
+    out: &mut [u8],
+) {
+    let gain_q8 = (gain * 256.0).round().clamp(0.0, 16.0 * 256.0) as i32;
+    let offset = NoiseField::offset(noise_key);
+    let width = ctx.target.width();
+    for (i, px) in out.chunks_exact_mut(3).enumerate() {
+        let (x, y) = (i % width, i / width);
+        let surface = if ctx.target.id[i] != ID_BACKGROUND {
+            ctx.target.colour[i]
+        } else {
+            let bg = ctx.plate.colour[i];
+            match shadow.map(|(map, strength)| (map.coverage_at(ctx.plate.floor_xy_m[i]), strength)) {
+                Some((c, strength)) if c > 0 => {
+                    let keep = 1.0 - strength * f64::from(c) / 255.0;
+                    bg.map(|v| (f64::from(v) * keep) as u8)
+                }
+                _ => bg,
+            }
+        };
+        let n = noise.row(y, offset)[(x + offset.0) % NOISE_FIELD_SIZE];
+        for k in 0..3 {
+            px[k] = (((i32::from(surface[k]) * gain_q8 + 128) >> 8) + i32::from(n[k])).clamp(0, 255) as u8;
+        }
+    }
+}
+
 fn mask_from_ids(ids: &[u8], width: usize, mask: &mut Mask) {
     for (y, row) in ids.chunks_exact(width.max(1)).enumerate() {
         let words = mask.row_mut(y);
@@ -571,7 +606,7 @@ fn sole_height_m(avatar: &Avatar, fit: &AvatarFit, track: &ClipTrack, frames: &[
 
 /// Shifts a track horizontally so that the bounding box of its pelvis path over `frames` is
 /// centred on the origin.
-fn recentre(track: &mut ClipTrack, frames: &[usize]) {
+fn recentre(track: &mut ClipTrack, frames: &[usize]) -> Vector3<f64> {
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     for &f in frames {
         let p = track.frames[f].joints.get(voxtrack_core::CanonicalJoint::Pelvis);
@@ -579,7 +614,7 @@ fn recentre(track: &mut ClipTrack, frames: &[usize]) {
         hi = [hi[0].max(p.x), hi[1].max(p.y)];
     }
     if !(lo[0].is_finite() && hi[0].is_finite() && lo[1].is_finite() && hi[1].is_finite()) {
-        return;
+        return Vector3::zeros();
     }
     let shift = Vector3::new(-(lo[0] + hi[0]) / 2.0, -(lo[1] + hi[1]) / 2.0, 0.0);
     for d in &mut track.frames {
@@ -590,6 +625,7 @@ fn recentre(track: &mut ClipTrack, frames: &[usize]) {
             *toe += shift;
         }
     }
+    shift
 }
 
 /// Renders a clip into frame sets with ground truth. Build it once; render frames in any order.
@@ -600,7 +636,7 @@ pub struct SceneRenderer {
     avatar: Avatar,
     track: ClipTrack,
     fit: AvatarFit,
-    floor_shift_m: f64,
+    clip_shift_m: Vector3<f64>,
     frame_count: usize,
     fps: f64,
     noise: NoiseField,
@@ -665,8 +701,9 @@ impl SceneRenderer {
             let f = config.start_frame + (k as f64 / fps / track.frame_time_secs).round() as usize;
             renderer_frames.push(f.min(track.frames.len() - 1));
         }
+        let mut clip_shift_m = Vector3::zeros();
         if config.recentre {
-            recentre(&mut track, &renderer_frames);
+            clip_shift_m = recentre(&mut track, &renderer_frames);
         }
         let mut warnings = Vec::new();
         let avatar = match &config.avatar {
@@ -684,9 +721,9 @@ impl SceneRenderer {
             },
         };
         let fit = avatar.fit(&track.frames[config.start_frame..]);
-        let mut floor_shift_m = 0.0;
         if config.place_on_floor {
-            floor_shift_m = -sole_height_m(&avatar, &fit, &track, &renderer_frames);
+            let floor_shift_m = -sole_height_m(&avatar, &fit, &track, &renderer_frames);
+            clip_shift_m.z = floor_shift_m;
             for d in &mut track.frames {
                 for p in &mut d.joints.positions {
                     p.z += floor_shift_m;
@@ -727,7 +764,7 @@ impl SceneRenderer {
             avatar,
             track,
             fit,
-            floor_shift_m,
+            clip_shift_m,
             frame_count,
             fps,
             contexts,
@@ -769,9 +806,10 @@ impl SceneRenderer {
         &self.fit
     }
 
-    /// The vertical shift applied to the clip by [`SynthConfig::place_on_floor`], metres.
-    pub fn floor_shift_m(&self) -> f64 {
-        self.floor_shift_m
+    /// The translation applied to the clip (and its truth) by [`SynthConfig::recentre`]
+    /// (x, y) and [`SynthConfig::place_on_floor`] (z), metres: truth = clip joints + this.
+    pub fn clip_shift_m(&self) -> Vector3<f64> {
+        self.clip_shift_m
     }
 
     /// Messages for the user (e.g. the mesh avatar fell back to capsules).
@@ -996,6 +1034,33 @@ mod tests {
                 }
                 (None, _) => {} // nearer than the near plane or past the lens fold
                 (Some(_), None) => prop_assert!(false, "projected a point Camera::project refuses"),
+            }
+        }
+    }
+
+    /// The three-pass composite equals the plain per-pixel formula, with the person, the
+    /// distractor and the shadow in view, at several gains and noise offsets.
+    #[test]
+    fn composite_matches_reference() {
+        let config = SynthConfig {
+            rig: RigSpec::default().with_image_size(160, 120),
+            avatar: AvatarChoice::Capsules,
+            distractor: Some(DistractorSpec { appear_at_secs: 0.0, ..DistractorSpec::default() }),
+            ..SynthConfig::default()
+        };
+        let track = crate::clip_track_from_motion(&crate::demo_choreography()).unwrap();
+        let mut r = SceneRenderer::new(config, track).unwrap();
+        for (k, gain) in [(0, 1.0), (150, 0.83), (400, 1.19)] {
+            r.render(k).unwrap();
+            let shadow = Some((&r.shadow, 0.4));
+            for (cam, ctx) in r.contexts.iter().enumerate() {
+                assert!(ctx.target.id.contains(&ID_PERSON));
+                let key = stream_key(3, STREAM_FRAMES, k as u64, cam as u64);
+                let mut fast = vec![0u8; 160 * 120 * 3];
+                let mut reference = fast.clone();
+                composite(ctx, gain, &r.noise, key, shadow, &mut fast);
+                composite_reference(ctx, gain, &r.noise, key, shadow, &mut reference);
+                assert!(fast == reference, "frame {k} camera {cam}");
             }
         }
     }
