@@ -419,13 +419,8 @@ fn albedo_of(
                 Region::Legs
             }
             "LeftFoot" | "RightFoot" | "LeftToeBase" | "RightToeBase" => Region::Feet,
-            n if n.contains("ForeArm")
-                || n.contains("Hand")
-                || n.contains("Finger")
-                || n.contains("Thumb") =>
-            {
-                Region::Skin
-            }
+            // Long sleeves: skin shows on the hands, face and neck only.
+            n if n.contains("Hand") || n.contains("Finger") || n.contains("Thumb") => Region::Skin,
             _ => Region::Torso,
         }
     };
@@ -851,8 +846,8 @@ impl Default for CapsuleAvatar {
                 c(CJ::Head, CJ::Head, 0.1, SKIN_RGB),
                 c(CJ::LShoulder, CJ::LElbow, 0.05, SHIRT_RGB),
                 c(CJ::RShoulder, CJ::RElbow, 0.05, SHIRT_RGB),
-                c(CJ::LElbow, CJ::LWrist, 0.04, SKIN_RGB),
-                c(CJ::RElbow, CJ::RWrist, 0.04, SKIN_RGB),
+                c(CJ::LElbow, CJ::LWrist, 0.04, SHIRT_RGB),
+                c(CJ::RElbow, CJ::RWrist, 0.04, SHIRT_RGB),
                 c(CJ::LHip, CJ::LKnee, 0.075, TROUSERS_RGB),
                 c(CJ::RHip, CJ::RKnee, 0.075, TROUSERS_RGB),
                 c(CJ::LKnee, CJ::LAnkle, 0.055, TROUSERS_RGB),
