@@ -123,7 +123,11 @@ pub(crate) fn solve_symmetric(
         // accurate as the rest of the update needs (the Joseph form is first-order
         // insensitive to gain errors).
         let x = if b.ncols() > s.nrows() {
-            let mut s_inv = chol.inverse();
+            // S⁻¹ = L⁻ᵀ L⁻¹ (as LAPACK's potri): one triangular solve and one product
+            // instead of nalgebra's two triangular solves for `inverse()`.
+            let mut l_inv = DMatrix::identity(s.nrows(), s.nrows());
+            chol.l_dirty().solve_lower_triangular_unchecked_mut(&mut l_inv);
+            let mut s_inv = l_inv.tr_mul(&l_inv);
             symmetrize(&mut s_inv);
             &s_inv * b
         } else {
