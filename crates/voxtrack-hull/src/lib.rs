@@ -30,7 +30,7 @@
 //!
 //! # Fast == reference
 //! The octree classifies a node (a box of voxels) by a pixel rectangle that provably contains
-//! the pixel of every voxel centre in it, then decides leaves (≤ 2 × 2 × 2) by projecting each
+//! the pixel of every voxel centre in it, then decides leaves (≤ 4 × 4 × 4) by projecting each
 //! centre. The rectangle is, without distortion, a box around the pixel of the node's centre
 //! bounded through the node's minimum depth (2 divisions, see `octree.rs`); with distortion,
 //! the boundary of the undistorted normalized rectangle of the 8 corners, sampled and padded
@@ -40,7 +40,7 @@
 //! matrix (and `K` premultiplied) where [`voxtrack_camera::Camera::project`] uses a
 //! quaternion, so a voxel centre whose projection lies within ~1e-9 px of a pixel boundary
 //! could land in the neighbouring pixel. The property test (`tests/carve.rs`) allows a
-//! difference only at voxels within 1e-6 px of a pixel boundary in some camera; in 1000
+//! difference only at voxels within 1e-6 px of a pixel boundary in some camera; in 1000 + 600
 //! random cases (random rigs with and without distortion, grids, masks, policies) there was
 //! no difference at all.
 //!

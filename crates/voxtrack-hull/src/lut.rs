@@ -32,7 +32,7 @@ pub struct LutCarver {
 
 /// Per-voxel counters, bit-sliced: bit `i` of `planes[b]` is bit `b` of voxel `i`'s count.
 #[derive(Debug, Clone, Copy, Default)]
-struct BitCounter {
+pub(crate) struct BitCounter {
     planes: [u64; COUNTER_PLANES],
 }
 
@@ -41,7 +41,7 @@ const COUNTER_PLANES: usize = 6;
 
 impl BitCounter {
     #[inline(always)]
-    fn add(&mut self, mut bits: u64) {
+    pub(crate) fn add(&mut self, mut bits: u64) {
         for p in &mut self.planes {
             let carry = *p & bits;
             *p ^= bits;
@@ -51,7 +51,7 @@ impl BitCounter {
 
     /// Bits whose count is ≥ `k`.
     #[inline(always)]
-    fn at_least(&self, k: usize) -> u64 {
+    pub(crate) fn at_least(&self, k: usize) -> u64 {
         if k == 0 {
             return u64::MAX;
         }

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 use voxtrack_camera::CameraRig;
 use voxtrack_core::Mask;
 
+use crate::lut::BitCounter;
 use crate::project::{FOOTPRINT_SLACK_PX, PixelRect, Projector};
 use crate::reference::{ViewPolicy, check_masks, floor_i64, pixel_of};
 use crate::sat::IntegralImage;
@@ -15,7 +16,7 @@ pub const MAX_CAMERAS: usize = 32;
 /// Edge of the top-level cubes, voxels; also the thickness of the z-slabs that rayon splits.
 pub const TOP_EDGE: usize = 16;
 /// Nodes with no edge longer than this are decided voxel by voxel.
-pub const LEAF_EDGE: usize = 2;
+pub const LEAF_EDGE: usize = 4;
 
 /// Nodes reaching closer than this to the camera plane (metres of depth) are not classified
 /// by the fast footprint bound: it needs a positive minimum depth.
@@ -368,34 +369,77 @@ impl Ctx<'_> {
         }
     }
 
-    /// Decides each voxel of a small node by projecting its centre into the open cameras.
+    /// Decides each voxel of a node of at most [`LEAF_EDGE`]³ = 64 voxels, one open camera at
+    /// a time: the centres' pixels are looked up (the projection steps along x by one add), and
+    /// hits and misses are counted bit-sliced, 64 voxels per word operation. Stops once every
+    /// voxel is rejected.
     fn leaf(&mut self, node: &Node, st: &CamStates) {
         let policy = self.carver.policy;
-        for k in node.lo[2]..node.hi[2] {
-            for j in node.lo[1]..node.hi[1] {
-                let row = (k - self.k_base) * self.ny + j;
-                for i in node.lo[0]..node.hi[0] {
-                    let (mut hits, mut misses) = (st.hits, st.misses);
-                    for &cam in &st.ids[..st.n] {
-                        let cam = cam as usize;
-                        let p = &self.carver.projectors[cam];
-                        let seen = p
-                            .pixel_from_work(self.carver.affine[cam].at(i, j, k))
-                            .and_then(|(px, py)| Some((pixel_of(px, p.width)?, pixel_of(py, p.height)?)));
-                        if let Some((x, y)) = seen {
-                            if self.masks[cam].get(x as usize, y as usize) {
-                                hits += 1;
-                            } else {
-                                misses += 1;
-                                if misses > policy.max_misses {
-                                    break;
-                                }
-                            }
+        let (a, b) = (node.lo, node.hi);
+        let size = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        // Voxel (dx, dy, dz) is bit dx + 4 (dy + 4 dz).
+        let row_bits = (1u64 << size[0]) - 1;
+        let mut alive = 0u64;
+        for dz in 0..size[2] {
+            for dy in 0..size[1] {
+                alive |= row_bits << (LEAF_EDGE * (dy + LEAF_EDGE * dz));
+            }
+        }
+        // The parent checked st.misses ≤ max_misses.
+        let allowed_misses = policy.max_misses - st.misses;
+        let needed_hits = policy.min_views.saturating_sub(st.hits);
+        let (mut hits, mut misses) = (BitCounter::default(), BitCounter::default());
+        for &cam in &st.ids[..st.n] {
+            let cam = cam as usize;
+            let p = &self.carver.projectors[cam];
+            let g = &self.carver.affine[cam];
+            let mask = &self.masks[cam];
+            let (bits, bits_per_row) = (mask.words(), mask.words_per_row() * 64);
+            let base = g.at(a[0], a[1], a[2]);
+            let (mut hit, mut seen) = (0u64, 0u64);
+            for dz in 0..size[2] {
+                for dy in 0..size[1] {
+                    let (fy, fz) = (dy as i64 as f64, dz as i64 as f64);
+                    let mut q: [f64; 3] =
+                        std::array::from_fn(|c| base[c] + fy * g.step[1][c] + fz * g.step[2][c]);
+                    let row0 = LEAF_EDGE * (dy + LEAF_EDGE * dz);
+                    for dx in 0..size[0] {
+                        let v = row0 + dx;
+                        if alive >> v & 1 == 1
+                            && let Some((px, py)) = p.pixel_from_work(q)
+                            && let (Some(x), Some(y)) = (pixel_of(px, p.width), pixel_of(py, p.height))
+                        {
+                            let e = y as usize * bits_per_row + x as usize;
+                            seen |= 1 << v;
+                            hit |= ((bits[e >> 6] >> (e & 63)) & 1) << v;
                         }
+                        q = [q[0] + g.step[0][0], q[1] + g.step[0][1], q[2] + g.step[0][2]];
                     }
-                    if policy.keeps(hits, misses) {
-                        self.slab[row * self.wpr + i / 64] |= 1u64 << (i % 64);
-                    }
+                }
+            }
+            hits.add(hit);
+            misses.add(seen & !hit);
+            alive &= !misses.at_least(allowed_misses + 1);
+            if alive == 0 {
+                self.last_reject = cam as u8;
+                return;
+            }
+        }
+        let keep = alive & hits.at_least(needed_hits);
+        if keep == 0 {
+            return;
+        }
+        for dz in 0..size[2] {
+            for dy in 0..size[1] {
+                let row_keep = (keep >> (LEAF_EDGE * (dy + LEAF_EDGE * dz))) & row_bits;
+                if row_keep == 0 {
+                    continue;
+                }
+                let row = (a[2] + dz - self.k_base) * self.ny + a[1] + dy;
+                let (w, shift) = (a[0] / 64, a[0] % 64);
+                self.slab[row * self.wpr + w] |= row_keep << shift;
+                if shift + size[0] > 64 {
+                    self.slab[row * self.wpr + w + 1] |= row_keep >> (64 - shift);
                 }
             }
         }

@@ -106,7 +106,7 @@ proptest! {
         ..ProptestConfig::default()
     })]
     #[test]
-    fn fast_matches_reference(seed in any::<u64>(), n in 1usize..6, nx in 1usize..40, ny in 1usize..40, nz in 1usize..40,
+    fn fast_matches_reference(seed in any::<u64>(), n in 1usize..6, nx in 1usize..150, ny in 1usize..36, nz in 1usize..36,
                               distorted in any::<bool>(), min_views in 0usize..4, max_misses in 0usize..3) {
         let mut rng = SplitMix64(seed);
         let lo = Point3::new(rng.signed(), rng.signed(), rng.signed());
