@@ -25,6 +25,19 @@ impl DistanceField {
         Self { origin, cell_m, dims, distances_m: vec![0.0; n], scratch: Vec::new() }
     }
 
+    /// Moves and resizes the field (cell size kept); call [`DistanceField::rebuild`] after.
+    /// Reuses its buffers, so a frame loop that keeps the region small allocates nothing.
+    pub fn set_region(&mut self, origin: Point3<f64>, dims: [usize; 3]) {
+        self.origin = origin;
+        self.dims = dims;
+        self.distances_m.resize(dims[0] * dims[1] * dims[2], 0.0);
+    }
+
+    /// The box's corner with the smallest coordinates (metres).
+    pub fn origin(&self) -> Point3<f64> {
+        self.origin
+    }
+
     /// Cell size (metres).
     pub fn cell_m(&self) -> f64 {
         self.cell_m

@@ -182,12 +182,17 @@ fn fit_cost(
 ) -> f64 {
     let frames = skeleton.forward(q);
     let segments = bone_segments(skeleton, &frames);
-    let mut cost = 0.0;
-    for p in points {
-        if let Some((_, _, d)) = nearest_capsule(skeleton.bones(), &segments, p) {
-            cost += data_loss(d, config).0;
-        }
-    }
+    use rayon::prelude::*;
+    let mut cost: f64 = points
+        .par_chunks(POINTS_PER_CHUNK)
+        .map(|chunk| {
+            chunk
+                .iter()
+                .filter_map(|p| nearest_capsule(skeleton.bones(), &segments, p))
+                .map(|(_, _, d)| data_loss(d, config).0)
+                .sum::<f64>()
+        })
+        .sum();
     if let Some(shape) = shape {
         for (a, b) in &segments {
             for s in 0..config.samples_per_bone {
@@ -219,6 +224,194 @@ pub fn fit_score(
     fit_cost(skeleton, q, q, points, shape, &config) / points.len().max(1) as f64
 }
 
+/// The Gauss–Newton normal equations (JᵀWJ, JᵀWr) of [`fit_cost`] at `q`, the plain way:
+/// one Jacobian row per residual over the DOFs above its bone. The reference for
+/// [`normal_equations`].
+pub fn normal_equations_reference(
+    skeleton: &Skeleton,
+    frames: &[Isometry3<f64>],
+    q: &[f64],
+    start: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let n = skeleton.dof_count();
+    let segments = bone_segments(skeleton, frames);
+    let mut normal = DMatrix::<f64>::zeros(n, n);
+    let mut gradient = DVector::<f64>::zeros(n);
+    let mut row = Vec::with_capacity(n);
+    // Data → model: each voxel to the surface of its nearest capsule.
+    for p in points {
+        let Some((bone_index, c, d)) = nearest_capsule(skeleton.bones(), &segments, p) else { continue };
+        let Some(normal_dir) = residual_direction(p, &c, d, config) else { continue };
+        let bone = &skeleton.bones()[bone_index];
+        let dofs = skeleton.ancestry(bone.dof);
+        row.clear();
+        // r = |p − c(q)| − radius, so dr/dq = −n · dc/dq.
+        row.extend(
+            dofs.iter().map(|&j| -normal_dir.dot(&skeleton.point_derivative(frames, bone.dof, &c, j))),
+        );
+        accumulate(&mut normal, &mut gradient, dofs, &row, d, data_loss(d, config).1);
+    }
+    // Model → data: points along each bone axis should lie inside the hull.
+    if let Some(shape) = shape {
+        for (bone, (a, b)) in skeleton.bones().iter().zip(&segments) {
+            let dofs = skeleton.ancestry(bone.dof);
+            for s in 0..config.samples_per_bone {
+                let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
+                let x = a + (b - a) * t;
+                let d = shape.distance_outside(&x);
+                if d <= 0.0 {
+                    continue;
+                }
+                let g = shape.gradient(&x);
+                row.clear();
+                row.extend(dofs.iter().map(|&j| g.dot(&skeleton.point_derivative(frames, bone.dof, &x, j))));
+                accumulate(&mut normal, &mut gradient, dofs, &row, d, config.inside_weight);
+            }
+        }
+    }
+    add_prior(skeleton, q, start, config, &mut normal, &mut gradient);
+    (normal, gradient)
+}
+
+/// The unit direction from the nearest axis point `c` to voxel `p`, or `None` when the
+/// residual is ignored (an outlier, or a voxel on the axis).
+fn residual_direction(p: &Point3<f64>, c: &Point3<f64>, d: f64, config: &FitConfig) -> Option<Vector3<f64>> {
+    if d.abs() > config.outlier_distance_m {
+        return None;
+    }
+    let offset = p - c;
+    let norm = offset.norm();
+    (norm >= 1e-12).then(|| offset / norm)
+}
+
+fn add_prior(
+    skeleton: &Skeleton,
+    q: &[f64],
+    start: &[f64],
+    config: &FitConfig,
+    normal: &mut DMatrix<f64>,
+    gradient: &mut DVector<f64>,
+) {
+    for (j, dof) in skeleton.dofs().iter().enumerate() {
+        if dof.kind == crate::DofKind::Revolute {
+            normal[(j, j)] += config.prior_weight;
+            gradient[j] += config.prior_weight * (q[j] - start[j]);
+        }
+    }
+}
+
+/// One bone's 6×6 Gauss–Newton block in twist coordinates and its right-hand side.
+type TwistBlock = ([f64; 36], [f64; 6]);
+
+/// Adds `w g gᵀ` and `w g r` to a twist block.
+fn add_twist(block: &mut TwistBlock, g: &[f64; 6], r: f64, w: f64) {
+    for (i, gi) in g.iter().enumerate() {
+        let wg = w * gi;
+        block.1[i] += wg * r;
+        for (slot, gj) in block.0[i * 6..i * 6 + 6].iter_mut().zip(g) {
+            *slot += wg * gj;
+        }
+    }
+}
+
+/// `g = [p × n; n]`: a residual `nᵀ δp` of a point `p` moving rigidly with a bone, written in
+/// the bone's twist (δp = ω × p + v gives nᵀδp = ωᵀ(p × n) + vᵀn).
+fn twist_row(p: &Point3<f64>, n: &Vector3<f64>) -> [f64; 6] {
+    let m = p.coords.cross(n);
+    [m.x, m.y, m.z, n.x, n.y, n.z]
+}
+
+/// Voxels per parallel chunk of [`normal_equations`].
+const POINTS_PER_CHUNK: usize = 256;
+
+/// [`normal_equations_reference`], fast: every residual is accumulated into its bone's 6×6
+/// twist block (21 products instead of one per pair of DOFs above the bone), in parallel over
+/// voxels; the blocks are then mapped to joint space once per bone with each DOF's spatial
+/// twist `s_j` (revolute: ω = a, v = −a × o; prismatic: ω = 0, v = a), since
+/// `dr/dq_j = s_jᵀ g`. Equal to the reference up to rounding.
+pub fn normal_equations(
+    skeleton: &Skeleton,
+    frames: &[Isometry3<f64>],
+    q: &[f64],
+    start: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> (DMatrix<f64>, DVector<f64>) {
+    use rayon::prelude::*;
+    let n = skeleton.dof_count();
+    let bones = skeleton.bones();
+    let segments = bone_segments(skeleton, frames);
+    let empty = || vec![([0.0; 36], [0.0; 6]); bones.len()];
+    let data = |mut blocks: Vec<TwistBlock>, chunk: &[Point3<f64>]| {
+        for p in chunk {
+            let Some((bone_index, c, d)) = nearest_capsule(bones, &segments, p) else { continue };
+            let Some(normal_dir) = residual_direction(p, &c, d, config) else { continue };
+            // dr/dq = −n · dc/dq: the residual direction is −n at the point c.
+            add_twist(&mut blocks[bone_index], &twist_row(&c, &(-normal_dir)), d, data_loss(d, config).1);
+        }
+        blocks
+    };
+    let sum = |mut a: Vec<TwistBlock>, b: Vec<TwistBlock>| {
+        for (x, y) in a.iter_mut().zip(&b) {
+            x.0.iter_mut().zip(&y.0).for_each(|(u, v)| *u += v);
+            x.1.iter_mut().zip(&y.1).for_each(|(u, v)| *u += v);
+        }
+        a
+    };
+    let mut blocks = points.par_chunks(POINTS_PER_CHUNK).fold(empty, data).reduce(empty, sum);
+    if let Some(shape) = shape {
+        for (k, (a, b)) in segments.iter().enumerate() {
+            for s in 0..config.samples_per_bone {
+                let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
+                let x = a + (b - a) * t;
+                let d = shape.distance_outside(&x);
+                if d <= 0.0 {
+                    continue;
+                }
+                add_twist(&mut blocks[k], &twist_row(&x, &shape.gradient(&x)), d, config.inside_weight);
+            }
+        }
+    }
+    // Spatial twist of every DOF.
+    let twists: Vec<[f64; 6]> = skeleton
+        .dofs()
+        .iter()
+        .zip(frames)
+        .map(|(dof, frame)| {
+            let a = frame.rotation * dof.axis.into_inner();
+            match dof.kind {
+                crate::DofKind::Revolute => {
+                    let v = -a.cross(&frame.translation.vector);
+                    [a.x, a.y, a.z, v.x, v.y, v.z]
+                }
+                crate::DofKind::Prismatic => [0.0, 0.0, 0.0, a.x, a.y, a.z],
+            }
+        })
+        .collect();
+    let mut normal = DMatrix::<f64>::zeros(n, n);
+    let mut gradient = DVector::<f64>::zeros(n);
+    for (bone, (h, e)) in bones.iter().zip(&blocks) {
+        let dofs = skeleton.ancestry(bone.dof);
+        for &i in dofs {
+            let si = &twists[i];
+            let mut hs = [0.0; 6];
+            for (r, slot) in hs.iter_mut().enumerate() {
+                *slot = (0..6).map(|c| h[r * 6 + c] * si[c]).sum();
+            }
+            gradient[i] += (0..6).map(|c| si[c] * e[c]).sum::<f64>();
+            for &j in dofs {
+                normal[(j, i)] += (0..6).map(|c| twists[j][c] * hs[c]).sum::<f64>();
+            }
+        }
+    }
+    add_prior(skeleton, q, start, config, &mut normal, &mut gradient);
+    (normal, gradient)
+}
+
 /// Fits the model to voxel centres by robust Levenberg–Marquardt; `q` is the start pose and
 /// receives the result (always within limits).
 pub fn fit_levenberg_marquardt(
@@ -233,61 +426,11 @@ pub fn fit_levenberg_marquardt(
     let mut lambda = config.damping;
     let mut cost = fit_cost(skeleton, q, &start, points, shape, config);
     let mut iterations = 0;
-    let mut row = Vec::with_capacity(n);
     let mut trial = q.to_vec();
     while iterations < config.max_iterations {
         iterations += 1;
         let frames = skeleton.forward(q);
-        let segments = bone_segments(skeleton, &frames);
-        let mut normal = DMatrix::<f64>::zeros(n, n);
-        let mut gradient = DVector::<f64>::zeros(n);
-        // Data → model: each voxel to the surface of its nearest capsule.
-        for p in points {
-            let Some((bone_index, c, d)) = nearest_capsule(skeleton.bones(), &segments, p) else { continue };
-            if d.abs() > config.outlier_distance_m {
-                continue;
-            }
-            let offset = p - c;
-            let norm = offset.norm();
-            if norm < 1e-12 {
-                continue;
-            }
-            let normal_dir = offset / norm;
-            let bone = &skeleton.bones()[bone_index];
-            let dofs = skeleton.ancestry(bone.dof);
-            row.clear();
-            // r = |p − c(q)| − radius, so dr/dq = −n · dc/dq.
-            row.extend(
-                dofs.iter().map(|&j| -normal_dir.dot(&skeleton.point_derivative(&frames, bone.dof, &c, j))),
-            );
-            accumulate(&mut normal, &mut gradient, dofs, &row, d, data_loss(d, config).1);
-        }
-        // Model → data: points along each bone axis should lie inside the hull.
-        if let Some(shape) = shape {
-            for (bone, (a, b)) in skeleton.bones().iter().zip(&segments) {
-                let dofs = skeleton.ancestry(bone.dof);
-                for s in 0..config.samples_per_bone {
-                    let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
-                    let x = a + (b - a) * t;
-                    let d = shape.distance_outside(&x);
-                    if d <= 0.0 {
-                        continue;
-                    }
-                    let g = shape.gradient(&x);
-                    row.clear();
-                    row.extend(
-                        dofs.iter().map(|&j| g.dot(&skeleton.point_derivative(&frames, bone.dof, &x, j))),
-                    );
-                    accumulate(&mut normal, &mut gradient, dofs, &row, d, config.inside_weight);
-                }
-            }
-        }
-        for (j, dof) in skeleton.dofs().iter().enumerate() {
-            if dof.kind == crate::DofKind::Revolute {
-                normal[(j, j)] += config.prior_weight;
-                gradient[j] += config.prior_weight * (q[j] - start[j]);
-            }
-        }
+        let (normal, gradient) = normal_equations(skeleton, &frames, q, &start, points, shape, config);
         // Freeze DOFs at a limit that the step would push further out.
         let mut accepted = false;
         for _ in 0..8 {

@@ -21,7 +21,8 @@ mod skeleton;
 pub use distance::DistanceField;
 pub use fit::{
     AttractionConfig, FitConfig, FitReport, ShapeDistance, attraction_weight, closest_on_segment,
-    fit_attraction, fit_levenberg_marquardt, fit_quality, fit_score,
+    fit_attraction, fit_levenberg_marquardt, fit_quality, fit_score, normal_equations,
+    normal_equations_reference,
 };
 pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{

@@ -93,3 +93,33 @@ fn levenberg_marquardt_recovers_a_perturbed_pose() {
     assert!(attraction < before, "attraction: {before:.1} mm → {attraction:.1} mm ({report:?})");
     assert!(skeleton.within_limits(&q, 1e-12));
 }
+
+#[test]
+fn fast_normal_equations_match_the_reference() {
+    use voxtrack_body::{DistanceField, normal_equations, normal_equations_reference};
+    let d = BodyDimensions::from_height(1.7);
+    let skeleton = human_skeleton(&d).unwrap();
+    let mut rng = StdRng::seed_from_u64(11);
+    for trial in 0..5 {
+        let mut truth = standing_pose(&skeleton, &d, 0.2, -0.1, trial as f64);
+        for j in 6..skeleton.dof_count() {
+            truth[j] = skeleton.dofs()[j].clamp(rng.random::<f64>() - 0.5);
+        }
+        let points = surface_points(&skeleton, &truth, &mut rng, 60);
+        let mut field = DistanceField::new(Point3::new(-1.5, -1.5, 0.0), 0.05, [60, 60, 46]);
+        field.rebuild(points.iter().copied());
+        let mut q = truth.clone();
+        for v in q.iter_mut().skip(3) {
+            *v += 0.05 * (rng.random::<f64>() - 0.5);
+        }
+        skeleton.clamp(&mut q);
+        let frames = skeleton.forward(&q);
+        let config = FitConfig::default();
+        let (a, ga) = normal_equations(&skeleton, &frames, &q, &truth, &points, Some(&field), &config);
+        let (b, gb) =
+            normal_equations_reference(&skeleton, &frames, &q, &truth, &points, Some(&field), &config);
+        let scale = b.amax().max(1e-12);
+        assert!((&a - &b).amax() / scale < 1e-9, "normal matrices differ by {}", (&a - &b).amax());
+        assert!((&ga - &gb).amax() / gb.amax().max(1e-12) < 1e-9, "gradients differ");
+    }
+}

@@ -48,6 +48,8 @@ pub enum SuiteError {
 pub enum MaskSource {
     /// The renderer's exact masks (isolates hull + fit from background subtraction).
     Truth,
+    /// Background subtraction on the rendered images (plates learnt first): the real pipeline.
+    Silhouettes,
 }
 
 /// Options of a suite run (defaults: first 10 s, 4 VGA cameras, 128³, every frame).
@@ -85,7 +87,7 @@ impl Default for SuiteConfig {
             resolution: 128,
             every: 1,
             predict: true,
-            masks: MaskSource::Truth,
+            masks: MaskSource::Silhouettes,
             seed: 1,
             overlay: None,
         }
@@ -146,6 +148,10 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let mut tracker_config = TrackerConfig::with_resolution(config.resolution).map_err(tracker_err)?;
     tracker_config.predict = config.predict;
     let mut tracker = Tracker::new(renderer.rig(), tracker_config).map_err(tracker_err)?;
+    if config.masks == MaskSource::Silhouettes {
+        let plates = renderer.background_plates();
+        tracker.learn_background(&plates).map_err(tracker_err)?;
+    }
     let mut rendered = renderer.blank_frame();
     let mut truth_frames = Vec::new();
     let mut track_frames = Vec::new();
@@ -156,7 +162,11 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     for index in (0..count).step_by(every) {
         renderer.render_into(index, &mut rendered).map_err(synth_err)?;
         let timestamp = rendered.frame_set.timestamp;
-        let state = tracker.step_masks(index, timestamp, &rendered.masks).map_err(tracker_err)?;
+        let state = match config.masks {
+            MaskSource::Truth => tracker.step_masks(index, timestamp, &rendered.masks),
+            MaskSource::Silhouettes => tracker.step(&rendered.frame_set),
+        }
+        .map_err(tracker_err)?;
         initializations += usize::from(state.initialized);
         total.silhouette_ms += state.timings.silhouette_ms;
         total.hull_ms += state.timings.hull_ms;

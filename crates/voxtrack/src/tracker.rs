@@ -1,18 +1,23 @@
 //! The tracker: masks → hull → body fit, frame after frame.
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
 use std::time::Instant;
 use voxtrack_body::{
     BodyDimensions, DistanceField, FitConfig, InitConfig, Skeleton, fit_levenberg_marquardt, fit_quality,
     initialize,
 };
 use voxtrack_camera::CameraRig;
+use voxtrack_core::{FrameSet, RgbImage};
 use voxtrack_core::{JointPositions, Mask, Timestamp};
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, largest_component, surface_voxels};
+use voxtrack_silhouette::{CleanupConfig, Mixture, MixtureConfig, SilhouetteError, SilhouetteExtractor};
 
 /// Errors of the tracker.
 #[derive(Debug, thiserror::Error)]
 pub enum TrackerError {
+    /// The silhouette stage refused its input.
+    #[error("silhouettes: {0}")]
+    Silhouette(#[from] SilhouetteError),
     /// The hull stage refused its input.
     #[error("hull: {0}")]
     Hull(#[from] voxtrack_hull::HullError),
@@ -49,7 +54,15 @@ pub struct TrackerConfig {
     pub max_mean_distance_m: f64,
     /// Predict the next pose (constant velocity) instead of starting from the last one.
     pub predict: bool,
+    /// Background model options (Gaussian mixture with shadow detection).
+    pub mixture: MixtureConfig,
+    /// Silhouette clean-up options.
+    pub cleanup: CleanupConfig,
 }
+
+/// Margin of the distance field around the person's voxels (metres): as far as a bone can
+/// stray outside the hull and still be pulled back.
+const DISTANCE_FIELD_MARGIN_M: f64 = 0.3;
 
 /// Default cap on fit points.
 pub const DEFAULT_MAX_FIT_POINTS: usize = 1500;
@@ -71,6 +84,8 @@ impl TrackerConfig {
             min_inlier_fraction: 0.8,
             max_mean_distance_m: 0.04,
             predict: true,
+            mixture: MixtureConfig::default(),
+            cleanup: CleanupConfig::default(),
         })
     }
 }
@@ -133,6 +148,8 @@ pub struct Tracker {
     subject: Option<Subject>,
     points: Vec<Point3<f64>>,
     all_points: Vec<Point3<f64>>,
+    silhouettes: SilhouetteExtractor<Mixture>,
+    masks: Vec<Mask>,
 }
 
 impl Tracker {
@@ -144,7 +161,12 @@ impl Tracker {
         let extent = config.grid.max_m() - min;
         let dims = [0, 1, 2].map(|a| (extent[a] / config.distance_cell_m).ceil().max(1.0) as usize);
         let field = DistanceField::new(min, config.distance_cell_m, dims);
+        let models = (0..rig.len()).map(|_| Mixture::new(config.mixture)).collect::<Result<Vec<_>, _>>()?;
+        let silhouettes = SilhouetteExtractor::new(models, config.cleanup)?;
+        let masks = rig.cameras.iter().map(|c| Mask::new(c.width as usize, c.height as usize)).collect();
         Ok(Self {
+            silhouettes,
+            masks,
             component: occupancy.clone(),
             surface: occupancy.clone(),
             occupancy,
@@ -187,6 +209,40 @@ impl Tracker {
         self.subject = None;
     }
 
+    /// Learns the empty scene, one background plate per camera (rig order). Without plates the
+    /// background model learns from the first frames.
+    pub fn learn_background(&mut self, plates: &[RgbImage]) -> Result<(), TrackerError> {
+        self.silhouettes.learn_plates(plates)?;
+        Ok(())
+    }
+
+    /// The silhouettes of the last [`Tracker::step`].
+    pub fn masks(&self) -> &[Mask] {
+        &self.masks
+    }
+
+    /// Runs the whole pipeline on one frame set: silhouettes → hull → fit.
+    pub fn step(&mut self, frames: &FrameSet) -> Result<TrackState, TrackerError> {
+        if frames.images.len() != self.masks.len() {
+            return Err(TrackerError::CameraCount {
+                index: frames.index,
+                got: frames.images.len(),
+                expected: self.masks.len(),
+            });
+        }
+        let started = Instant::now();
+        let mut masks = std::mem::take(&mut self.masks);
+        let result = self.silhouettes.process(frames, &mut masks);
+        let silhouette_ms = started.elapsed().as_secs_f64() * 1e3;
+        let state = result
+            .map_err(TrackerError::from)
+            .and_then(|()| self.step_masks(frames.index, frames.timestamp, &masks));
+        self.masks = masks;
+        let mut state = state?;
+        state.timings.silhouette_ms = silhouette_ms;
+        Ok(state)
+    }
+
     /// Runs hull and fit on given silhouettes (one per camera, rig order).
     pub fn step_masks(
         &mut self,
@@ -223,6 +279,20 @@ impl Tracker {
             timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
             return Ok(lost_state(timings));
         }
+        // The distance field covers the person's bounding box plus a margin, not the workspace.
+        let (mut lo, mut hi) = ([usize::MAX; 3], [0usize; 3]);
+        for v in self.surface.iter() {
+            for a in 0..3 {
+                lo[a] = lo[a].min(v[a]);
+                hi[a] = hi[a].max(v[a]);
+            }
+        }
+        let cell = self.config.distance_cell_m;
+        let margin = Vector3::repeat(DISTANCE_FIELD_MARGIN_M);
+        let low = grid.centre(lo[0], lo[1], lo[2]) - margin;
+        let high = grid.centre(hi[0], hi[1], hi[2]) + margin;
+        let dims = [0, 1, 2].map(|a| ((high[a] - low[a]) / cell).ceil().max(1.0) as usize);
+        self.field.set_region(low, dims);
         self.field.rebuild(self.component.iter().map(|[i, j, k]| grid.centre(i, j, k)));
         let mut initialized = false;
         if self.subject.is_none() {
