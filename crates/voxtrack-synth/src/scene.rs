@@ -581,6 +581,13 @@ fn shade(albedo: &[f32; 3], normal: &Vector3<f32>, to_light: &Vector3<f32>, ligh
     albedo.map(|a| a * k)
 }
 
+/// The clip frame shown at output frame `index`: the same index at the clip's own rate,
+/// else the nearest in time.
+fn clip_frame_at(index: usize, native: bool, fps: f64, start: usize, track: &ClipTrack) -> usize {
+    let offset = if native { index } else { (index as f64 / fps / track.frame_time_secs).round() as usize };
+    (start + offset).min(track.frames.len().saturating_sub(1))
+}
+
 /// The height of the avatar's soles over the rendered frames: the 10th percentile of the
 /// per-frame lowest vertex, over up to 100 evenly spread frames.
 fn sole_height_m(avatar: &Avatar, fit: &AvatarFit, track: &ClipTrack, frames: &[usize]) -> f64 {
@@ -686,7 +693,13 @@ impl SceneRenderer {
             None => clip_fps,
         };
         let clip_secs = (track.frames.len() - 1 - config.start_frame) as f64 * track.frame_time_secs;
-        let available = (clip_secs * fps + 1e-6).floor() as usize + 1;
+        // At the clip's own rate every clip frame is used; otherwise as many as fit, with a
+        // hundredth of a frame of slack for rounded frame times.
+        const FRAME_SLACK: f64 = 0.01;
+        let available = match config.fps {
+            None => track.frames.len() - config.start_frame,
+            Some(_) => (clip_secs * fps + FRAME_SLACK).floor() as usize + 1,
+        };
         let frame_count = config.frames.map_or(available, |n| n.min(available));
         if frame_count == 0 {
             return Err(SynthError::Config {
@@ -696,11 +709,9 @@ impl SceneRenderer {
             });
         }
         let rig = config.rig.build()?;
-        let mut renderer_frames = Vec::with_capacity(frame_count);
-        for k in 0..frame_count {
-            let f = config.start_frame + (k as f64 / fps / track.frame_time_secs).round() as usize;
-            renderer_frames.push(f.min(track.frames.len() - 1));
-        }
+        let renderer_frames: Vec<usize> = (0..frame_count)
+            .map(|k| clip_frame_at(k, config.fps.is_none(), fps, config.start_frame, &track))
+            .collect();
         let mut clip_shift_m = Vector3::zeros();
         if config.recentre {
             clip_shift_m = recentre(&mut track, &renderer_frames);
@@ -824,9 +835,7 @@ impl SceneRenderer {
 
     /// The clip frame shown at frame set `index` (nearest in time).
     pub fn clip_frame(&self, index: usize) -> usize {
-        let f =
-            self.config.start_frame + (index as f64 / self.fps / self.track.frame_time_secs).round() as usize;
-        f.min(self.track.frames.len() - 1)
+        clip_frame_at(index, self.config.fps.is_none(), self.fps, self.config.start_frame, &self.track)
     }
 
     /// Ground truth of frame set `index`.
@@ -1063,6 +1072,22 @@ mod tests {
                 assert!(fast == reference, "frame {k} camera {cam}");
             }
         }
+    }
+
+    #[test]
+    fn every_clip_frame_is_used_at_the_native_rate() {
+        let mut track = crate::clip_track_from_motion(&crate::demo_choreography()).unwrap();
+        track.frames.truncate(10);
+        track.frame_time_secs = 0.0083333; // as CMU files print 1/120 s
+        let config = SynthConfig {
+            rig: RigSpec::default().with_image_size(8, 6),
+            avatar: AvatarChoice::Capsules,
+            ..SynthConfig::default()
+        };
+        let r = SceneRenderer::new(config.clone(), track.clone()).unwrap();
+        assert_eq!((r.frame_count(), r.fps(), r.clip_frame(9)), (10, 120.0, 9));
+        let r = SceneRenderer::new(SynthConfig { fps: Some(40.0), ..config }, track).unwrap();
+        assert_eq!((r.frame_count(), r.clip_frame(1), r.clip_frame(3)), (4, 3, 9));
     }
 
     #[test]
