@@ -102,8 +102,8 @@ fn fast_normal_equations_match_the_reference() {
     let mut rng = StdRng::seed_from_u64(11);
     for trial in 0..5 {
         let mut truth = standing_pose(&skeleton, &d, 0.2, -0.1, trial as f64);
-        for j in 6..skeleton.dof_count() {
-            truth[j] = skeleton.dofs()[j].clamp(rng.random::<f64>() - 0.5);
+        for (value, dof) in truth.iter_mut().zip(skeleton.dofs()).skip(6) {
+            *value = dof.clamp(rng.random::<f64>() - 0.5);
         }
         let points = surface_points(&skeleton, &truth, &mut rng, 60);
         let mut field = DistanceField::new(Point3::new(-1.5, -1.5, 0.0), 0.05, [60, 60, 46]);
