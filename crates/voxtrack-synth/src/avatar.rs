@@ -20,8 +20,10 @@
 //!    the clip's bone direction: upper arm from the chest, forearm from the upper arm, thigh
 //!    from the pelvis, shin from the thigh, foot from the shin (towards the toe when the clip
 //!    has one; otherwise the foot keeps the shin's rotation about a vertical axis only, so it
-//!    stays flat). The head swings from the chest frame towards neck→head. Twist about a bone's
-//!    own axis is inherited (not measured), which is invisible on round limbs.
+//!    stays flat). The head swings from the chest frame towards neck→head, then turns about
+//!    its own axis as the clip's head joint does (relative to the chest, calibrated per clip,
+//!    see [`AvatarFit::head_forward_local`]). Twist about a limb's own axis is inherited (not
+//!    measured), which is invisible on round limbs.
 //! 3. *Pinned joints.* Every rig bone is attached to an anchor point: a limb joint (shoulder
 //!    for the upper arm, elbow for the forearm, wrist for the hand, hip, knee, ankle), the hip
 //!    or shoulder midpoint or the mid-torso point for the trunk, and for the neck and head the
@@ -86,6 +88,9 @@ pub struct DriveFrame {
     pub left_toe: Option<Point3<f64>>,
     /// The clip's right toe joint, if it has one.
     pub right_toe: Option<Point3<f64>>,
+    /// World rotation of the clip's head joint (`world_from_joint`), if it has one: gives the
+    /// head's turn about its own axis, which the joint positions do not.
+    pub head_rotation: Option<UnitQuaternion<f64>>,
 }
 
 /// How an avatar is fitted to one clip (computed once per clip by [`Avatar::fit`]).
@@ -101,11 +106,21 @@ pub struct AvatarFit {
     /// The pelvis and chest are turned only by their deviation from these, for the same
     /// reason: the `spine` point sits differently along the back on different skeletons.
     pub torso_neutral: [UnitQuaternion<f64>; 2],
+    /// Which axis of the clip's head joint points where the face looks, in the joint's own
+    /// frame: the mean over the clip of the chest's forward direction seen from the head
+    /// joint (`None` without head rotations). Skeletons orient their joint axes differently;
+    /// this makes the head's turn relative to the chest, with the clip's mean as neutral.
+    pub head_forward_local: Option<Vector3<f64>>,
 }
 
 impl Default for AvatarFit {
     fn default() -> Self {
-        Self { body_scale: 1.0, head_neutral: Vector3::z(), torso_neutral: [UnitQuaternion::identity(); 2] }
+        Self {
+            body_scale: 1.0,
+            head_neutral: Vector3::z(),
+            torso_neutral: [UnitQuaternion::identity(); 2],
+            head_forward_local: None,
+        }
     }
 }
 
@@ -614,10 +629,12 @@ impl MeshAvatar {
         let rig_neutral = (self.landmarks.joints.get(CJ::Head) - self.landmarks.joints.get(CJ::Neck))
             .try_normalize(MIN_DIRECTION_M)
             .unwrap_or(Vector3::z());
+        let sampled: Vec<DriveFrame> = frames.iter().step_by(stride).copied().collect();
         AvatarFit {
             body_scale,
             head_neutral: sum.try_normalize(MIN_DIRECTION_M).unwrap_or(rig_neutral),
             torso_neutral,
+            head_forward_local: head_forward_local(&self.landmarks, &sampled, &torso_neutral),
         }
     }
 
@@ -714,6 +731,44 @@ fn blend(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>, t: f64) -> UnitQuater
     a.try_slerp(b, t, 1e-9).unwrap_or(*a)
 }
 
+/// The rig's forward direction (it faces −y in its rest pose).
+const RIG_FORWARD: Vector3<f64> = Vector3::new(0.0, -1.0, 0.0);
+/// Largest head turn about its own axis relative to the chest applied, radians.
+const MAX_HEAD_TWIST_RAD: f64 = 1.4;
+
+/// The mean, over `frames`, of the chest's forward direction in the head joint's frame.
+fn head_forward_local(
+    rig: &RigLandmarks,
+    frames: &[DriveFrame],
+    torso_neutral: &[UnitQuaternion<f64>; 2],
+) -> Option<Vector3<f64>> {
+    let mut sum = Vector3::zeros();
+    for d in frames {
+        let q = d.head_rotation?;
+        let chest = torso_rotations(rig, d, torso_neutral)[2];
+        sum += q.inverse() * (chest * RIG_FORWARD);
+    }
+    sum.try_normalize(MIN_DIRECTION_M)
+}
+
+/// Adds to `head` (a rotation of the rig's head) the turn about the head's own axis that
+/// makes the rig's face look where the clip's head joint says.
+fn twist_head(
+    head: UnitQuaternion<f64>,
+    rig_head_dir: &Vector3<f64>,
+    drive: &DriveFrame,
+    fit: &AvatarFit,
+) -> UnitQuaternion<f64> {
+    const MIN_PROJECTED: f64 = 0.2;
+    let (Some(q), Some(local)) = (drive.head_rotation, fit.head_forward_local) else { return head };
+    let axis = head * rig_head_dir;
+    let flat = |v: Vector3<f64>| (v - axis * v.dot(&axis)).try_normalize(MIN_PROJECTED);
+    let (Some(have), Some(want)) = (flat(head * RIG_FORWARD), flat(q * local)) else { return head };
+    let angle =
+        axis.dot(&have.cross(&want)).atan2(have.dot(&want)).clamp(-MAX_HEAD_TWIST_RAD, MAX_HEAD_TWIST_RAD);
+    UnitQuaternion::from_axis_angle(&Unit::new_unchecked(axis), angle) * head
+}
+
 /// Pelvis, mid-torso and chest rotations (see the module docs).
 fn torso_rotations(
     rig: &RigLandmarks,
@@ -777,7 +832,7 @@ fn retarget_rotations(
     let rig_head = (r.get(CJ::Head) - r.get(CJ::Neck)).try_normalize(MIN_DIRECTION_M).unwrap_or(Vector3::z());
     let clip_head = chest.inverse() * (c.get(CJ::Head) - c.get(CJ::Neck));
     let corrected = swing(head_neutral, &rig_head) * clip_head;
-    let head = chest * swing(&rig_head, &corrected);
+    let head = twist_head(chest * swing(&rig_head, &corrected), &rig_head, drive, fit);
     let mut out = [UnitQuaternion::identity(); ROT_COUNT];
     out[Rot::Pelvis.index()] = pelvis;
     out[Rot::SpineMid.index()] = mid;
@@ -1012,7 +1067,7 @@ mod tests {
         for (i, p) in joints.positions.iter_mut().enumerate() {
             *p = Point3::new(0.1 * (i % 4) as f64, 0.05 * i as f64, 0.1 * i as f64);
         }
-        let drive = DriveFrame { joints, left_toe: None, right_toe: None };
+        let drive = DriveFrame { joints, left_toe: None, right_toe: None, head_rotation: None };
         CapsuleAvatar::default().pose(&drive, &AvatarFit::default(), &mut mesh);
         assert_eq!(mesh.positions.len(), mesh.albedo.len());
         // Each edge is shared by exactly two triangles, in opposite directions.
@@ -1038,6 +1093,50 @@ mod tests {
                 assert!(mesh.normals[k].cast::<f64>().dot(&radial) > 0.0, "vertex {k}");
             }
         }
+    }
+
+    /// A head joint turned 0.5 rad left of its neutral turns the rig's face 0.5 rad left.
+    #[test]
+    fn head_turns_with_the_clip_head_joint() {
+        let mut j = JointPositions::zeros();
+        for (c, p) in [
+            (CJ::Pelvis, [0.0, 0.0, 1.0]),
+            (CJ::Spine, [0.0, 0.0, 1.25]),
+            (CJ::Neck, [0.0, 0.0, 1.5]),
+            (CJ::Head, [0.0, 0.0, 1.65]),
+            (CJ::LShoulder, [0.18, 0.0, 1.45]),
+            (CJ::RShoulder, [-0.18, 0.0, 1.45]),
+            (CJ::LHip, [0.1, 0.0, 0.95]),
+            (CJ::RHip, [-0.1, 0.0, 0.95]),
+        ] {
+            j.set(c, Point3::from(p));
+        }
+        let rig =
+            RigLandmarks { joints: j, toes: [Point3::origin(); 2], neck_base: Point3::new(0.0, 0.0, 1.5) };
+        // The clip's head joint has arbitrary local axes: a fixed offset rotation.
+        let axes = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
+        let frame = |yaw: f64| DriveFrame {
+            joints: j,
+            left_toe: None,
+            right_toe: None,
+            head_rotation: Some(UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw) * axes),
+        };
+        let neutral = [UnitQuaternion::identity(); 2];
+        let calibration: Vec<DriveFrame> = [-0.2, 0.0, 0.2].into_iter().map(frame).collect();
+        let fit = AvatarFit {
+            head_forward_local: head_forward_local(&rig, &calibration, &neutral),
+            head_neutral: (j.get(CJ::Head) - j.get(CJ::Neck)).normalize(),
+            ..AvatarFit::default()
+        };
+        let turned = retarget_rotations(&rig, &frame(0.5), &fit)[Rot::Head.index()];
+        let expected = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), 0.5) * RIG_FORWARD;
+        assert!(
+            (turned * RIG_FORWARD - expected).norm() < 1e-9,
+            "{:?} vs {expected:?}",
+            turned * RIG_FORWARD
+        );
+        let still = retarget_rotations(&rig, &frame(0.0), &fit)[Rot::Head.index()];
+        assert!((still * RIG_FORWARD - RIG_FORWARD).norm() < 1e-9);
     }
 
     #[test]

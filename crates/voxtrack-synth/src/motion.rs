@@ -9,6 +9,8 @@ use voxtrack_mocap::Motion;
 const LEFT_TOE_NAMES: [&str; 3] = ["LeftToe", "LeftToeBase", "Toes_L"];
 /// See [`LEFT_TOE_NAMES`].
 const RIGHT_TOE_NAMES: [&str; 3] = ["RightToe", "RightToeBase", "Toes_R"];
+/// Head joint names tried (CMU and Bandai Namco both say `Head`).
+const HEAD_NAMES: [&str; 1] = ["Head"];
 
 fn motion_err(motion: &Motion, e: impl std::fmt::Display) -> SynthError {
     SynthError::Motion { source_name: motion.source_name().to_owned(), message: e.to_string() }
@@ -25,9 +27,11 @@ pub fn clip_track_from_motion(motion: &Motion) -> Result<ClipTrack, SynthError> 
     }
     let find = |names: &[&str]| names.iter().find_map(|n| motion.joint_index(n));
     let (left_toe, right_toe) = (find(&LEFT_TOE_NAMES), find(&RIGHT_TOE_NAMES));
+    let head = find(&HEAD_NAMES);
     let mut frames = Vec::with_capacity(motion.frame_count());
     for f in 0..motion.frame_count() {
-        let positions = motion.world_positions(f).map_err(|e| motion_err(motion, e))?;
+        let transforms = motion.world_transforms(f).map_err(|e| motion_err(motion, e))?;
+        let positions: Vec<_> = transforms.iter().map(|t| Point3::from(t.translation.vector)).collect();
         let joints = motion.canonical_positions(f).map_err(|e| motion_err(motion, e))?;
         if !joints.is_finite() {
             return Err(motion_err(motion, format!("frame {f}: non-finite joint position")));
@@ -36,6 +40,7 @@ pub fn clip_track_from_motion(motion: &Motion) -> Result<ClipTrack, SynthError> 
             joints,
             left_toe: left_toe.and_then(|i| positions.get(i).copied()),
             right_toe: right_toe.and_then(|i| positions.get(i).copied()),
+            head_rotation: head.and_then(|i| transforms.get(i)).map(|t| t.rotation),
         });
     }
     Ok(ClipTrack { name: motion.source_name().to_owned(), frame_time_secs: motion.frame_time_secs(), frames })
