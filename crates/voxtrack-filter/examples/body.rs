@@ -10,8 +10,8 @@
 //!
 //! The true motion moves every revolute DOF sinusoidally within its limits and walks the root.
 //! Printed: joint-angle RMS error of the raw fit vs the filter, wrist/head error of the raw
-//! features vs the filter, the filter's one-frame-ahead prediction error (the fit's starting
-//! pose), and the CPU time per frame (predict + both updates).
+//! features vs the filter, the next frame's starting pose (EKF prediction `x⁻` vs the last
+//! fitted pose, as without prediction), and the CPU time per frame (predict + both updates).
 //!
 //! Run: `cargo run --release -p voxtrack-filter --features body-example --example body`
 
@@ -195,6 +195,9 @@ fn main() -> Result<(), FilterError> {
     let mut ekf = ExtendedKalmanFilter::new(x0, p0, EkfConfig::default())?;
 
     let (mut fit_raw, mut fit_filt, mut pred_q) = (Rms(0.0, 0), Rms(0.0, 0), Rms(0.0, 0));
+    // Without prediction the next fit starts from the last fitted pose.
+    let mut hold_q = Rms(0.0, 0);
+    let mut last_fit: Option<DVector<f64>> = None;
     let (mut feat_raw, mut feat_filt, mut feat_pred) = (Rms(0.0, 0), Rms(0.0, 0), Rms(0.0, 0));
     let (mut rejected_fit, mut rejected_features) = (0usize, 0usize);
     let mut cpu_ns = 0u64;
@@ -223,6 +226,7 @@ fn main() -> Result<(), FilterError> {
         rejected_features += feat_report.rejected_blocks().len();
 
         if t < 1.0 {
+            last_fit = Some(z_fit);
             continue;
         }
         let estimate = features.measure(ekf.state());
@@ -230,6 +234,9 @@ fn main() -> Result<(), FilterError> {
             fit_raw.add(z_fit[j] - q_true[j]);
             fit_filt.add(ekf.state()[j] - q_true[j]);
             pred_q.add(q_pred[j] - q_true[j]);
+            if let Some(last) = &last_fit {
+                hold_q.add(last[j] - q_true[j]);
+            }
         }
         for (b, &seen) in present.iter().enumerate() {
             let block = |v: &DVector<f64>| v.rows(3 * b, 3).into_owned();
@@ -240,6 +247,7 @@ fn main() -> Result<(), FilterError> {
             feat_filt.add((block(&estimate) - &truth).norm());
             feat_pred.add((block(&predicted_features) - &truth).norm());
         }
+        last_fit = Some(z_fit);
     }
     let wall_us = wall.elapsed().as_secs_f64() * 1e6 / frames as f64;
     println!(
@@ -248,10 +256,11 @@ fn main() -> Result<(), FilterError> {
         FEATURE_MISSING_FRACTION * 1e2
     );
     println!(
-        "joint-angle RMS error: raw fit {:.4} rad, filter {:.4} rad, prediction x⁻ {:.4} rad",
+        "joint-angle RMS error: raw fit {:.4} rad, filter {:.4} rad; next-frame start: EKF x⁻ {:.4} rad, last fit {:.4} rad",
         fit_raw.get(),
         fit_filt.get(),
-        pred_q.get()
+        pred_q.get(),
+        hold_q.get()
     );
     println!(
         "wrist/head RMS error: raw features {:.1} mm, filter {:.1} mm, prediction x⁻ {:.1} mm",
