@@ -28,7 +28,7 @@ fn carve(c: &mut Criterion) {
     group.bench_function("octree_128_4_1thread", |b| {
         one.install(|| b.iter(|| octree.carve(&small.masks, &mut out).unwrap()));
     });
-    let lut = LutCarver::new(&small.grid, &small.rig, ViewPolicy::default()).unwrap();
+    let mut lut = LutCarver::new(&small.grid, &small.rig, ViewPolicy::default()).unwrap();
     group.bench_function("lut_128_4_1thread", |b| {
         one.install(|| b.iter(|| lut.carve(&small.masks, &mut out).unwrap()));
     });

@@ -1,9 +1,9 @@
-//! Profiling loop: octree carving of the synthetic scene on one thread.
-//! `cargo run --release -p voxtrack-hull --example profile -- CAMERAS RESOLUTION [CARVES]`
-//! (default 4 128 2000). Prints wall time (best of 10 batches) and this thread's CPU time
+//! Profiling loop: carving the benchmark scene on a rayon pool of THREADS.
+//! `cargo run --release -p voxtrack-hull --example profile -- CAMERAS RESOLUTION [CARVES [THREADS [octree|lut|reference]]]`
+//! (default 4 128 2000 1 octree). Prints wall time (best of 10 batches) and this thread's CPU time
 //! (from /proc/thread-self/stat, 10 ms ticks), which a loaded machine inflates much less.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
-use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy};
+use voxtrack_hull::{LutCarver, Occupancy, OctreeCarver, ViewPolicy, carve_reference};
 
 /// utime + stime of the calling thread, seconds (Linux; 0 elsewhere).
 fn thread_cpu_s() -> f64 {
@@ -17,20 +17,27 @@ fn thread_cpu_s() -> f64 {
 
 fn main() {
     let arg = |n: usize, d: usize| std::env::args().nth(n).map_or(d, |a| a.parse().unwrap());
-    let (cams, res, carves) = (arg(1, 4), arg(2, 128), arg(3, 2000));
+    let (cams, res, carves, threads) = (arg(1, 4), arg(2, 128), arg(3, 2000), arg(4, 1));
+    let method = std::env::args().nth(5).unwrap_or_else(|| "octree".into());
     let s = voxtrack_hull::synth::scene(cams, res, voxtrack_hull::bench::BENCH_SEED).unwrap();
-    let mut c = OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default()).unwrap();
+    let mut octree = OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default()).unwrap();
+    let mut lut = (method == "lut").then(|| LutCarver::new(&s.grid, &s.rig, ViewPolicy::default()).unwrap());
     let mut out = Occupancy::new(&s.grid);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let mut carve = |out: &mut Occupancy| match (method.as_str(), &mut lut) {
+        ("lut", Some(l)) => l.carve(&s.masks, out).unwrap(),
+        ("reference", _) => carve_reference(&s.grid, &s.rig, &s.masks, ViewPolicy::default(), out).unwrap(),
+        _ => octree.carve(&s.masks, out).unwrap(),
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        c.carve(&s.masks, &mut out).unwrap();
+        carve(&mut out);
         let batch = (carves / 10).max(1);
         let mut best = f64::INFINITY;
         let cpu0 = thread_cpu_s();
         for _ in 0..10 {
             let t = std::time::Instant::now();
             for _ in 0..batch {
-                c.carve(&s.masks, &mut out).unwrap();
+                carve(&mut out);
             }
             best = best.min(t.elapsed().as_secs_f64() * 1e3 / batch as f64);
         }

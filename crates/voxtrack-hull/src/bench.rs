@@ -60,7 +60,7 @@ pub fn time_octree_ms(scene: &Scene, threads: usize, repeats: usize) -> Result<f
 
 /// Median ms per lookup-table carve of `scene` (tables built before timing).
 pub fn time_lut_ms(scene: &Scene, threads: usize, repeats: usize) -> Result<f64, HullError> {
-    let carver = LutCarver::new(&scene.grid, &scene.rig, ViewPolicy::default())?;
+    let mut carver = LutCarver::new(&scene.grid, &scene.rig, ViewPolicy::default())?;
     let mut out = Occupancy::new(&scene.grid);
     pool(threads)?.install(|| {
         carver.carve(&scene.masks, &mut out)?;

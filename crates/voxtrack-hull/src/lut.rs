@@ -28,6 +28,9 @@ pub struct LutCarver {
     tables: Vec<Vec<u32>>,
     /// Per camera, which voxel centres it sees, packed like [`Occupancy`].
     seen: Vec<Occupancy>,
+    /// Per camera, the current mask unpacked to one byte (0 or 1) per bit of the packed mask,
+    /// so that a lookup is one load (rebuilt by every carve; allocated once).
+    bytes: Vec<Vec<u8>>,
 }
 
 /// Per-voxel counters, bit-sliced: bit `i` of `planes[b]` is bit `b` of voxel `i`'s count.
@@ -113,13 +116,18 @@ impl LutCarver {
             grid: *grid,
             policy,
             sizes: rig.cameras.iter().map(|c| (c.width as usize, c.height as usize)).collect(),
+            bytes: rig
+                .cameras
+                .iter()
+                .map(|c| vec![0u8; (c.width as usize).div_ceil(64) * 64 * c.height as usize])
+                .collect(),
             tables,
             seen: seen_all,
         })
     }
 
     /// Carves `masks` (one per camera, rig order) into `out`, which is overwritten.
-    pub fn carve(&self, masks: &[Mask], out: &mut Occupancy) -> Result<(), HullError> {
+    pub fn carve(&mut self, masks: &[Mask], out: &mut Occupancy) -> Result<(), HullError> {
         if masks.len() != self.tables.len() {
             return Err(HullError::MaskCount { cameras: self.tables.len(), masks: masks.len() });
         }
@@ -138,6 +146,14 @@ impl LutCarver {
                 occupancy: out.resolution(),
             });
         }
+        for (bytes, mask) in self.bytes.iter_mut().zip(masks) {
+            for (chunk, &word) in bytes.chunks_exact_mut(64).zip(mask.words()) {
+                for (t, b) in chunk.iter_mut().enumerate() {
+                    *b = ((word >> t) & 1) as u8;
+                }
+            }
+        }
+        let this = &*self;
         let wpr = out.words_per_row();
         let policy = self.policy;
         let words_per_task = wpr * ROWS_PER_TASK;
@@ -148,13 +164,11 @@ impl LutCarver {
                 let global = task * words_per_task + w;
                 // 64 voxels at a time: per camera, their mask bits and seen bits.
                 let (mut hits, mut misses) = (BitCounter::default(), BitCounter::default());
-                for ((table, seen), mask) in self.tables.iter().zip(&self.seen).zip(masks) {
+                for ((table, seen), bytes) in this.tables.iter().zip(&this.seen).zip(&this.bytes) {
                     let entries = &table[global * 64..global * 64 + 64];
-                    let bits = mask.words();
                     let mut hit = 0u64;
                     for (t, &e) in entries.iter().enumerate() {
-                        let e = e as usize;
-                        hit |= ((bits[e >> 6] >> (e & 63)) & 1) << t;
+                        hit |= u64::from(bytes[e as usize]) << t;
                     }
                     let seen = seen.words()[global];
                     hits.add(hit & seen);
