@@ -21,6 +21,16 @@ enum Command {
     Calibration(commands::calibration::CalibrationArgs),
     /// Per-stage timings on synthetic input, each beside its baseline in the same run.
     Bench(commands::bench::BenchArgs),
+    /// Render a synthetic dataset directory from a motion clip.
+    Synth(commands::synth::SynthArgs),
+    /// Background subtraction: masks as PNG, quality against the dataset's masks.
+    Silhouettes(commands::silhouettes::SilhouettesArgs),
+    /// Silhouettes → voxel hull: one PLY mesh and PNG preview per frame.
+    Hull(commands::hull::HullArgs),
+    /// Track a dataset directory: writes track.json.
+    Track(commands::track::TrackArgs),
+    /// Render every clip under a directory in memory, track and evaluate it.
+    Suite(commands::suite::SuiteArgs),
     /// Compare a track with ground truth: MPJPE, PCK@50/100 mm, lost frames, per-joint error.
     Eval(commands::eval::EvalArgs),
 }
@@ -31,6 +41,11 @@ fn main() -> ExitCode {
         Command::Demo(args) => commands::demo::run(&args),
         Command::Eval(args) => commands::eval::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
+        Command::Synth(args) => commands::synth::run(&args),
+        Command::Silhouettes(args) => commands::silhouettes::run(&args),
+        Command::Hull(args) => commands::hull::run(&args),
+        Command::Track(args) => commands::track::run(&args),
+        Command::Suite(args) => commands::suite::run(&args),
         Command::Calibration(args) => commands::calibration::run(&args),
     };
     match result {

@@ -4,3 +4,8 @@ pub mod bench;
 pub mod calibration;
 pub mod demo;
 pub mod eval;
+pub mod hull;
+pub mod silhouettes;
+pub mod suite;
+pub mod synth;
+pub mod track;
