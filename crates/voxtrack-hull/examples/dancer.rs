@@ -36,6 +36,12 @@ fn main() -> Result<(), voxtrack_hull::HullError> {
             f.body_coverage
         );
     }
+    {
+        let (grid, occ) = voxtrack_hull::dataset::carve_frame(&set.rig, &set.frames[0].masks, &config)?;
+        if let Some((lo, hi)) = voxtrack_hull::dataset::bounds(&grid, &occ) {
+            println!("body bounds {:.3?} .. {:.3?} m", lo.coords.as_slice(), hi.coords.as_slice());
+        }
+    }
     if std::env::var("OVERLAY").is_ok() {
         use voxtrack_hull::dataset::carve_frame;
         let f = &set.frames[0];

@@ -42,8 +42,9 @@ fn main() {
             best = best.min(t.elapsed().as_secs_f64() * 1e3 / batch as f64);
         }
         let cpu_ms = (thread_cpu_s() - cpu0) * 1e3 / (10 * batch) as f64;
+        // With more than one thread, cpu is only the calling thread's share.
         println!(
-            "{res}^3 x {cams}: wall {best:.3} ms/carve (best batch), cpu {cpu_ms:.3} ms/carve; {} voxels",
+            "{method} {res}^3 x {cams}, {threads} thread(s): wall {best:.3} ms/carve (best batch), cpu {cpu_ms:.3} ms/carve; {} voxels",
             out.count_ones()
         );
     });
