@@ -16,8 +16,8 @@
 //! file. Frames are decoded on demand.
 //!
 //! # Conventions
-//! Images are 8-bit RGB, row-major, origin top-left; frame rate from the caller (default
-//! [`DEFAULT_FPS`]) sets the timestamps.
+//! Images are 8-bit RGB, row-major, origin top-left; the frame rate (the caller's, else
+//! `truth.json`'s, else [`DEFAULT_FPS`]) sets the timestamps.
 
 use std::path::{Path, PathBuf};
 use voxtrack_camera::{CameraError, CameraRig, load_any};
@@ -142,6 +142,13 @@ pub fn images_in(dir: &Path) -> Result<Vec<PathBuf>, CaptureError> {
     Ok(out)
 }
 
+/// The `fps` field of a track file, when it has a valid one.
+fn fps_from_truth(path: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let value: serde_json::Value = serde_json::from_str(&text).ok()?;
+    value.get("fps")?.as_f64().filter(|f| f.is_finite() && *f > 0.0)
+}
+
 /// Decodes an image file to RGB.
 pub fn read_rgb(path: &Path) -> Result<RgbImage, CaptureError> {
     let decoded = image::open(path)
@@ -162,8 +169,13 @@ pub fn read_mask(path: &Path) -> Result<Mask, CaptureError> {
 }
 
 impl DatasetSource {
-    /// Opens a dataset directory with its frame rate.
-    pub fn open(dir: impl AsRef<Path>, fps: f64) -> Result<Self, CaptureError> {
+    /// Opens a dataset directory. Without a frame rate, it is read from `truth.json` (`fps`)
+    /// when the dataset has one, else [`DEFAULT_FPS`].
+    pub fn open(dir: impl AsRef<Path>, fps: Option<f64>) -> Result<Self, CaptureError> {
+        let fps = match fps {
+            Some(fps) => fps,
+            None => fps_from_truth(&dir.as_ref().join("truth.json")).unwrap_or(DEFAULT_FPS),
+        };
         if !(fps.is_finite() && fps > 0.0) {
             return Err(CaptureError::InvalidFps(fps));
         }

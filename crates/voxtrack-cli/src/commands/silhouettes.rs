@@ -20,9 +20,9 @@ pub struct SilhouettesArgs {
     /// Print the quality report as JSON.
     #[arg(long)]
     json: bool,
-    /// Frame rate of the image folders.
-    #[arg(long, default_value_t = voxtrack_capture::DEFAULT_FPS)]
-    fps: f64,
+    /// Frame rate of the image folders (default: truth.json's, else 30).
+    #[arg(long)]
+    fps: Option<f64>,
 }
 
 /// Writes a mask as an 8-bit PNG (0 or 255).

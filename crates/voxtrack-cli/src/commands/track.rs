@@ -28,9 +28,9 @@ pub struct TrackArgs {
     /// Use the dataset's masks/ instead of background subtraction.
     #[arg(long)]
     given_masks: bool,
-    /// Frame rate of the image folders.
-    #[arg(long, default_value_t = voxtrack_capture::DEFAULT_FPS)]
-    fps: f64,
+    /// Frame rate of the image folders (default: truth.json's, else 30).
+    #[arg(long)]
+    fps: Option<f64>,
 }
 
 /// Runs `voxtrack track`.
