@@ -108,19 +108,32 @@ fn parse_args() -> Args {
     args
 }
 
+/// The mixture settings; `ABSORB_FRAMES` overrides the absorption time.
+fn mixture_config() -> MixtureConfig {
+    let absorb = std::env::var("ABSORB_FRAMES").ok().and_then(|r| r.parse().ok());
+    MixtureConfig {
+        absorb_frames: absorb.unwrap_or(MixtureConfig::default().absorb_frames),
+        ..MixtureConfig::default()
+    }
+}
+
 fn model(name: &str) -> Box<dyn BackgroundModel> {
     match name {
-        "mixture" => Box::new(Mixture::new(MixtureConfig::default()).unwrap()),
+        "mixture" => Box::new(Mixture::new(mixture_config()).unwrap()),
         "average" => Box::new(RunningAverage::new(RunningAverageConfig::default()).unwrap()),
         other => panic!("unknown model {other}"),
     }
 }
 
+/// The clean-up settings; `CLOSING_RADIUS` and `KEEP_FRACTION` override the defaults.
 fn cleanup_config() -> CleanupConfig {
     let radius = std::env::var("CLOSING_RADIUS").ok().and_then(|r| r.parse().ok());
+    let keep = std::env::var("KEEP_FRACTION").ok().and_then(|r| r.parse().ok());
+    let default = CleanupConfig::default();
     CleanupConfig {
-        closing_radius_px: radius.unwrap_or(CleanupConfig::default().closing_radius_px),
-        ..CleanupConfig::default()
+        closing_radius_px: radius.unwrap_or(default.closing_radius_px),
+        keep_fraction_of_largest: keep.unwrap_or(default.keep_fraction_of_largest),
+        ..default
     }
 }
 
@@ -198,8 +211,7 @@ fn main() {
             .collect();
         for run in &mut runs {
             if run.name == "mixture" {
-                run.mixtures =
-                    (0..args.cameras).map(|_| Mixture::new(MixtureConfig::default()).unwrap()).collect();
+                run.mixtures = (0..args.cameras).map(|_| Mixture::new(mixture_config()).unwrap()).collect();
                 for (m, plate) in run.mixtures.iter_mut().zip(&plates) {
                     m.learn(plate).unwrap();
                 }
@@ -252,6 +264,19 @@ fn main() {
                             clean_masks[cam].row_mut(y).copy_from_slice(raw_masks[cam].row(y));
                         }
                         run.cleaners[cam].clean(&mut clean_masks[cam]);
+                    }
+                    if let Ok(dir) = std::env::var("MASK_DIR")
+                        && index % 50 == 49
+                    {
+                        let dir = PathBuf::from(dir);
+                        save_mask(
+                            &clean_masks[0],
+                            &dir.join(format!("{}-{}-{index:06}.png", condition.name, run.name)),
+                        );
+                        save_rgb(
+                            &frame.frame_set.images[0],
+                            &dir.join(format!("{}-frame-{index:06}.png", condition.name)),
+                        );
                     }
                     run.raw.add(&raw_masks, &frame.masks).unwrap();
                     run.cleaned.add(&clean_masks, &frame.masks).unwrap();

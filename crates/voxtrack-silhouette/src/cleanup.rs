@@ -9,7 +9,7 @@
 //!
 //! The fast versions work on whole `u64` words (shifts with carries between words, rows
 //! ORed/ANDed) and on runs of set bits (union-find over runs for the components);
-//! [`reference`] holds per-pixel versions, and property tests check they agree exactly.
+//! [`reference`](mod@reference) holds per-pixel versions, and property tests check they agree exactly.
 
 use crate::SilhouetteError;
 use voxtrack_core::Mask;

@@ -37,7 +37,7 @@
 //! matches" (which implies background and needs no re-sorting). For the other pixels a
 //! second branch-free pass classifies them and handles plain foreground (candidate
 //! tracking) and shadow; the rare rest (a lighter mode matches, a new mode, absorption)
-//! runs the plain per-pixel step ([`PixelMixture::step`]). The fields the first pass streams
+//! runs the plain per-pixel step (`PixelMixture::step`). The fields the first pass streams
 //! (every weight, the heaviest mode's variance and mean) are stored in i16 fixed point
 //! ([`WEIGHT_SCALE`], [`VARIANCE_SCALE`], [`MEAN_SCALE`]: 1/16384, 1/16 level², 1/64 level),
 //! which halves the memory traffic; the plain step rounds the same fields the same way
@@ -122,6 +122,11 @@ pub struct MixtureConfig {
     pub absorb_frames: u32,
     /// Estimate and remove a global per-channel illumination gain each frame (default true).
     pub compensate_illumination: bool,
+    /// Estimate the sensor noise each frame (mean squared distance of matching samples)
+    /// and use it as a lower bound of every variance in the tests (default true). Without
+    /// it, pixels whose single plate under-estimated the noise stay foreground (they are
+    /// not learned while foreground).
+    pub adaptive_noise_floor: bool,
 }
 
 impl Default for MixtureConfig {
@@ -139,6 +144,7 @@ impl Default for MixtureConfig {
             shadow_tau: 0.5,
             absorb_frames: 150,
             compensate_illumination: true,
+            adaptive_noise_floor: true,
         }
     }
 }
@@ -227,10 +233,12 @@ pub(crate) struct MixtureStep {
     force_background: bool,
     /// This frame's number (for "consecutive foreground" stamps).
     now: u32,
+    /// Lower bound of every variance in the tests (the frame's estimated sensor noise).
+    noise_floor: f32,
 }
 
 impl MixtureStep {
-    fn new(config: &MixtureConfig, frames: u64, force_background: bool) -> Self {
+    fn new(config: &MixtureConfig, frames: u64, force_background: bool, noise_floor: f32) -> Self {
         let warm = 1.0 / (frames as f32 + 1.0);
         let alpha = if warm > config.learning_rate { warm } else { config.learning_rate };
         Self {
@@ -249,7 +257,14 @@ impl MixtureStep {
             force_background,
             // Frame numbers wrap after 2³² frames; only equality with `now − 1` matters.
             now: frames as u32,
+            noise_floor,
         }
+    }
+
+    /// A variance as the tests use it: at least the noise floor.
+    #[inline(always)]
+    fn floored(&self, variance: f32) -> f32 {
+        if variance > self.noise_floor { variance } else { self.noise_floor }
     }
 }
 
@@ -295,7 +310,8 @@ fn update_candidate(
     let dg = px[1] - candidate[1];
     let db = px[2] - candidate[2];
     let d2 = dr * dr + dg * dg + db * db;
-    let close = *stamp == s.now.wrapping_sub(1) && d2 < s.tg * s.var_init;
+    // "Same colour" within the noise: the new-mode variance or the frame's noise floor.
+    let close = *stamp == s.now.wrapping_sub(1) && d2 < s.tg * s.floored(s.var_init);
     let count = if close { frames.saturating_add(1) } else { 1 };
     let window = if count < CANDIDATE_WINDOW_FRAMES { count } else { CANDIDATE_WINDOW_FRAMES };
     let rate = 1.0 / window as f32;
@@ -362,10 +378,11 @@ impl PixelMixture {
             if self.weight[k] <= 0.0 {
                 break;
             }
-            if cumulative < s.background_ratio && d2[k] < s.tb * self.variance[k] {
+            let variance = s.floored(self.variance[k]);
+            if cumulative < s.background_ratio && d2[k] < s.tb * variance {
                 background = true;
             }
-            if matched.is_none() && d2[k] < s.tg * self.variance[k] {
+            if matched.is_none() && d2[k] < s.tg * variance {
                 matched = Some(k);
             }
             cumulative += self.weight[k];
@@ -418,7 +435,7 @@ impl PixelMixture {
             if den > 0.0
                 && dot <= den
                 && dot >= s.tau * den
-                && (norm2 * den - dot * dot) * den < s.tb * self.variance[k] * dot * dot
+                && (norm2 * den - dot * dot) * den < s.tb * s.floored(self.variance[k]) * dot * dot
             {
                 return true;
             }
@@ -626,6 +643,7 @@ pub struct Mixture {
     hot: Vec<Hot>,
     cold: Vec<Cold>,
     gain: [f32; 3],
+    noise_floor: f32,
     shadow_pixels: usize,
     slow_pixels: usize,
     plain_pixels: usize,
@@ -657,15 +675,6 @@ pub(crate) fn gain_from_sums(
     gain
 }
 
-/// Whether a pixel's heaviest mode matches (the fast path's and the gain's test).
-#[inline(always)]
-fn first_mode_matches(p: &PixelMixture, px: [f32; 3], tg: f32) -> bool {
-    let dr = px[0] - p.mean[0][0];
-    let dg = px[1] - p.mean[0][1];
-    let db = px[2] - p.mean[0][2];
-    p.weight[0] > 0.0 && dr * dr + dg * dg + db * db < tg * p.variance[0]
-}
-
 impl Mixture {
     /// A model with the given settings (checked).
     pub fn new(config: MixtureConfig) -> Result<Self, SilhouetteError> {
@@ -678,6 +687,7 @@ impl Mixture {
             hot: Vec::new(),
             cold: Vec::new(),
             gain: [1.0; 3],
+            noise_floor: config.var_min,
             shadow_pixels: 0,
             slow_pixels: 0,
             plain_pixels: 0,
@@ -699,6 +709,11 @@ impl Mixture {
     /// The current per-channel illumination gain (1 = the learned light).
     pub fn gain(&self) -> [f32; 3] {
         self.gain
+    }
+
+    /// The current noise floor of the variances (level², summed over channels).
+    pub fn noise_floor(&self) -> f32 {
+        self.noise_floor
     }
 
     /// Pixels classified as shadow in the last frame.
@@ -727,6 +742,7 @@ impl Mixture {
             self.size = Some((image.width(), image.height()));
             self.frames = 0;
             self.gain = [1.0; 3];
+            self.noise_floor = self.config.var_min;
         }
     }
 
@@ -742,40 +758,76 @@ impl Mixture {
         }
     }
 
-    /// Re-estimates the illumination gain on a subsample (same order as the reference).
-    fn estimate_gain(&mut self, image: &RgbImage) {
-        let width = image.width();
-        let raw = image.as_raw();
-        let (mut sum_image, mut sum_mean) = ([0f64; 3], [0f64; 3]);
-        let (mut matched, mut samples) = (0usize, 0usize);
-        for y in (0..image.height()).step_by(GAIN_STRIDE_PX) {
-            for x in (0..width).step_by(GAIN_STRIDE_PX) {
-                let i = y * width + x;
-                let px = &raw[3 * i..3 * i + 3];
-                let block = &self.hot[y * self.words_per_row + x / LANES];
+    /// Re-estimates the illumination gain and the noise floor on a subsample.
+    fn estimate_light_and_noise(&mut self, image: &RgbImage) {
+        let wpr = self.words_per_row;
+        let hot = &self.hot;
+        let (gain, floor) =
+            estimate_light_and_noise(image, self.gain, self.noise_floor, &self.config, |x, y| {
+                let block = &hot[y * wpr + x / LANES];
                 let l = x % LANES;
-                samples += 1;
-                let mean0 = [
-                    qlane(&block.mean0[0], l, MEAN_SCALE),
-                    qlane(&block.mean0[1], l, MEAN_SCALE),
-                    qlane(&block.mean0[2], l, MEAN_SCALE),
-                ];
-                let s = scaled(px, &self.gain);
-                let (dr, dg, db) = (s[0] - mean0[0], s[1] - mean0[1], s[2] - mean0[2]);
-                if qlane(&block.weight[0], l, WEIGHT_SCALE) > 0.0
-                    && dr * dr + dg * dg + db * db
-                        < self.config.var_threshold_gen * qlane(&block.variance0, l, VARIANCE_SCALE)
-                {
-                    matched += 1;
-                    for c in 0..3 {
-                        sum_image[c] += f64::from(px[c]);
-                        sum_mean[c] += f64::from(mean0[c]);
-                    }
+                (
+                    qlane(&block.weight[0], l, WEIGHT_SCALE),
+                    qlane(&block.variance0, l, VARIANCE_SCALE),
+                    [
+                        qlane(&block.mean0[0], l, MEAN_SCALE),
+                        qlane(&block.mean0[1], l, MEAN_SCALE),
+                        qlane(&block.mean0[2], l, MEAN_SCALE),
+                    ],
+                )
+            });
+        self.gain = gain;
+        self.noise_floor = floor;
+    }
+}
+
+/// The per-channel illumination gain and the noise floor, re-estimated on every
+/// [`GAIN_STRIDE_PX`]-th pixel of every [`GAIN_STRIDE_PX`]-th row whose heaviest mode
+/// matches; `mode0(x, y)` gives that mode's (weight, variance, mean). Shared by both
+/// implementations, so the order of the sums is the same.
+pub(crate) fn estimate_light_and_noise(
+    image: &RgbImage,
+    gain: [f32; 3],
+    noise_floor: f32,
+    config: &MixtureConfig,
+    mode0: impl Fn(usize, usize) -> (f32, f32, [f32; 3]),
+) -> ([f32; 3], f32) {
+    let width = image.width();
+    let raw = image.as_raw();
+    let (mut sum_image, mut sum_mean, mut sum_d2) = ([0f64; 3], [0f64; 3], 0f64);
+    let (mut matched, mut samples) = (0usize, 0usize);
+    for y in (0..image.height()).step_by(GAIN_STRIDE_PX) {
+        for x in (0..width).step_by(GAIN_STRIDE_PX) {
+            let i = y * width + x;
+            let px = &raw[3 * i..3 * i + 3];
+            let (w0, var0, mean0) = mode0(x, y);
+            samples += 1;
+            let s = scaled(px, &gain);
+            let (dr, dg, db) = (s[0] - mean0[0], s[1] - mean0[1], s[2] - mean0[2]);
+            let d2 = dr * dr + dg * dg + db * db;
+            let var = if var0 > noise_floor { var0 } else { noise_floor };
+            if w0 > 0.0 && d2 < config.var_threshold_gen * var {
+                matched += 1;
+                sum_d2 += f64::from(d2);
+                for c in 0..3 {
+                    sum_image[c] += f64::from(px[c]);
+                    sum_mean[c] += f64::from(mean0[c]);
                 }
             }
         }
-        self.gain = gain_from_sums(self.gain, sum_image, sum_mean, matched, samples);
     }
+    let enough = samples > 0 && matched as f64 >= GAIN_MIN_MATCHED_FRACTION * samples as f64;
+    let gain = if config.compensate_illumination {
+        gain_from_sums(gain, sum_image, sum_mean, matched, samples)
+    } else {
+        gain
+    };
+    let floor = if config.adaptive_noise_floor && enough {
+        ((sum_d2 / matched as f64) as f32).clamp(config.var_min, config.var_max)
+    } else {
+        noise_floor
+    };
+    (gain, floor)
 }
 
 impl BackgroundModel for Mixture {
@@ -784,7 +836,7 @@ impl BackgroundModel for Mixture {
         let scratch = Mask::new(plate.width(), plate.height());
         check_sizes(self.size, plate, &scratch)?;
         self.ensure_size(plate);
-        let step = MixtureStep::new(&self.config, self.frames, true);
+        let step = MixtureStep::new(&self.config, self.frames, true, self.noise_floor);
         self.plain_pass(plate, &step);
         self.frames += 1;
         Ok(())
@@ -794,16 +846,16 @@ impl BackgroundModel for Mixture {
         check_sizes(self.size, image, mask)?;
         self.ensure_size(image);
         if self.frames == 0 {
-            let step = MixtureStep::new(&self.config, 0, true);
+            let step = MixtureStep::new(&self.config, 0, true, self.noise_floor);
             self.plain_pass(image, &step);
             mask.clear();
             self.frames = 1;
             return Ok(());
         }
-        if self.config.compensate_illumination {
-            self.estimate_gain(image);
+        if self.config.compensate_illumination || self.config.adaptive_noise_floor {
+            self.estimate_light_and_noise(image);
         }
-        let step = MixtureStep::new(&self.config, self.frames, false);
+        let step = MixtureStep::new(&self.config, self.frames, false, self.noise_floor);
         let width = image.width();
         let raw = image.as_raw();
         let gain = self.gain;
@@ -876,6 +928,7 @@ impl BackgroundModel for Mixture {
         self.hot.clear();
         self.cold.clear();
         self.gain = [1.0; 3];
+        self.noise_floor = self.config.var_min;
     }
 
     fn frames_learned(&self) -> u64 {
@@ -921,6 +974,7 @@ fn clamp_vars(v: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
 fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
     let (keep, prune, alpha) = (f32x8::splat(s.keep), f32x8::splat(s.prune), f32x8::splat(s.alpha));
     let (tg, var_min, var_max) = (f32x8::splat(s.tg), f32x8::splat(s.var_min), f32x8::splat(s.var_max));
+    let floor = f32x8::splat(s.noise_floor);
     let one = f32x8::ONE;
     let (ws, vs, ms) = (f32x8::splat(WEIGHT_SCALE), f32x8::splat(VARIANCE_SCALE), f32x8::splat(MEAN_SCALE));
     let (iws, ivs, ims) = (
@@ -941,7 +995,7 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
         let dg = px[1][v] - m0g;
         let db = px[2][v] - m0b;
         let d2 = dr * dr + dg * dg + db * db;
-        let fast = w0.simd_gt(f32x8::ZERO) & d2.simd_lt(tg * v0);
+        let fast = w0.simd_gt(f32x8::ZERO) & d2.simd_lt(tg * v0.simd_gt(floor).bitselect(v0, floor));
         let a0 = clip_weights(keep * w0 + prune + alpha);
         let a1 = clip_weights(keep * w1 + prune);
         let a2 = clip_weights(keep * w2 + prune);
@@ -968,6 +1022,7 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
 #[inline(always)]
 fn classify_pass(px: &[Lanes; 3], hot: &Hot, cold: &Cold, s: &MixtureStep, slow: u64) -> (u64, u64) {
     let (tb, tau, ratio) = (f32x8::splat(s.tb), f32x8::splat(s.tau), f32x8::splat(s.background_ratio));
+    let floor = f32x8::splat(s.noise_floor);
     let zero = f32x8::ZERO;
     let (iws, ivs, ims) = (
         f32x8::splat(1.0 / WEIGHT_SCALE),
@@ -997,6 +1052,7 @@ fn classify_pass(px: &[Lanes; 3], hot: &Hot, cold: &Cold, s: &MixtureStep, slow:
                 (m[0][v], m[1][v], m[2][v], cold.variance[k - 1][v])
             };
             let w = load_q(hot.weight[k][v], iws);
+            let var = var.simd_gt(floor).bitselect(var, floor);
             let dr = x0 - mr;
             let dg = x1 - mg;
             let db = x2 - mb;
@@ -1027,8 +1083,7 @@ pub mod reference {
     //! Plain per-pixel mixture model, array-of-structs: the reference for the fast passes.
 
     use super::{
-        GAIN_STRIDE_PX, Label, MixtureConfig, MixtureStep, PixelMixture, gain_from_sums, initial_pixel,
-        scaled,
+        Label, MixtureConfig, MixtureStep, PixelMixture, estimate_light_and_noise, initial_pixel, scaled,
     };
     use voxtrack_core::{Mask, RgbImage};
 
@@ -1038,6 +1093,7 @@ pub mod reference {
         config: MixtureConfig,
         frames: u64,
         gain: [f32; 3],
+        noise_floor: f32,
         /// Pixel states, row-major.
         pub pixels: Vec<PixelMixture>,
     }
@@ -1045,7 +1101,7 @@ pub mod reference {
     impl PlainMixture {
         /// An empty model.
         pub fn new(config: MixtureConfig) -> Self {
-            Self { config, frames: 0, gain: [1.0; 3], pixels: Vec::new() }
+            Self { config, frames: 0, gain: [1.0; 3], noise_floor: config.var_min, pixels: Vec::new() }
         }
 
         /// The current illumination gain.
@@ -1070,28 +1126,17 @@ pub mod reference {
                 self.pixels = vec![initial_pixel(); image.width() * image.height()];
             }
             let width = image.width();
-            if !force && self.config.compensate_illumination {
-                let (mut sum_image, mut sum_mean) = ([0f64; 3], [0f64; 3]);
-                let (mut matched, mut samples) = (0usize, 0usize);
-                for y in (0..image.height()).step_by(GAIN_STRIDE_PX) {
-                    for x in (0..width).step_by(GAIN_STRIDE_PX) {
-                        let i = y * width + x;
-                        let px = &image.as_raw()[3 * i..3 * i + 3];
-                        let p = &self.pixels[i];
-                        samples += 1;
-                        if super::first_mode_matches(p, scaled(px, &self.gain), self.config.var_threshold_gen)
-                        {
-                            matched += 1;
-                            for c in 0..3 {
-                                sum_image[c] += f64::from(px[c]);
-                                sum_mean[c] += f64::from(p.mean[0][c]);
-                            }
-                        }
-                    }
-                }
-                self.gain = gain_from_sums(self.gain, sum_image, sum_mean, matched, samples);
+            if !force && (self.config.compensate_illumination || self.config.adaptive_noise_floor) {
+                let pixels = &self.pixels;
+                let (gain, floor) =
+                    estimate_light_and_noise(image, self.gain, self.noise_floor, &self.config, |x, y| {
+                        let p = &pixels[y * width + x];
+                        (p.weight[0], p.variance[0], p.mean[0])
+                    });
+                self.gain = gain;
+                self.noise_floor = floor;
             }
-            let step = MixtureStep::new(&self.config, self.frames, force);
+            let step = MixtureStep::new(&self.config, self.frames, force, self.noise_floor);
             for (i, (p, px)) in self.pixels.iter_mut().zip(image.as_raw().chunks_exact(3)).enumerate() {
                 let label = p.step(scaled(px, &self.gain), &step);
                 if let Some(mask) = mask.as_deref_mut() {

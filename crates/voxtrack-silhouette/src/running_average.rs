@@ -8,7 +8,7 @@
 //!   (small, so a newly static object is slowly absorbed, as §4.1 describes).
 //!
 //! The fast path works on structure-of-arrays f32 blocks of 64 pixels (one mask word),
-//! branch-free with fixed-length loops so the compiler vectorizes it; [`reference`] is the plain per-pixel
+//! branch-free with fixed-length loops so the compiler vectorizes it; [`reference`](mod@reference) is the plain per-pixel
 //! loop. Both give bit-identical results (same operations in the same order).
 
 use crate::SilhouetteError;

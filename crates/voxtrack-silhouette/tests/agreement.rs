@@ -67,12 +67,20 @@ fn sequence(width: usize, height: usize, frames: usize, seed: u64) -> Vec<RgbIma
 }
 
 fn mixture_config() -> impl Strategy<Value = MixtureConfig> {
-    (0.005f32..0.3, any::<bool>(), any::<bool>(), 0u32..5, 4.0f32..20.0).prop_map(
-        |(learning_rate, detect_shadows, compensate_illumination, absorb_frames, var_threshold)| {
+    (0.005f32..0.3, any::<bool>(), any::<bool>(), any::<bool>(), 0u32..5, 4.0f32..20.0).prop_map(
+        |(
+            learning_rate,
+            detect_shadows,
+            compensate_illumination,
+            adaptive_noise_floor,
+            absorb_frames,
+            var_threshold,
+        )| {
             MixtureConfig {
                 learning_rate,
                 detect_shadows,
                 compensate_illumination,
+                adaptive_noise_floor,
                 absorb_frames,
                 var_threshold,
                 var_threshold_gen: var_threshold * 0.6,

@@ -1,0 +1,103 @@
+//! Scores, their JSON form, and an end-to-end run of the extractor on a synthetic scene.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, missing_docs)]
+
+use voxtrack_core::{FrameSet, Mask, RgbImage, Timestamp};
+use voxtrack_silhouette::synthetic::{SceneConfig, SyntheticScene};
+use voxtrack_silhouette::{
+    BackgroundModel, CleanupConfig, Mixture, MixtureConfig, QualityAccumulator, SilhouetteExtractor, quality,
+};
+
+#[test]
+fn quality_counts_and_edge_cases() {
+    let truth = Mask::from_fn(10, 2, |x, _| x < 5);
+    let mask = Mask::from_fn(10, 2, |x, _| (3..8).contains(&x));
+    let q = quality(&mask, &truth).unwrap();
+    assert!((q.precision - 0.4).abs() < 1e-12 && (q.recall - 0.4).abs() < 1e-12 && (q.f - 0.4).abs() < 1e-12);
+    let empty = Mask::new(10, 2);
+    let q = quality(&empty, &empty).unwrap();
+    assert_eq!((q.precision, q.recall, q.f), (1.0, 1.0, 1.0));
+    let q = quality(&empty, &truth).unwrap();
+    assert_eq!((q.precision, q.recall, q.f), (1.0, 0.0, 0.0));
+    assert!(quality(&Mask::new(9, 2), &truth).is_err());
+}
+
+#[test]
+fn report_json_has_the_documented_shape() {
+    let mut acc = QualityAccumulator::new(2);
+    let truth = vec![Mask::from_fn(8, 1, |x, _| x < 4), Mask::from_fn(8, 1, |x, _| x < 2)];
+    let masks = vec![Mask::from_fn(8, 1, |x, _| x < 4), Mask::from_fn(8, 1, |x, _| x < 4)];
+    acc.add(&masks, &truth).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&acc.report().unwrap().to_json()).unwrap();
+    let cameras = json["cameras"].as_array().unwrap();
+    assert_eq!(cameras.len(), 2);
+    assert_eq!(cameras[0]["name"], "cam00");
+    for key in ["precision", "recall", "f"] {
+        assert!(cameras[1][key].is_f64(), "{key}");
+    }
+    assert_eq!(cameras[0]["f"], 1.0);
+    assert_eq!(cameras[1]["precision"], 0.5);
+    // Pooled: TP 6, FP 2, FN 0.
+    let f = json["f"].as_f64().unwrap();
+    assert!((f - 2.0 * 0.75 / 1.75).abs() < 1e-12, "{f}");
+    assert_eq!(json.as_object().unwrap().len(), 2);
+}
+
+/// Issue 4: ±20 % drift, σ = 6 noise and a moving cast shadow, one plate per camera.
+#[test]
+fn issue_4_mixture_survives_drift_noise_and_shadow() {
+    let cameras = 2;
+    let config = SceneConfig { distractor_frame: None, ..SceneConfig::hard(160, 120, 3) };
+    let scenes: Vec<SyntheticScene> = (0..cameras).map(|c| SyntheticScene::new(config, c)).collect();
+    let models = (0..cameras).map(|_| Mixture::new(MixtureConfig::default()).unwrap()).collect();
+    let mut extractor = SilhouetteExtractor::new(models, CleanupConfig::default()).unwrap();
+    let plates: Vec<RgbImage> = scenes.iter().map(|s| s.background_plate(99)).collect();
+    extractor.learn_plates(&plates).unwrap();
+    let mut frames = FrameSet { index: 0, timestamp: Timestamp::default(), images: plates.clone() };
+    let mut truths = vec![Mask::new(0, 0); cameras];
+    let mut masks = SilhouetteExtractor::<Mixture>::allocate_masks(&frames);
+    let mut acc = QualityAccumulator::new(cameras);
+    for f in 0..80 {
+        frames.index = f;
+        for (c, scene) in scenes.iter().enumerate() {
+            scene.render(f, &mut frames.images[c], &mut truths[c]);
+        }
+        extractor.process(&frames, &mut masks).unwrap();
+        acc.add(&masks, &truths).unwrap();
+    }
+    let report = acc.report().unwrap();
+    assert!(report.f > 0.95, "{}", report.to_json());
+    assert_eq!(extractor.model(0).unwrap().frames_learned(), 81);
+}
+
+/// Issue 4: an object put down stays foreground until `absorb_frames`, then joins the
+/// background; a pixel whose colour keeps changing is never absorbed.
+#[test]
+fn issue_4_static_object_is_absorbed_after_the_configured_time() {
+    let (w, h) = (96, 8);
+    let absorb_frames = 20;
+    let mut model = Mixture::new(MixtureConfig { absorb_frames, ..MixtureConfig::default() }).unwrap();
+    let plate =
+        RgbImage::from_raw(w, h, (0..w * h * 3).map(|i| (60 + (i * 7) % 50) as u8).collect()).unwrap();
+    model.learn(&plate).unwrap();
+    let mut mask = Mask::new(w, h);
+    for f in 0..60u32 {
+        let mut frame = plate.clone();
+        for y in 0..h {
+            for x in 10..30 {
+                frame.put(x, y, [200, 30, 40]); // the object, from frame 0 on
+            }
+            // A flickering region: a new colour every frame.
+            let c = if f % 2 == 0 { [250, 250, 20] } else { [20, 20, 250] };
+            frame.put(70, y, c);
+        }
+        model.apply(&frame, &mut mask).unwrap();
+        let object_fg = mask.get(20, 4);
+        if f + 1 < absorb_frames {
+            assert!(object_fg, "frame {f}: object should still be foreground");
+        } else if f > absorb_frames {
+            assert!(!object_fg, "frame {f}: object should be absorbed");
+        }
+        assert!(mask.get(70, 4), "frame {f}: flicker must stay foreground");
+        assert!(!mask.get(50, 4), "frame {f}: background");
+    }
+}
