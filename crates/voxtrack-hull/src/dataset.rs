@@ -259,10 +259,7 @@ pub fn fit_workspace(
     OctreeCarver::new(&search, rig, policy)?.carve(masks, &mut occ)?;
     let body = largest_component(&occ);
     let Some((blo, bhi)) = bounds(&search, &body) else {
-        return Err(HullError::Dataset {
-            path: PathBuf::new(),
-            reason: "no subject found: the hull is empty".into(),
-        });
+        return Err(HullError::NoSubject { cameras: rig.len(), min_views: policy.min_views });
     };
     // The strict search policy can clip limbs that some silhouettes miss: carve again with the
     // caller's policy over a generous box around what was found, then fit to that.

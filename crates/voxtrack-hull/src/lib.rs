@@ -159,6 +159,16 @@ pub enum HullError {
         /// What is wrong.
         reason: String,
     },
+    /// No voxel survived the search for the subject ([`dataset::fit_workspace`]).
+    #[error(
+        "no subject found: carving {cameras} silhouettes (each voxel inside at least {min_views}) left nothing"
+    )]
+    NoSubject {
+        /// Cameras in the rig.
+        cameras: usize,
+        /// The search policy's minimum number of silhouettes.
+        min_views: usize,
+    },
     /// A rayon thread pool could not be built.
     #[error("thread pool of {threads}: {reason}")]
     ThreadPool {
