@@ -407,7 +407,7 @@ impl Ctx<'_> {
                         let v = row0 + dx;
                         if alive >> v & 1 == 1
                             && let Some((px, py)) = p.pixel_from_work(q)
-                            && let (Some(x), Some(y)) = (pixel_of(px, p.width), pixel_of(py, p.height))
+                            && let (Some(x), Some(y)) = (pixel_of(px, p.width_f), pixel_of(py, p.height_f))
                         {
                             let e = y as usize * bits_per_row + x as usize;
                             seen |= 1 << v;

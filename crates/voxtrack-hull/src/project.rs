@@ -39,6 +39,9 @@ pub(crate) struct Projector {
     distorted: bool,
     pub(crate) width: u32,
     pub(crate) height: u32,
+    /// `width` and `height` as floats, for [`pixel_of`].
+    pub(crate) width_f: f64,
+    pub(crate) height_f: f64,
     /// Squared radius (normalized coordinates) of the disk on which the distortion is a local
     /// diffeomorphism; infinite without distortion.
     valid_r2: f64,
@@ -82,6 +85,8 @@ impl Projector {
             distorted: !camera.distortion.is_zero(),
             width: camera.width,
             height: camera.height,
+            width_f: f64::from(camera.width),
+            height_f: f64::from(camera.height),
             valid_r2: f64::INFINITY,
             curvature_px: 0.0,
         };
@@ -172,7 +177,7 @@ impl Projector {
     #[inline(always)]
     pub(crate) fn observe(&self, p: [f64; 3]) -> Option<(u32, u32)> {
         let (px, py) = self.pixel_from_camera(self.to_camera(p))?;
-        Some((pixel_of(px, self.width)?, pixel_of(py, self.height)?))
+        Some((pixel_of(px, self.width_f)?, pixel_of(py, self.height_f)?))
     }
 
     /// Footprint of the convex hull of 8 points in work space (the centres of a cube's corner

@@ -41,13 +41,14 @@ impl ViewPolicy {
 }
 
 /// The pixel (column, row) that contains a projected point: pixel centres are at integer
-/// coordinates, so pixel `x` spans `[x − 0.5, x + 0.5)`. `None` outside the image — the same
+/// coordinates, so pixel `x` spans `[x − 0.5, x + 0.5)`. `None` outside an image of `size`
+/// pixels — the same
 /// test as [`Camera::contains`].
 #[inline]
-pub(crate) fn pixel_of(pixel: f64, size: u32) -> Option<u32> {
+pub(crate) fn pixel_of(pixel: f64, size: f64) -> Option<u32> {
     let p = pixel + 0.5;
     // For p ≥ 0 truncation is floor (and avoids a libm call); NaN fails the test.
-    if p >= 0.0 && p < f64::from(size) { Some(p as u32) } else { None }
+    if p >= 0.0 && p < size { Some(p as u32) } else { None }
 }
 
 /// Offset that makes [`floor_i64`] a truncation of a positive number.
@@ -66,7 +67,7 @@ fn observe(camera: &Camera, mask: &Mask, centre: &nalgebra::Point3<f64>) -> Obse
     if !camera.contains(&Point2::new(p.x, p.y)) {
         return Observation::Unseen;
     }
-    match (pixel_of(p.x, camera.width), pixel_of(p.y, camera.height)) {
+    match (pixel_of(p.x, f64::from(camera.width)), pixel_of(p.y, f64::from(camera.height))) {
         (Some(x), Some(y)) if mask.get(x as usize, y as usize) => Observation::Hit,
         (Some(_), Some(_)) => Observation::Miss,
         _ => Observation::Unseen,
