@@ -1,6 +1,6 @@
 //! Cross-validated recognition on Bandai Namco dataset 2, from truth poses.
 //!
-//! `cargo run --release -p voxtrack-motion --example crossval [-- DIR] [--folds K] [--kind gaussian|full|discrete]
+//! `cargo run --release -p voxtrack-motion --example crossval [-- DIR] [--folds K] [--kind gaussian|full|discrete|vlmm]
 //! [--states N] [--topology ergodic|left-right|cyclic] [--symbols M] [--angles]`
 //!
 //! Prints accuracy, the confusion matrix and the online latency for (1) k-fold hold-out of
@@ -10,7 +10,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 use voxtrack_motion::emission::CovarianceKind;
-use voxtrack_motion::eval::{CrossValReport, cross_validate, group_folds, stratified_folds};
+use voxtrack_motion::eval::{
+    CrossValReport, cross_validate, cross_validate_vlmm, group_folds, stratified_folds,
+};
+use voxtrack_motion::vlmm::VlmmConfig;
 use voxtrack_motion::{LearnConfig, ModelKind, Topology, load_labelled_dir};
 
 fn print_report(title: &str, report: &CrossValReport) {
@@ -41,6 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut kind = "gaussian".to_string();
     let mut styles_only = false;
     let mut clips_only = false;
+    let mut max_order = 3;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--folds" => folds = args.next().ok_or("--folds N")?.parse()?,
@@ -63,6 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--window" => config.features.velocity_window_secs = args.next().ok_or("--window S")?.parse()?,
             "--self" => config.initial_self_transition = args.next().ok_or("--self P")?.parse()?,
+            "--order" => max_order = args.next().ok_or("--order D")?.parse()?,
             "--clips-only" => clips_only = true,
             "--styles-only" => styles_only = true,
             "--angles" => config.features.joint_angles = true,
@@ -81,13 +86,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     config.kind = match kind.as_str() {
         "gaussian" => ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
         "full" => ModelKind::Gaussian { covariance: CovarianceKind::Full },
-        "discrete" => ModelKind::Discrete { symbols },
+        "discrete" | "vlmm" => ModelKind::Discrete { symbols },
         other => return Err(format!("unknown kind {other}").into()),
     };
     if !dir.is_dir() {
         println!("skipped: {} missing", dir.display());
         return Ok(());
     }
+    let vlmm = (kind == "vlmm").then(|| VlmmConfig { max_order, ..VlmmConfig::new(symbols) });
+    let run =
+        |clips: &[voxtrack_motion::LabelledClip], folds: &[Vec<usize>], config: &LearnConfig| match &vlmm {
+            Some(v) => cross_validate_vlmm(clips, folds, config, v),
+            None => cross_validate(clips, folds, config),
+        };
     let start = Instant::now();
     let clips = load_labelled_dir(&dir)?;
     println!(
@@ -102,7 +113,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let k = if folds == 0 { clips.len() } else { folds };
     if !styles_only {
         let t = Instant::now();
-        let report = cross_validate(&clips, &stratified_folds(&labels, k, 0), &config)?;
+        let report = run(&clips, &stratified_folds(&labels, k, 0), &config)?;
         let title = if folds == 0 {
             "leave-one-clip-out".to_string()
         } else {
@@ -118,7 +129,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let styles: Vec<&str> = clips.iter().map(|c| c.style.as_deref().unwrap_or("?")).collect();
     let style_folds = group_folds(&styles);
     let t = Instant::now();
-    let report = cross_validate(&clips, &style_folds, &config)?;
+    let report = run(&clips, &style_folds, &config)?;
     print_report("whole styles held out (train on two, test on the third)", &report);
     let mut by_style = std::collections::BTreeMap::<&str, (usize, usize)>::new();
     for o in &report.outcomes {

@@ -1,7 +1,9 @@
 //! Cross-validation of supervised recognition: folds, confusion matrix, online latency.
 
-use crate::model::{LearnConfig, clips_features, learn_from_raw};
+use crate::features::Normalizer;
+use crate::model::{LearnConfig, clips_features, learn_codebook, learn_from_raw};
 use crate::online::{latency_frames, recognize};
+use crate::vlmm::{Vlmm, VlmmConfig};
 use crate::{LabelledClip, MotionError};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -175,6 +177,82 @@ pub fn cross_validate(
                 truth: clip.label.clone(),
                 predicted: rec.label.clone(),
                 latency_frames: latency_frames(&rec.frames, &clip.label),
+                onset_frame: motion_onset_frame(&clip.poses, clip.fps),
+                frames: clip.poses.len(),
+                fps: clip.fps,
+            });
+        }
+    }
+    outcomes.sort_by_key(|o| o.clip);
+    Ok(CrossValReport { labels, confusion, outcomes })
+}
+
+/// As [`cross_validate`], with one variable-length Markov model per class ([`crate::vlmm`])
+/// over a k-means alphabet of `vlmm.alphabet` symbols learned on each fold's training clips
+/// (features, standardisation and seed from `config`).
+pub fn cross_validate_vlmm(
+    clips: &[LabelledClip],
+    folds: &[Vec<usize>],
+    config: &LearnConfig,
+    vlmm: &VlmmConfig,
+) -> Result<CrossValReport, MotionError> {
+    let raw = clips_features(clips, &config.features)?;
+    let labels: Vec<String> = {
+        let mut l: Vec<String> = clips.iter().map(|c| c.label.clone()).collect();
+        l.sort();
+        l.dedup();
+        l
+    };
+    let mut confusion = vec![vec![0; labels.len()]; labels.len()];
+    let mut outcomes = Vec::new();
+    for fold in folds {
+        let train: Vec<usize> = (0..clips.len()).filter(|i| !fold.contains(i)).collect();
+        let normalizer =
+            Normalizer::fit(train.iter().map(|i| raw[*i].as_slice()), config.features.dimension())?;
+        let z: Vec<Vec<Option<Vec<f64>>>> =
+            raw.iter().map(|s| normalizer.normalize_sequence(s)).collect::<Result<_, _>>()?;
+        let train_z: Vec<Vec<Option<Vec<f64>>>> = train.iter().map(|i| z[*i].clone()).collect();
+        let codebook = learn_codebook(&train_z, vlmm.alphabet, config.seed)?;
+        let models: Vec<Vlmm> = labels
+            .iter()
+            .map(|l| {
+                let seqs: Vec<Vec<Option<usize>>> = train
+                    .iter()
+                    .filter(|i| clips[**i].label == *l)
+                    .map(|i| codebook.quantize_sequence(&z[*i]))
+                    .collect();
+                let refs: Vec<&[Option<usize>]> = seqs.iter().map(|s| s.as_slice()).collect();
+                Vlmm::fit(&refs, vlmm)
+            })
+            .collect();
+        for i in fold {
+            let clip = &clips[*i];
+            let symbols = codebook.quantize_sequence(&z[*i]);
+            // Online: cumulative log-likelihood of the prefix under each class.
+            let mut scores = vec![0.0; labels.len()];
+            let mut history: Vec<usize> = Vec::new();
+            let mut frames = Vec::with_capacity(symbols.len());
+            for s in &symbols {
+                if let Some(s) = s
+                    && (!vlmm.collapse_repeats || history.last() != Some(s))
+                {
+                    for (score, m) in scores.iter_mut().zip(&models) {
+                        *score += m.probability(&history, *s).ln();
+                    }
+                    history.push(*s);
+                }
+                let best = scores.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|(k, _)| k);
+                frames.push(if history.is_empty() { None } else { best.map(|k| labels[k].clone()) });
+            }
+            let predicted = frames.last().cloned().flatten().unwrap_or_default();
+            let t = labels.binary_search(&clip.label).unwrap_or(0);
+            let p = labels.binary_search(&predicted).unwrap_or(0);
+            confusion[t][p] += 1;
+            outcomes.push(ClipOutcome {
+                clip: *i,
+                truth: clip.label.clone(),
+                predicted,
+                latency_frames: latency_frames(&frames, &clip.label),
                 onset_frame: motion_onset_frame(&clip.poses, clip.fps),
                 frames: clip.poses.len(),
                 fps: clip.fps,

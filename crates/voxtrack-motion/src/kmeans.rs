@@ -1,5 +1,5 @@
 //! k-means vector quantization (Lloyd iterations, k-means++ seeding), the alphabet of poses
-//! of [ZWS02] in thesis §2.6.
+//! of Zhao, Wang and Shum (ZWS02) in thesis §2.6.
 
 use crate::MotionError;
 use rand::rngs::StdRng;

@@ -21,6 +21,16 @@
 //! - Building blocks: [`hmm::Hmm`] (forward log-space and scaled, backward, Viterbi,
 //!   Baum–Welch), [`emission`] (Gaussian diagonal/full, discrete), [`kmeans`].
 //!
+//! # Choices (measured with the examples, Bandai Namco dataset 2, truth poses)
+//! - Default model ([`LearnConfig::default`]): Gaussian HMMs with full covariance (ridge
+//!   0.3 in standardised units), 12 ergodic states per class, velocities smoothed over
+//!   0.3 s. Measured alternatives that did worse on whole-clip hold-out: diagonal
+//!   covariance, a tighter variance floor (fits held-out clips about as well, generalises much
+//!   worse to a held-out style), left-to-right and cyclic topologies, joint angles,
+//!   amplitude augmentation, a discriminant projection ([`lda`]), discrete HMMs over a
+//!   k-means alphabet, and the variable-length Markov model ([`vlmm`], evaluated by
+//!   [`eval::cross_validate_vlmm`], not wired into the recognizer since it does not win).
+//!
 //! # Conventions
 //! - Input poses: world metres, right-handed, z up ([`voxtrack_core::JointPositions`]).
 //! - Body frame: origin at the pelvis, x forward, y left, z up, lengths in units of the
@@ -72,6 +82,7 @@ pub mod lda;
 mod model;
 mod online;
 pub mod unsupervised;
+pub mod vlmm;
 
 pub use data::{
     LabelledClip, label_from_file_name, load_labelled_clip, load_labelled_dir, strip_dataset_prefix,

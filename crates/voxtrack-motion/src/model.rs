@@ -59,7 +59,7 @@ pub enum Topology {
 pub struct LearnConfig {
     /// Feature extraction.
     pub features: FeatureConfig,
-    /// Emission model. Default Gaussian, diagonal covariance.
+    /// Emission model. Default Gaussian, full covariance.
     pub kind: ModelKind,
     /// States per class HMM. Default 12.
     pub states: usize,
@@ -67,8 +67,9 @@ pub struct LearnConfig {
     pub topology: Topology,
     /// Initial self-transition probability. Default 0.9 (a state lasts ≈ 10 frames).
     pub initial_self_transition: f64,
-    /// Variance floor of the Gaussian states, in standardised units. Default 0.3 (large: it
-    /// keeps the states broad enough to generalise to unseen clips and styles).
+    /// Variance floor of the Gaussian states, in standardised units (for a full covariance:
+    /// the ridge added to its diagonal). Default 0.3 (large: it keeps the states broad enough
+    /// to generalise to unseen clips and styles).
     pub min_variance: f64,
     /// Laplace pseudocount of the discrete emissions. Default 0.1.
     pub discrete_pseudocount: f64,
@@ -91,7 +92,7 @@ impl Default for LearnConfig {
     fn default() -> Self {
         Self {
             features: FeatureConfig::default(),
-            kind: ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
+            kind: ModelKind::Gaussian { covariance: CovarianceKind::Full },
             states: 12,
             topology: Topology::Ergodic,
             initial_self_transition: 0.9,

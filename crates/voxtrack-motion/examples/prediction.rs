@@ -1,0 +1,104 @@
+//! How well the HMM prediction anticipates the hands and head, from truth poses, against
+//! constant-position and constant-velocity prediction (the filter's physics-only guess).
+//!
+//! `cargo run --release -p voxtrack-motion --example prediction [-- DIR] [--horizon H] [--folds K]`
+//!
+//! For every clip, models are learned on the other folds (stratified, whole clips held
+//! out); the clip is pushed frame by frame into an `OnlineRecognizer` and, at each frame t
+//! after the first second, wrists and head are predicted H frames ahead and compared with
+//! the truth at t + H. Errors are mean Euclidean distances (mm) over the three joints.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use voxtrack_core::CanonicalJoint as J;
+use voxtrack_motion::eval::stratified_folds;
+use voxtrack_motion::{LearnConfig, OnlineRecognizer, learn_supervised, load_labelled_dir, predict_ahead};
+
+const JOINTS: [J; 3] = [J::LWrist, J::RWrist, J::Head];
+const METHODS: [&str; 5] =
+    ["hold", "const-velocity", "hmm-position", "hmm-velocity", "mean(cv, hmm-velocity)"];
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let mut dir = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../../shared/data/mocap/bandai-namco/dataset-2"
+    ));
+    let mut horizon = 1usize;
+    let mut folds = 7usize;
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--horizon" => horizon = args.next().ok_or("--horizon H")?.parse()?,
+            "--folds" => folds = args.next().ok_or("--folds K")?.parse()?,
+            other => dir = PathBuf::from(other),
+        }
+    }
+    if !dir.is_dir() {
+        println!("skipped: {} missing", dir.display());
+        return Ok(());
+    }
+    let clips = load_labelled_dir(&dir)?;
+    let labels: Vec<&str> = clips.iter().map(|c| c.label.as_str()).collect();
+    let config = LearnConfig::default();
+    // Per class and method: (sum of errors in m, count).
+    let mut errors: BTreeMap<String, [(f64, usize); 5]> = BTreeMap::new();
+    for fold in stratified_folds(&labels, folds, 0) {
+        let train: Vec<_> =
+            (0..clips.len()).filter(|i| !fold.contains(i)).map(|i| clips[i].clone()).collect();
+        let model = learn_supervised(&train, &config)?;
+        for &i in &fold {
+            let clip = &clips[i];
+            let dt = 1.0 / clip.fps;
+            let warmup = clip.fps.round() as usize;
+            let mut rec = OnlineRecognizer::new(&model, clip.fps)?;
+            let entry = errors.entry(clip.label.clone()).or_insert([(0.0, 0); 5]);
+            for t in 0..clip.poses.len() {
+                rec.push_pose(Some(&clip.poses[t]));
+                if t < warmup || t + horizon >= clip.poses.len() || t == 0 {
+                    continue;
+                }
+                let Some(pred) = predict_ahead(&rec, horizon) else { continue };
+                let now = &clip.poses[t];
+                let prev = &clip.poses[t - 1];
+                let truth = &clip.poses[t + horizon];
+                for joint in JOINTS {
+                    let p = now.get(joint);
+                    let v = (p - prev.get(joint)) / dt;
+                    let hmm = pred.joints.iter().find(|j| j.joint == joint).ok_or("joint")?;
+                    let ahead = horizon as f64 * dt;
+                    let cv = p + v * ahead;
+                    let hv = p + hmm.velocity_world_mps * ahead;
+                    let guesses = [p, cv, hmm.position_world_m, hv, nalgebra::center(&cv, &hv)];
+                    for (m, g) in guesses.iter().enumerate() {
+                        entry[m].0 += (g - truth.get(joint)).norm();
+                        entry[m].1 += 1;
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "horizon {horizon} frame(s) at 30 fps; mean error of wrists and head (mm), clips held out {folds}-fold"
+    );
+    print!("{:<22}", "class");
+    for m in METHODS {
+        print!("{m:>24}");
+    }
+    println!();
+    let mut total = [(0.0, 0usize); 5];
+    for (label, e) in &errors {
+        print!("{label:<22}");
+        for (m, (s, n)) in e.iter().enumerate() {
+            print!("{:>24.1}", 1000.0 * s / (*n).max(1) as f64);
+            total[m].0 += s;
+            total[m].1 += n;
+        }
+        println!();
+    }
+    print!("{:<22}", "all");
+    for (s, n) in total {
+        print!("{:>24.1}", 1000.0 * s / n.max(1) as f64);
+    }
+    println!();
+    Ok(())
+}
