@@ -273,7 +273,9 @@ fn canonical_joints_are_where_the_table_says() {
     let c = m.canonical_positions(0).unwrap();
     let p = m.world_positions(0).unwrap();
     let at = |n: &str| p[m.joint_index(n).unwrap()];
-    assert!((c.get(CanonicalJoint::Pelvis) - nalgebra::center(&at("LeftHip"), &at("RightHip"))).norm() < 1e-12);
+    assert!(
+        (c.get(CanonicalJoint::Pelvis) - nalgebra::center(&at("LeftHip"), &at("RightHip"))).norm() < 1e-12
+    );
     assert_eq!(c.get(CanonicalJoint::LShoulder), at("LeftShoulder"));
     assert_eq!(c.get(CanonicalJoint::RElbow), at("RightElbow"));
     assert_eq!(c.get(CanonicalJoint::LWrist), at("LeftWrist"));
