@@ -63,16 +63,7 @@ fn label_index(json: &serde_json::Value, field: &str) -> Option<u64> {
 /// The style is read the same way (`style`, `style_label.txt`).
 pub fn load_labelled_dir(dir: impl AsRef<Path>) -> Result<Vec<LabelledClip>, MotionError> {
     let dir = dir.as_ref();
-    let entries = std::fs::read_dir(dir).map_err(|source| MotionError::Io { path: dir.into(), source })?;
-    let mut paths = Vec::new();
-    for entry in entries {
-        let entry = entry.map_err(|source| MotionError::Io { path: dir.into(), source })?;
-        let path = entry.path();
-        if path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
-            paths.push(path);
-        }
-    }
-    paths.sort();
+    let paths = paths_of(dir)?;
     let contents = read_label_list(&dir.join("content_label.txt"))?;
     let styles = read_label_list(&dir.join("style_label.txt"))?;
     paths.par_iter().map(|p| load_labelled_clip(p, contents.as_deref(), styles.as_deref())).collect()
@@ -122,12 +113,42 @@ pub fn load_labelled_clip(
         (None, None) => return Err(MotionError::NoLabel { path: path.into() }),
     };
     let style = style.or(from_name.map(|(_, s)| s));
-    let motion = Motion::from_bvh_file(path)
-        .map_err(|e| MotionError::Mocap { path: path.into(), source: Box::new(e) })?;
-    let poses = motion
-        .canonical_track()
-        .map_err(|e| MotionError::Mocap { path: path.into(), source: Box::new(e) })?;
-    Ok(LabelledClip { label, poses, fps: motion.fps(), style, path: Some(path.into()) })
+    let (poses, fps) = load_motion_file(path)?;
+    Ok(LabelledClip { label, poses, fps, style, path: Some(path.into()) })
+}
+
+/// Reads one BVH clip: canonical joints per frame and frames per second.
+pub fn load_motion_file(path: impl AsRef<Path>) -> Result<(Vec<JointPositions>, f64), MotionError> {
+    let path = path.as_ref();
+    let mocap = |e| MotionError::Mocap { path: path.into(), source: Box::new(e) };
+    let motion = Motion::from_bvh_file(path).map_err(mocap)?;
+    let poses = motion.canonical_track().map_err(mocap)?;
+    Ok((poses, motion.fps()))
+}
+
+/// Reads every `*.bvh` in `dir` (sorted by name), without labels: `(path, poses, fps)`.
+/// The input of unsupervised learning ([`crate::learn_unsupervised`]).
+pub fn load_motion_dir(
+    dir: impl AsRef<Path>,
+) -> Result<Vec<(PathBuf, Vec<JointPositions>, f64)>, MotionError> {
+    paths_of(dir.as_ref())?
+        .par_iter()
+        .map(|p| load_motion_file(p).map(|(poses, fps)| (p.clone(), poses, fps)))
+        .collect()
+}
+
+fn paths_of(dir: &Path) -> Result<Vec<PathBuf>, MotionError> {
+    let entries = std::fs::read_dir(dir).map_err(|source| MotionError::Io { path: dir.into(), source })?;
+    let mut paths = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|source| MotionError::Io { path: dir.into(), source })?;
+        let path = entry.path();
+        if path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("bvh")) {
+            paths.push(path);
+        }
+    }
+    paths.sort();
+    Ok(paths)
 }
 
 #[cfg(test)]

@@ -9,7 +9,8 @@
 //! high-level prediction the Kalman filter takes as its control input (§5.1).
 //!
 //! # Entry points
-//! - [`load_labelled_dir`]: BVH clips with their class (Bandai Namco JSON label or file name).
+//! - [`load_labelled_dir`]: BVH clips with their class (Bandai Namco JSON label or file name);
+//!   [`load_motion_file`] / [`load_motion_dir`]: clips without labels.
 //! - [`learn_supervised`] → [`MotionModelSet`] ([`MotionModelSet::save`] / [`MotionModelSet::load`],
 //!   versioned JSON).
 //! - [`recognize`] / [`recognize_with_gaps`] → [`Recognition`] (label, per-class
@@ -85,7 +86,8 @@ pub mod unsupervised;
 pub mod vlmm;
 
 pub use data::{
-    LabelledClip, label_from_file_name, load_labelled_clip, load_labelled_dir, strip_dataset_prefix,
+    LabelledClip, label_from_file_name, load_labelled_clip, load_labelled_dir, load_motion_dir,
+    load_motion_file, strip_dataset_prefix,
 };
 pub use error::MotionError;
 pub use features::{BodyFrame, FeatureConfig, FeatureExtractor, FrameFeatures, Normalizer};

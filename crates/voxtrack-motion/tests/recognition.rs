@@ -141,6 +141,26 @@ fn online_posteriors_are_a_distribution_and_handle_lost_frames() {
     assert!(recognize(&model, &[], FPS).is_err());
 }
 
+/// The incremental recognizer's per-class log-likelihoods equal the batch forward algorithm's.
+#[test]
+fn online_forward_matches_batch_forward() {
+    let train: Vec<LabelledClip> = (0..4).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
+    for kind in [ModelKind::Gaussian { covariance: CovarianceKind::Diagonal }, ModelKind::Discrete { symbols: 8 }] {
+        let model = learn_supervised(&train, &LearnConfig { kind, ..small_config() }).unwrap();
+        let test = clip(1, 8);
+        let poses: Vec<Option<JointPositions>> =
+            test.poses.iter().enumerate().map(|(t, p)| if t % 7 == 3 { None } else { Some(*p) }).collect();
+        let mut rec = OnlineRecognizer::new(&model, FPS).unwrap();
+        for p in &poses {
+            rec.push_pose(p.as_ref());
+        }
+        let batch = model.class_log_likelihoods(&model.observations(&poses, FPS).unwrap());
+        for (a, b) in rec.log_likelihoods().iter().zip(&batch) {
+            assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+        }
+    }
+}
+
 #[test]
 fn prediction_follows_the_recognized_movement() {
     let train: Vec<LabelledClip> = (0..4).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
@@ -243,6 +263,9 @@ fn real_clips_when_available() {
     let all = load_labelled_dir(&dir).unwrap();
     assert_eq!(all.len(), 140);
     assert!(all.iter().all(|c| !c.label.starts_with("dataset")));
+    let unlabelled = voxtrack_motion::load_motion_dir(&dir).unwrap();
+    assert_eq!(unlabelled.len(), all.len());
+    assert!(unlabelled.iter().zip(&all).all(|(u, c)| u.1 == c.poses && Some(&u.0) == c.path.as_ref()));
     let pick = |label: &str, n: usize| -> Vec<LabelledClip> {
         all.iter()
             .filter(|c| c.label == label && c.style.as_deref() == Some("normal"))
