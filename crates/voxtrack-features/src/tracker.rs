@@ -1,0 +1,266 @@
+//! The per-frame pipeline: skin cells → blobs → identities per view → robust triangulation.
+
+use nalgebra::{Point2, Point3};
+use rayon::prelude::*;
+use voxtrack_camera::{CameraRig, Observation};
+use voxtrack_core::{CameraId, FrameSet, Mask};
+
+use crate::FeaturesError;
+use crate::blobs::{Blob, BlobScratch, SkinGrid, extract_blobs};
+use crate::skin::SkinModel;
+use crate::triangulate::{Feature3d, TriangulationConfig, triangulate_robust};
+
+/// The tracked features, in the order of the `[_; 3]` arrays of this crate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FeatureKind {
+    /// The head (face and neck skin).
+    Head,
+    /// The left hand.
+    LeftHand,
+    /// The right hand.
+    RightHand,
+}
+
+impl FeatureKind {
+    /// All features, in index order.
+    pub const ALL: [FeatureKind; 3] = [Self::Head, Self::LeftHand, Self::RightHand];
+
+    /// Index into `[_; 3]` arrays.
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// Predicted 3D positions (from the body model or the previous frame), world metres.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Predicted3d {
+    /// Head centre.
+    pub head: Option<Point3<f64>>,
+    /// Left hand centre.
+    pub left_hand: Option<Point3<f64>>,
+    /// Right hand centre.
+    pub right_hand: Option<Point3<f64>>,
+}
+
+impl Predicted3d {
+    /// As an array in [`FeatureKind`] order.
+    pub fn as_array(&self) -> [Option<Point3<f64>>; 3] {
+        [self.head, self.left_hand, self.right_hand]
+    }
+}
+
+/// The 3D features of one frame set.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Features3d {
+    /// Head.
+    pub head: Option<Feature3d>,
+    /// Left hand.
+    pub left_hand: Option<Feature3d>,
+    /// Right hand.
+    pub right_hand: Option<Feature3d>,
+}
+
+impl Features3d {
+    /// As an array in [`FeatureKind`] order.
+    pub fn as_array(&self) -> [Option<Feature3d>; 3] {
+        [self.head, self.left_hand, self.right_hand]
+    }
+
+    /// These features as predictions for the next frame (positions only).
+    pub fn as_predicted(&self) -> Predicted3d {
+        Predicted3d {
+            head: self.head.map(|f| f.position),
+            left_hand: self.left_hand.map(|f| f.position),
+            right_hand: self.right_hand.map(|f| f.position),
+        }
+    }
+}
+
+/// Tuning of [`FeatureTracker`], with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeatureConfig {
+    /// Pixels between classified pixels, both axes (2: a quarter of the pixels).
+    pub step_px: usize,
+    /// Blobs with fewer grid cells are dropped (noise, mask-edge fringes).
+    pub min_blob_cells: usize,
+    /// A blob is assigned to a predicted feature only within this distance, pixels.
+    pub gate_px: f64,
+    /// Without a head prediction, only blobs with at least this fraction of the largest
+    /// blob's cells can be the head (the topmost of them is taken).
+    pub head_min_fraction: f64,
+    /// Robust triangulation thresholds.
+    pub triangulation: TriangulationConfig,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        Self {
+            step_px: 2,
+            min_blob_cells: 6,
+            gate_px: 60.0,
+            head_min_fraction: 0.3,
+            triangulation: TriangulationConfig::default(),
+        }
+    }
+}
+
+/// One view's intermediate results (for inspection and drawing).
+#[derive(Debug, Clone, Default)]
+pub struct ViewFeatures {
+    /// Skin cells of the last frame.
+    pub grid: SkinGrid,
+    /// Its blobs, sorted by size.
+    pub blobs: Vec<Blob>,
+    /// Index into `blobs` assigned to each feature ([`FeatureKind`] order).
+    pub assigned: [Option<usize>; 3],
+    /// The predictions projected into this view.
+    pub predicted_px: [Option<Point2<f64>>; 3],
+    scratch: BlobScratch,
+    candidates: Vec<(f64, usize, usize)>,
+}
+
+/// Skin-colour head and hand features over time (thesis §2.1).
+#[derive(Debug, Clone)]
+pub struct FeatureTracker {
+    rig: CameraRig,
+    config: FeatureConfig,
+    skin: SkinModel,
+    views: Vec<ViewFeatures>,
+    observations: Vec<Observation>,
+}
+
+/// Assigns blobs to features in one view: greedy nearest (predicted position, blob centroid)
+/// pairs within `gate_px`, each blob and feature used once; then, when the head has no
+/// prediction, the topmost large unassigned blob is the head. Hands without a prediction stay
+/// unassigned (left and right cannot be told apart in one view).
+pub fn assign_blobs(
+    blobs: &[Blob],
+    predicted_px: &[Option<Point2<f64>>; 3],
+    config: &FeatureConfig,
+    candidates: &mut Vec<(f64, usize, usize)>,
+) -> [Option<usize>; 3] {
+    let mut assigned = [None; 3];
+    let mut used = [false; 64];
+    candidates.clear();
+    for (f, p) in predicted_px.iter().enumerate() {
+        let Some(p) = p else { continue };
+        for (b, blob) in blobs.iter().enumerate().take(used.len()) {
+            let d = (blob.centroid_px - p).norm();
+            if d <= config.gate_px {
+                candidates.push((d, f, b));
+            }
+        }
+    }
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    for &(_, f, b) in candidates.iter() {
+        if assigned[f].is_none() && !used[b] {
+            assigned[f] = Some(b);
+            used[b] = true;
+        }
+    }
+    let head = FeatureKind::Head.index();
+    if predicted_px[head].is_none() {
+        if let Some(largest) = blobs.first() {
+            let min_cells = config.head_min_fraction * largest.cells as f64;
+            assigned[head] = blobs
+                .iter()
+                .enumerate()
+                .take(used.len())
+                .filter(|(b, blob)| !used[*b] && blob.cells as f64 >= min_cells)
+                .min_by(|a, b| a.1.centroid_px.y.total_cmp(&b.1.centroid_px.y))
+                .map(|(b, _)| b);
+        }
+    }
+    assigned
+}
+
+impl FeatureTracker {
+    /// A tracker for `rig` using the generic skin prior until [`FeatureTracker::set_skin_model`].
+    pub fn new(rig: CameraRig, config: FeatureConfig) -> Self {
+        let views = vec![ViewFeatures::default(); rig.len()];
+        Self { rig, config, skin: SkinModel::generic(), views, observations: Vec::new() }
+    }
+
+    /// Replaces the skin model (e.g. one from [`SkinModel::learn`]).
+    pub fn set_skin_model(&mut self, skin: SkinModel) {
+        self.skin = skin;
+    }
+
+    /// The skin model in use.
+    pub fn skin_model(&self) -> &SkinModel {
+        &self.skin
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FeatureConfig {
+        &self.config
+    }
+
+    /// The rig.
+    pub fn rig(&self) -> &CameraRig {
+        &self.rig
+    }
+
+    /// Per-view results of the last [`FeatureTracker::process`].
+    pub fn views(&self) -> &[ViewFeatures] {
+        &self.views
+    }
+
+    /// Finds head and hands in one frame set. `masks` are the foreground masks (one per
+    /// camera; only pixels inside are considered); `predicted` positions pick blob identities
+    /// (see [`assign_blobs`]).
+    pub fn process(
+        &mut self,
+        frames: &FrameSet,
+        masks: &[Mask],
+        predicted: Option<&Predicted3d>,
+    ) -> Result<Features3d, FeaturesError> {
+        let cameras = self.rig.len();
+        if frames.images.len() != cameras {
+            return Err(FeaturesError::ViewCount { what: "images", given: frames.images.len(), cameras });
+        }
+        if masks.len() != cameras {
+            return Err(FeaturesError::ViewCount { what: "masks", given: masks.len(), cameras });
+        }
+        for (c, camera) in self.rig.cameras.iter().enumerate() {
+            let (ew, eh) = (camera.width as usize, camera.height as usize);
+            for (what, w, h) in [
+                ("image", frames.images[c].width(), frames.images[c].height()),
+                ("mask", masks[c].width(), masks[c].height()),
+            ] {
+                if (w, h) != (ew, eh) {
+                    return Err(FeaturesError::ViewSize {
+                        camera: c,
+                        what,
+                        width: w,
+                        height: h,
+                        expected_width: ew,
+                        expected_height: eh,
+                    });
+                }
+            }
+        }
+        let predicted = predicted.map(Predicted3d::as_array).unwrap_or([None; 3]);
+        let (skin, config, rig) = (&self.skin, &self.config, &self.rig);
+        self.views.par_iter_mut().enumerate().for_each(|(c, view)| {
+            let camera = &rig.cameras[c];
+            view.grid.classify(&frames.images[c], &masks[c], skin, config.step_px);
+            extract_blobs(&view.grid, config.min_blob_cells, &mut view.scratch, &mut view.blobs);
+            for (f, p) in predicted.iter().enumerate() {
+                view.predicted_px[f] = p.and_then(|p| camera.project_checked(&p));
+            }
+            view.assigned = assign_blobs(&view.blobs, &view.predicted_px, config, &mut view.candidates);
+        });
+        let mut out = [None; 3];
+        for (f, slot) in out.iter_mut().enumerate() {
+            self.observations.clear();
+            for (c, view) in self.views.iter().enumerate() {
+                if let Some(b) = view.assigned[f] {
+                    self.observations.push(Observation::new(CameraId(c), view.blobs[b].centroid_px));
+                }
+            }
+            *slot = triangulate_robust(&self.rig, &self.observations, &self.config.triangulation);
+        }
+        Ok(Features3d { head: out[0], left_hand: out[1], right_hand: out[2] })
+    }
+}
