@@ -11,7 +11,8 @@ Not a build dependency. Needs `pip install opencv-python-headless numpy`.
 2. Loads the same PNGs, runs cv2.createBackgroundSubtractorMOG2 (defaults: history 500,
    varThreshold 16, detectShadows on; one per camera; the plate is applied 250 times first,
    so that the automatic rate 1/min(2n, history) has reached 1/500), with
-   cv2.setNumThreads(1), timed around `apply` only; once with the automatic rate and once
+   cv2.setNumThreads(1), timed around `apply` only (thread CPU time, like our figure, so
+   other processes on the machine do not count); once with the automatic rate and once
    with our learning rate 0.02 (which can follow the light drift).
 3. Scores both against the truth masks (pixels pooled over cameras and frames), raw and
    after the same clean-up (isolated pixels, 3x3 closing, components >= 64 px and >= 10 %
@@ -108,9 +109,9 @@ def main():
             for _ in range(WARM_APPLIES):
                 mog.apply(plate)
             for image, truth in zip(images, truths):
-                start = time.perf_counter()
+                start = time.thread_time()
                 mask = mog.apply(image, learningRate=rate)
-                apply_secs += time.perf_counter() - start
+                apply_secs += time.thread_time() - start
                 applies += 1
                 fg = mask == 255  # 127 = shadow
                 raw_c += counts(fg, truth)

@@ -8,8 +8,8 @@
 //! - [`Cleaner`] / [`cleanup`]: isolated pixels, closing, components, on bit-packed masks.
 //! - [`SilhouetteExtractor`]: every camera of a [`FrameSet`](voxtrack_core::FrameSet) in
 //!   parallel into pre-allocated masks.
-//! - [`quality`] / [`QualityAccumulator`] / [`QualityReport`]: precision, recall, F.
-//! - [`bench`]: timings for `voxtrack bench`; [`synthetic`]: a seeded test scene.
+//! - [`quality()`] / [`QualityAccumulator`] / [`QualityReport`]: precision, recall, F.
+//! - [`bench`](mod@bench): timings for `voxtrack bench`; [`synthetic`]: a seeded test scene.
 //!
 //! # Conventions
 //! - Images are 8-bit RGB, row-major, origin top-left ([`voxtrack_core::RgbImage`]); masks

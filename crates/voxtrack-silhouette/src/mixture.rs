@@ -30,6 +30,11 @@
 //! mode matches, and the frame is scaled by it, so a global drift of the light is absorbed
 //! at once instead of leaking into the foreground while the means catch up.
 //!
+//! **Noise floor** (on by default): on the same subsample, the mean `d²` of the matching
+//! samples estimates the sensor noise; every variance in the tests is at least that value.
+//! With a single plate the learned variances can sit below the real noise, and since
+//! foreground pixels are not learned those pixels would otherwise stay foreground.
+//!
 //! # Fast path
 //! State is structure-of-arrays f32 in blocks of 64 pixels (one mask word; a block holds
 //! each field of its 64 pixels contiguously, so every loop has a fixed length and
@@ -552,7 +557,9 @@ fn load_q(q: i16x8, inv_scale: f32x8) -> f32x8 {
 
 #[inline(always)]
 fn store_q(x: f32x8, scale: f32x8) -> i16x8 {
-    i16x8::from_i32x8_saturate((x * scale).round_int())
+    // Stored values are finite (lanes not updated store their old value), and for finite
+    // values within i32 the plain conversion equals `quantize` (round half to even).
+    i16x8::from_i32x8_saturate((x * scale).fast_round_int())
 }
 
 /// The fields of 64 pixels that only the slow lanes touch.
