@@ -93,8 +93,66 @@ fn bone_segments(skeleton: &Skeleton, frames: &[Isometry3<f64>]) -> Vec<(Point3<
     skeleton.bones().iter().map(|b| skeleton.bone_segment(frames, b)).collect()
 }
 
-/// The nearest capsule: (bone index, closest axis point, signed distance to its surface).
-fn nearest_capsule(
+/// The capsules of one pose, laid out for [`Capsules::nearest`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Capsules {
+    start: Vec<[f64; 3]>,
+    axis: Vec<[f64; 3]>,
+    inv_len2: Vec<f64>,
+    radius: Vec<f64>,
+}
+
+impl Capsules {
+    /// The capsules of `bones` with world axes `segments`.
+    pub fn new(bones: &[Bone], segments: &[(Point3<f64>, Point3<f64>)]) -> Self {
+        let start = segments.iter().map(|(a, _)| [a.x, a.y, a.z]).collect();
+        let axis: Vec<[f64; 3]> = segments.iter().map(|(a, b)| [b.x - a.x, b.y - a.y, b.z - a.z]).collect();
+        let inv_len2 = axis
+            .iter()
+            .map(|v| {
+                let l2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                if l2 > 0.0 { 1.0 / l2 } else { 0.0 }
+            })
+            .collect();
+        let radius = bones.iter().map(|b| b.radius_m).collect();
+        Self { start, axis, inv_len2, radius }
+    }
+
+    /// [`nearest_capsule`], fast: compares squared distances (`|p − c| − r < best` ⇔
+    /// `|p − c|² < (best + r)²` when `best + r > 0`) so only improving capsules take a square
+    /// root. Same result as the reference up to rounding.
+    pub fn nearest(&self, p: &Point3<f64>) -> Option<(usize, Point3<f64>, f64)> {
+        let mut best_i = usize::MAX;
+        let mut best_d = f64::INFINITY;
+        let mut best_t = 0.0;
+        for i in 0..self.radius.len() {
+            let a = self.start[i];
+            let v = self.axis[i];
+            let w = [p.x - a[0], p.y - a[1], p.z - a[2]];
+            let t = ((w[0] * v[0] + w[1] * v[1] + w[2] * v[2]) * self.inv_len2[i]).clamp(0.0, 1.0);
+            let e = [w[0] - v[0] * t, w[1] - v[1] * t, w[2] - v[2] * t];
+            let dist2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+            let bound = best_d + self.radius[i];
+            if best_i == usize::MAX || (bound > 0.0 && dist2 < bound * bound) {
+                let d = dist2.sqrt() - self.radius[i];
+                if d < best_d {
+                    best_i = i;
+                    best_d = d;
+                    best_t = t;
+                }
+            }
+        }
+        (best_i != usize::MAX).then(|| {
+            let a = self.start[best_i];
+            let v = self.axis[best_i];
+            (best_i, Point3::new(a[0] + v[0] * best_t, a[1] + v[1] * best_t, a[2] + v[2] * best_t), best_d)
+        })
+    }
+}
+
+/// The nearest capsule: (bone index, closest axis point, signed distance to its surface). The
+/// plain reference of [`Capsules::nearest`].
+pub fn nearest_capsule(
     bones: &[Bone],
     segments: &[(Point3<f64>, Point3<f64>)],
     p: &Point3<f64>,
@@ -119,10 +177,11 @@ pub fn fit_quality(
 ) -> FitReport {
     let frames = skeleton.forward(q);
     let segments = bone_segments(skeleton, &frames);
+    let capsules = Capsules::new(skeleton.bones(), &segments);
     let mut sum = 0.0;
     let mut inliers = 0usize;
     for p in points {
-        if let Some((_, _, d)) = nearest_capsule(skeleton.bones(), &segments, p)
+        if let Some((_, _, d)) = capsules.nearest(p)
             && d.abs() <= outlier_distance_m
         {
             sum += d.abs();
@@ -182,13 +241,14 @@ fn fit_cost(
 ) -> f64 {
     let frames = skeleton.forward(q);
     let segments = bone_segments(skeleton, &frames);
+    let capsules = Capsules::new(skeleton.bones(), &segments);
     use rayon::prelude::*;
     let mut cost: f64 = points
         .par_chunks(POINTS_PER_CHUNK)
         .map(|chunk| {
             chunk
                 .iter()
-                .filter_map(|p| nearest_capsule(skeleton.bones(), &segments, p))
+                .filter_map(|p| capsules.nearest(p))
                 .map(|(_, _, d)| data_loss(d, config).0)
                 .sum::<f64>()
         })
@@ -345,10 +405,11 @@ pub fn normal_equations(
     let n = skeleton.dof_count();
     let bones = skeleton.bones();
     let segments = bone_segments(skeleton, frames);
+    let capsules = Capsules::new(skeleton.bones(), &segments);
     let empty = || vec![([0.0; 36], [0.0; 6]); bones.len()];
     let data = |mut blocks: Vec<TwistBlock>, chunk: &[Point3<f64>]| {
         for p in chunk {
-            let Some((bone_index, c, d)) = nearest_capsule(bones, &segments, p) else { continue };
+            let Some((bone_index, c, d)) = capsules.nearest(p) else { continue };
             let Some(normal_dir) = residual_direction(p, &c, d, config) else { continue };
             // dr/dq = −n · dc/dq: the residual direction is −n at the point c.
             add_twist(&mut blocks[bone_index], &twist_row(&c, &(-normal_dir)), d, data_loss(d, config).1);

@@ -123,3 +123,27 @@ fn fast_normal_equations_match_the_reference() {
         assert!((&ga - &gb).amax() / gb.amax().max(1e-12) < 1e-9, "gradients differ");
     }
 }
+
+proptest::proptest! {
+    #[test]
+    fn fast_nearest_capsule_matches_the_reference(
+        seed in 0u64..1000,
+        px in -1.0..1.0f64, py in -1.0..1.0f64, pz in 0.0..2.0f64,
+    ) {
+        use voxtrack_body::{Capsules, nearest_capsule};
+        let d = BodyDimensions::from_height(1.7);
+        let skeleton = human_skeleton(&d).unwrap();
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut q = standing_pose(&skeleton, &d, 0.0, 0.0, rng.random::<f64>() * 6.0);
+        for (value, dof) in q.iter_mut().zip(skeleton.dofs()).skip(6) {
+            *value = dof.clamp(rng.random::<f64>() - 0.5);
+        }
+        let frames = skeleton.forward(&q);
+        let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&frames, b)).collect();
+        let p = Point3::new(px, py, pz);
+        let fast = Capsules::new(skeleton.bones(), &segments).nearest(&p).unwrap();
+        let plain = nearest_capsule(skeleton.bones(), &segments, &p).unwrap();
+        proptest::prop_assert!((fast.2 - plain.2).abs() < 1e-12);
+        proptest::prop_assert!(nalgebra::distance(&fast.1, &plain.1) < 1e-9 || fast.0 != plain.0);
+    }
+}

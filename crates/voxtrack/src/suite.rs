@@ -75,6 +75,8 @@ pub struct SuiteConfig {
     pub seed: u64,
     /// Write a skeleton overlay PNG of every N-th tracked frame here (`None`: none).
     pub overlay: Option<(PathBuf, usize)>,
+    /// Fitting options (`None`: the tracker's defaults).
+    pub fit: Option<voxtrack_body::FitConfig>,
 }
 
 impl Default for SuiteConfig {
@@ -90,6 +92,7 @@ impl Default for SuiteConfig {
             masks: MaskSource::Silhouettes,
             seed: 1,
             overlay: None,
+            fit: None,
         }
     }
 }
@@ -147,6 +150,9 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let tracker_err = |source| SuiteError::Tracker { clip: name.clone(), source };
     let mut tracker_config = TrackerConfig::with_resolution(config.resolution).map_err(tracker_err)?;
     tracker_config.predict = config.predict;
+    if let Some(fit) = config.fit {
+        tracker_config.fit = fit;
+    }
     let mut tracker = Tracker::new(renderer.rig(), tracker_config).map_err(tracker_err)?;
     if config.masks == MaskSource::Silhouettes {
         let plates = renderer.background_plates();
