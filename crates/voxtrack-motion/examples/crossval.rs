@@ -1,6 +1,6 @@
 //! Cross-validated recognition on Bandai Namco dataset 2, from truth poses.
 //!
-//! `cargo run --release -p voxtrack-motion --example crossval [-- DIR] [--folds K] [--kind gaussian|full|discrete|vlmm]
+//! `cargo run --release -p voxtrack-motion --example crossval [-- DIR] [--folds K] [--kind full|diagonal|discrete|vlmm]
 //! [--states N] [--topology ergodic|left-right|cyclic] [--symbols M] [--angles]`
 //!
 //! Prints accuracy, the confusion matrix and the online latency for (1) k-fold hold-out of
@@ -41,7 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut config = LearnConfig::default();
     let mut folds = 7usize;
     let mut symbols = 64;
-    let mut kind = "gaussian".to_string();
+    let mut kind = "full".to_string();
     let mut styles_only = false;
     let mut clips_only = false;
     let mut max_order = 3;
@@ -84,7 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     config.kind = match kind.as_str() {
-        "gaussian" => ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
+        "diagonal" => ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
         "full" => ModelKind::Gaussian { covariance: CovarianceKind::Full },
         "discrete" | "vlmm" => ModelKind::Discrete { symbols },
         other => return Err(format!("unknown kind {other}").into()),

@@ -18,7 +18,9 @@ use crate::MotionError;
 use crate::emission::CovarianceKind;
 use crate::features::{Normalizer, POSITION_DIMS, clip_features};
 use crate::kmeans::{KMeansConfig, kmeans};
-use crate::model::{LearnConfig, MotionModelSet, Topology, learn_from_features, train_gaussian_hmm};
+use crate::model::{
+    LearnConfig, ModelKind, MotionModelSet, Topology, learn_from_features, train_gaussian_hmm,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -44,7 +46,8 @@ pub enum ClusterInit {
 /// Unsupervised learning settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UnsupervisedConfig {
-    /// Settings of the cluster HMMs (and the features).
+    /// Settings of the cluster HMMs (and the features). Default: [`LearnConfig::default`] with
+    /// diagonal covariances (purity 0.68 against 0.64 with full ones, K = 10).
     pub learn: LearnConfig,
     /// Initial partition. Default [`ClusterInit::FeatureSummary`] (purity 0.68 against 0.42
     /// for [`ClusterInit::HmmDistance`] on Bandai Namco dataset 2 with K = 10).
@@ -58,7 +61,10 @@ pub struct UnsupervisedConfig {
 impl Default for UnsupervisedConfig {
     fn default() -> Self {
         Self {
-            learn: LearnConfig::default(),
+            learn: LearnConfig {
+                kind: ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
+                ..LearnConfig::default()
+            },
             init: ClusterInit::FeatureSummary,
             init_states: 4,
             max_rounds: 10,

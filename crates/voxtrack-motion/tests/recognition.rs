@@ -145,7 +145,9 @@ fn online_posteriors_are_a_distribution_and_handle_lost_frames() {
 #[test]
 fn online_forward_matches_batch_forward() {
     let train: Vec<LabelledClip> = (0..4).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
-    for kind in [ModelKind::Gaussian { covariance: CovarianceKind::Diagonal }, ModelKind::Discrete { symbols: 8 }] {
+    for kind in
+        [ModelKind::Gaussian { covariance: CovarianceKind::Diagonal }, ModelKind::Discrete { symbols: 8 }]
+    {
         let model = learn_supervised(&train, &LearnConfig { kind, ..small_config() }).unwrap();
         let test = clip(1, 8);
         let poses: Vec<Option<JointPositions>> =
