@@ -13,9 +13,12 @@
 use std::error::Error;
 use std::time::Instant;
 
-use nalgebra::Point3;
+use nalgebra::{Matrix3, Point3, Vector3};
 use voxtrack_core::{CanonicalJoint, JointPositions};
-use voxtrack_features::{FeatureConfig, FeatureTracker, Predicted3d, SkinModel, sample_pixels_in_disc};
+use voxtrack_features::{
+    FeatureConfig, FeatureTracker, HAND_SKIN_OFFSET_ALONG_FOREARM_M, HEAD_SKIN_OFFSET_M, Predicted3d,
+    SkinModel, sample_pixels_in_disc,
+};
 use voxtrack_mocap::Motion;
 use voxtrack_synth::{SceneRenderer, SynthConfig, clip_track_from_motion, demo_choreography};
 
@@ -35,6 +38,39 @@ fn truth_features(truth: &JointPositions) -> [Point3<f64>; 3] {
         truth.get(CanonicalJoint::Head),
         hand_centre(truth, CanonicalJoint::LElbow, CanonicalJoint::LWrist),
         hand_centre(truth, CanonicalJoint::RElbow, CanonicalJoint::RWrist),
+    ]
+}
+
+/// The body frame (columns forward, left, up) of feature `f`: the head frame (up = neck →
+/// head, left = right → left shoulder made orthogonal) or a hand's (up = elbow → wrist, left
+/// as for the head).
+fn body_frame(truth: &JointPositions, f: usize) -> Matrix3<f64> {
+    let (from, to) = match f {
+        0 => (CanonicalJoint::Neck, CanonicalJoint::Head),
+        1 => (CanonicalJoint::LElbow, CanonicalJoint::LWrist),
+        _ => (CanonicalJoint::RElbow, CanonicalJoint::RWrist),
+    };
+    let up = (truth.get(to) - truth.get(from)).try_normalize(1e-9).unwrap_or_else(Vector3::z);
+    let across = truth.get(CanonicalJoint::LShoulder) - truth.get(CanonicalJoint::RShoulder);
+    let left = (across - up * across.dot(&up)).try_normalize(1e-9).unwrap_or_else(Vector3::x);
+    Matrix3::from_columns(&[left.cross(&up), left, up])
+}
+
+/// Where the features sit on this avatar: [`HEAD_SKIN_OFFSET_M`] in the head frame from the
+/// head joint, and the wrist + [`HAND_SKIN_OFFSET_ALONG_FOREARM_M`] along elbow → wrist.
+fn skin_points(truth: &JointPositions) -> [Point3<f64>; 3] {
+    let o = HEAD_SKIN_OFFSET_M;
+    let hand = |elbow, wrist| {
+        let (e, w): (Point3<f64>, Point3<f64>) = (truth.get(elbow), truth.get(wrist));
+        w + (w - e).try_normalize(1e-9).unwrap_or_else(Vector3::zeros) * HAND_SKIN_OFFSET_ALONG_FOREARM_M
+    };
+    [
+        {
+            let offset: Vector3<f64> = body_frame(truth, 0) * Vector3::new(o[0], o[1], o[2]);
+            truth.get(CanonicalJoint::Head) + offset
+        },
+        hand(CanonicalJoint::LElbow, CanonicalJoint::LWrist),
+        hand(CanonicalJoint::RElbow, CanonicalJoint::RWrist),
     ]
 }
 
@@ -62,6 +98,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut frame = renderer.blank_frame();
     let mut errors: [Vec<f64>; 3] = Default::default();
     let mut views_used = [0usize; 3];
+    // Mean signed error in the body frames of `body_frame` (forward, left, up), mm, and the
+    // error against the skin-centred points of `skin_points`.
+    let mut bias = [Vector3::<f64>::zeros(); 3];
+    let mut skin_errors: [Vec<f64>; 3] = Default::default();
     let mut last: [Option<Point3<f64>>; 3] = [None; 3];
     let mut velocity: [Option<nalgebra::Vector3<f64>>; 3] = [None; 3];
     let mut total_secs = 0.0;
@@ -105,7 +145,10 @@ fn main() -> Result<(), Box<dyn Error>> {
         for (f, feature) in features.as_array().iter().enumerate() {
             match feature {
                 Some(feature) => {
-                    errors[f].push((feature.position - truth[f]).norm() * 1000.0);
+                    let d = feature.position - truth[f];
+                    errors[f].push(d.norm() * 1000.0);
+                    bias[f] += body_frame(&frame.truth, f).transpose() * d * 1000.0;
+                    skin_errors[f].push((feature.position - skin_points(&frame.truth)[f]).norm() * 1000.0);
                     views_used[f] += feature.views;
                     velocity[f] = if k > 0 { last[f].map(|l| feature.position - l) } else { None };
                     last[f] = Some(feature.position);
@@ -122,12 +165,19 @@ fn main() -> Result<(), Box<dyn Error>> {
     for (f, name) in ["head", "left hand", "right hand"].iter().enumerate() {
         let mut e = errors[f].clone();
         e.sort_by(f64::total_cmp);
+        let mut se = skin_errors[f].clone();
+        se.sort_by(f64::total_cmp);
         println!(
-            "{name:>10}: found {:5.1} %, median {:6.1} mm, p90 {:6.1} mm, mean views {:.2}",
+            "{name:>10}: found {:5.1} %, median {:6.1} mm, p90 {:6.1} mm, mean views {:.2} | mean offset (fwd, left, up) ({:+.1}, {:+.1}, {:+.1}) mm | vs skin point: median {:6.1} mm, p90 {:6.1} mm",
             100.0 * e.len() as f64 / frames.max(1) as f64,
             percentile(&e, 0.5),
             percentile(&e, 0.9),
-            views_used[f] as f64 / e.len().max(1) as f64
+            views_used[f] as f64 / e.len().max(1) as f64,
+            bias[f].x / e.len().max(1) as f64,
+            bias[f].y / e.len().max(1) as f64,
+            bias[f].z / e.len().max(1) as f64,
+            percentile(&se, 0.5),
+            percentile(&se, 0.9),
         );
     }
     println!("process: {:.3} ms per frame set", 1000.0 * total_secs / frames.max(1) as f64);

@@ -36,6 +36,7 @@ pub use skin::{
     MIN_LEARN_SAMPLES, PRIOR_GATE_MAHALANOBIS2, SkinModel, chromaticity_from_rgb, sample_pixels_in_disc,
 };
 pub use tracker::{
-    FeatureConfig, FeatureKind, FeatureTracker, Features3d, Predicted3d, ViewFeatures, assign_blobs,
+    FeatureConfig, FeatureKind, FeatureTracker, Features3d, HAND_SKIN_OFFSET_ALONG_FOREARM_M,
+    HEAD_SKIN_OFFSET_M, Predicted3d, ViewFeatures, assign_blobs,
 };
 pub use triangulate::{Feature3d, MAX_EXHAUSTIVE_VIEWS, TriangulationConfig, triangulate_robust};

@@ -92,7 +92,7 @@ impl SkinModel {
     /// Learns the model from sample pixels (e.g. inside the person mask near where the head
     /// projects): pixels darker than [`MIN_BRIGHTNESS_SUM`] or farther than
     /// [`PRIOR_GATE_MAHALANOBIS2`] from the generic prior are dropped, then mean and
-    /// covariance are re-estimated [`LEARN_ROUNDS`] times on the samples within
+    /// covariance are re-estimated three times on the samples within
     /// [`DEFAULT_THRESHOLD_MAHALANOBIS2`] of the current estimate, with [`MIN_CHROMA_SIGMA`]
     /// added to each axis.
     pub fn learn(samples: &[[u8; 3]]) -> Result<Self, FeaturesError> {
@@ -187,10 +187,11 @@ pub fn sample_pixels_in_disc(
     for y in (y0..=y1).step_by(step) {
         for x in (x0..=x1).step_by(step) {
             let (dx, dy) = (x as f64 - centre_px.x, y as f64 - centre_px.y);
-            if dx * dx + dy * dy <= r2 && mask.get(x, y) {
-                if let Some(rgb) = image.get(x, y) {
-                    out.push(rgb);
-                }
+            if dx * dx + dy * dy <= r2
+                && mask.get(x, y)
+                && let Some(rgb) = image.get(x, y)
+            {
+                out.push(rgb);
             }
         }
     }

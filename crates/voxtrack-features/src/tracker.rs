@@ -31,6 +31,16 @@ impl FeatureKind {
     }
 }
 
+/// Where the head feature (the centroid of the head's visible skin: face and neck) sits on
+/// the synthetic avatar (MakeHuman, long sleeves, hair on crown and back), relative to the
+/// head joint (midpoint of the head bone), in the head frame (forward, left, up; up = neck →
+/// head), metres. Measured by `examples/accuracy.rs` on the demo choreography (mean offset);
+/// a measurement model h(pose) should predict this point, not the head joint.
+pub const HEAD_SKIN_OFFSET_M: [f64; 3] = [0.037, 0.0, -0.085];
+/// Where the hand feature (centroid of the visible hand skin) sits beyond the wrist along
+/// elbow → wrist on the synthetic avatar, metres (measured like [`HEAD_SKIN_OFFSET_M`]).
+pub const HAND_SKIN_OFFSET_ALONG_FOREARM_M: f64 = 0.036;
+
 /// Predicted 3D positions (from the body model or the previous frame), world metres.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Predicted3d {
@@ -159,17 +169,17 @@ pub fn assign_blobs(
         }
     }
     let head = FeatureKind::Head.index();
-    if predicted_px[head].is_none() {
-        if let Some(largest) = blobs.first() {
-            let min_cells = config.head_min_fraction * largest.cells as f64;
-            assigned[head] = blobs
-                .iter()
-                .enumerate()
-                .take(used.len())
-                .filter(|(b, blob)| !used[*b] && blob.cells as f64 >= min_cells)
-                .min_by(|a, b| a.1.centroid_px.y.total_cmp(&b.1.centroid_px.y))
-                .map(|(b, _)| b);
-        }
+    if predicted_px[head].is_none()
+        && let Some(largest) = blobs.first()
+    {
+        let min_cells = config.head_min_fraction * largest.cells as f64;
+        assigned[head] = blobs
+            .iter()
+            .enumerate()
+            .take(used.len())
+            .filter(|(b, blob)| !used[*b] && blob.cells as f64 >= min_cells)
+            .min_by(|a, b| a.1.centroid_px.y.total_cmp(&b.1.centroid_px.y))
+            .map(|(b, _)| b);
     }
     assigned
 }

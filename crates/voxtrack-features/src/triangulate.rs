@@ -113,16 +113,18 @@ pub fn triangulate_robust(
         return None;
     }
     let observations = &observations[..m];
-    let mut best: Option<(u32, f64, u64, Point3<f64>, Matrix3<f64>)> = None;
+    // (views, RMS px, subset bits, point, normal matrix) of the best subset so far.
+    type Best = (u32, f64, u64, Point3<f64>, Matrix3<f64>);
+    let mut best: Option<Best> = None;
     for subset in 1u64..(1u64 << m) {
         let size = subset.count_ones();
         if size < 2 {
             continue;
         }
-        if let Some((b_size, _, _, _, _)) = best {
-            if size < b_size {
-                continue;
-            }
+        if let Some((b_size, _, _, _, _)) = best
+            && size < b_size
+        {
+            continue;
         }
         let Some((x, max_err, rms, normal)) = triangulate_subset(rig, observations, subset) else { continue };
         if max_err > config.max_reprojection_px {
