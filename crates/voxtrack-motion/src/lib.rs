@@ -32,6 +32,20 @@
 //!   k-means alphabet, and the variable-length Markov model ([`vlmm`], evaluated by
 //!   [`eval::cross_validate_vlmm`], not wired into the recognizer since it does not win).
 //!
+//! # Measured (Bandai Namco dataset 2: 140 clips, 10 classes, styles normal ×8 / masculine
+//! ×3 / feminine ×3 per class; truth poses; 2-core machine)
+//! - `cargo run --release -p voxtrack-motion --example crossval`: whole clips held out
+//!   (stratified 7-fold) 99.3 % (139/140), mean online latency 0.67 s; whole styles held
+//!   out (train on two, test on the third) 81.4 % (114/140; feminine 17/30, masculine 27/30,
+//!   normal 70/80), latency 1.93 s. Diagonal covariance (`--kind diagonal`): 97.9 % / 72.9 %;
+//!   leave-one-clip-out with it (`--kind diagonal --folds 0 --clips-only`): 99.3 %.
+//! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.679 with K = 10
+//!   (styles and wave/raise of the same hand are not separated).
+//! - `cargo run --release -p voxtrack-motion --example prediction [-- --horizon 4]`: from
+//!   truth poses constant-velocity extrapolation beats the HMM prediction (1 frame: 5.2 mm
+//!   against 17.6 mm; 4 frames: 46.7 mm against 66.5 mm), except for running 4 frames ahead.
+//! - Learning on all 140 clips: 13.8 s; recognition ≈ 0.1 ms per frame; model file 5.7 MB.
+//!
 //! # Conventions
 //! - Input poses: world metres, right-handed, z up ([`voxtrack_core::JointPositions`]).
 //! - Body frame: origin at the pelvis, x forward, y left, z up, lengths in units of the
