@@ -4,7 +4,7 @@ use nalgebra::{Point3, Vector3};
 use std::time::Instant;
 use voxtrack_body::{
     BodyDimensions, DistanceField, FitConfig, InitConfig, Skeleton, fit_levenberg_marquardt, fit_quality,
-    initialize,
+    fit_score, initialize,
 };
 use voxtrack_camera::CameraRig;
 use voxtrack_core::{FrameSet, RgbImage};
@@ -54,6 +54,9 @@ pub struct TrackerConfig {
     pub max_mean_distance_m: f64,
     /// Predict the next pose (constant velocity) instead of starting from the last one.
     pub predict: bool,
+    /// Every this many frames, run the initialization again and keep its pose when it explains
+    /// the voxels better than the tracked one (recovers from drift); `None`: never.
+    pub reinit_every: Option<usize>,
     /// Background model options (Gaussian mixture with shadow detection).
     pub mixture: MixtureConfig,
     /// Silhouette clean-up options.
@@ -63,6 +66,13 @@ pub struct TrackerConfig {
 /// Margin of the distance field around the person's voxels (metres): as far as a bone can
 /// stray outside the hull and still be pulled back.
 const DISTANCE_FIELD_MARGIN_M: f64 = 0.3;
+
+/// A fresh initialization replaces the tracked pose when its score is below this fraction of
+/// the tracked pose's.
+const REINIT_MARGIN: f64 = 0.8;
+
+/// Default period of the re-initialization race (frames).
+pub const DEFAULT_REINIT_EVERY: usize = 10;
 
 /// Default cap on fit points.
 pub const DEFAULT_MAX_FIT_POINTS: usize = 1500;
@@ -84,6 +94,7 @@ impl TrackerConfig {
             min_inlier_fraction: 0.8,
             max_mean_distance_m: 0.04,
             predict: true,
+            reinit_every: Some(DEFAULT_REINIT_EVERY),
             mixture: MixtureConfig::default(),
             cleanup: CleanupConfig::default(),
         })
@@ -295,16 +306,45 @@ impl Tracker {
         self.field.set_region(low, dims);
         self.field.rebuild(self.component.iter().map(|[i, j, k]| grid.centre(i, j, k)));
         let mut initialized = false;
-        if self.subject.is_none() {
+        let race =
+            self.subject.is_some() && self.config.reinit_every.is_some_and(|n| n > 0 && index % n == 0);
+        if self.subject.is_none() || race {
             // Initialization searches many hypotheses: twice the points of a frame-to-frame fit.
             let all_stride = surface_count.div_ceil(2 * self.config.max_fit_points.max(1)).max(1);
             self.all_points.clear();
             self.all_points
                 .extend(self.surface.iter().step_by(all_stride).map(|[i, j, k]| grid.centre(i, j, k)));
-            self.subject =
-                initialize(&self.all_points, Some(&self.field), &self.config.fit, &self.config.init)
-                    .map(|init| Subject { skeleton: init.skeleton, q: init.q, previous_q: None });
-            initialized = self.subject.is_some();
+            let found = initialize(&self.all_points, Some(&self.field), &self.config.fit, &self.config.init);
+            match (self.subject.as_mut(), found) {
+                (Some(subject), Some(init)) => {
+                    // The race: the tracked pose, moved on to this frame, against the fresh one.
+                    let mut tracked = subject.q.clone();
+                    fit_levenberg_marquardt(
+                        &subject.skeleton,
+                        &mut tracked,
+                        &self.all_points,
+                        Some(&self.field),
+                        &self.config.fit,
+                    );
+                    let tracked_score = fit_score(
+                        &subject.skeleton,
+                        &tracked,
+                        &self.all_points,
+                        Some(&self.field),
+                        &self.config.fit,
+                    );
+                    if init.score < tracked_score * REINIT_MARGIN {
+                        *subject = Subject { skeleton: init.skeleton, q: init.q, previous_q: None };
+                        initialized = true;
+                    }
+                }
+                (None, found) => {
+                    self.subject =
+                        found.map(|init| Subject { skeleton: init.skeleton, q: init.q, previous_q: None });
+                    initialized = self.subject.is_some();
+                }
+                (Some(_), None) => {}
+            }
         }
         let Some(subject) = self.subject.as_mut() else {
             timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
