@@ -100,6 +100,12 @@ pub struct FeatureConfig {
     pub head_min_fraction: f64,
     /// Robust triangulation thresholds.
     pub triangulation: TriangulationConfig,
+    /// Recovery of a lost feature (see [`FeatureTracker::process`]): the recovered point must
+    /// be within this distance of the feature's 3D prediction, metres.
+    pub recovery_gate_m: f64,
+    /// Recovery needs this many consistent views (2-view points from wrong blob pairs are
+    /// too often consistent by chance).
+    pub recovery_min_views: usize,
 }
 
 impl Default for FeatureConfig {
@@ -110,6 +116,8 @@ impl Default for FeatureConfig {
             gate_px: 60.0,
             head_min_fraction: 0.3,
             triangulation: TriangulationConfig::default(),
+            recovery_gate_m: 0.6,
+            recovery_min_views: 3,
         }
     }
 }
@@ -216,9 +224,95 @@ impl FeatureTracker {
         &self.views
     }
 
+    /// Whether blob `b` of view `c` is taken by a feature.
+    fn taken(&self, c: usize, b: usize) -> bool {
+        self.views[c].assigned.contains(&Some(b))
+    }
+
+    /// The 3D recovery of a lost feature `f` near `predicted` (see [`FeatureTracker::process`]);
+    /// marks the blobs it uses as assigned to `f`. Only runs when a feature is lost, so its
+    /// small allocations do not touch the steady-state loop.
+    fn recover(&mut self, f: usize, predicted: &Point3<f64>) -> Option<Feature3d> {
+        let config = self.config;
+        let n = self.views.len();
+        let mut best: Option<(usize, f64, Vec<(usize, usize)>, Feature3d)> = None;
+        let mut used: Vec<(usize, usize)> = Vec::new();
+        let mut observations: Vec<Observation> = Vec::new();
+        for c1 in 0..n {
+            for c2 in c1 + 1..n {
+                for b1 in 0..self.views[c1].blobs.len() {
+                    for b2 in 0..self.views[c2].blobs.len() {
+                        if self.taken(c1, b1) || self.taken(c2, b2) {
+                            continue;
+                        }
+                        observations.clear();
+                        observations
+                            .push(Observation::new(CameraId(c1), self.views[c1].blobs[b1].centroid_px));
+                        observations
+                            .push(Observation::new(CameraId(c2), self.views[c2].blobs[b2].centroid_px));
+                        let Some(pair) = triangulate_robust(&self.rig, &observations, &config.triangulation)
+                        else {
+                            continue;
+                        };
+                        if (pair.position - predicted).norm() > config.recovery_gate_m {
+                            continue;
+                        }
+                        used.clear();
+                        used.extend([(c1, b1), (c2, b2)]);
+                        for c3 in (0..n).filter(|&c| c != c1 && c != c2) {
+                            let Some(px) = self.rig.cameras[c3].project_checked(&pair.position) else {
+                                continue;
+                            };
+                            let nearest = (0..self.views[c3].blobs.len())
+                                .filter(|&b| !self.taken(c3, b))
+                                .map(|b| (b, (self.views[c3].blobs[b].centroid_px - px).norm()))
+                                .filter(|(_, d)| *d <= config.triangulation.max_reprojection_px)
+                                .min_by(|a, b| a.1.total_cmp(&b.1));
+                            if let Some((b, _)) = nearest {
+                                observations.push(Observation::new(
+                                    CameraId(c3),
+                                    self.views[c3].blobs[b].centroid_px,
+                                ));
+                                used.push((c3, b));
+                            }
+                        }
+                        if used.len() < config.recovery_min_views.max(2) {
+                            continue;
+                        }
+                        let Some(all) = triangulate_robust(&self.rig, &observations, &config.triangulation)
+                        else {
+                            continue;
+                        };
+                        let distance = (all.position - predicted).norm();
+                        if all.views < config.recovery_min_views.max(2) || distance > config.recovery_gate_m {
+                            continue;
+                        }
+                        let better = best
+                            .as_ref()
+                            .is_none_or(|(v, d, _, _)| all.views > *v || (all.views == *v && distance < *d));
+                        if better {
+                            let kept =
+                                used.iter().copied().filter(|(c, _)| all.view_bits >> c & 1 == 1).collect();
+                            best = Some((all.views, distance, kept, all));
+                        }
+                    }
+                }
+            }
+        }
+        let (_, _, kept, feature) = best?;
+        for (c, b) in kept {
+            self.views[c].assigned[f] = Some(b);
+        }
+        Some(feature)
+    }
+
     /// Finds head and hands in one frame set. `masks` are the foreground masks (one per
     /// camera; only pixels inside are considered); `predicted` positions pick blob identities
-    /// (see [`assign_blobs`]).
+    /// (see [`assign_blobs`]). A feature with a prediction that finds no two consistent views
+    /// that way (e.g. its 2D prediction went stale while it was lost) is recovered in 3D from
+    /// the blobs no feature took: the point seen consistently by the most views (at least
+    /// [`FeatureConfig::recovery_min_views`]) within [`FeatureConfig::recovery_gate_m`] of
+    /// the prediction, nearest first.
     pub fn process(
         &mut self,
         frames: &FrameSet,
@@ -270,6 +364,13 @@ impl FeatureTracker {
                 }
             }
             *slot = triangulate_robust(&self.rig, &self.observations, &self.config.triangulation);
+        }
+        for (f, slot) in out.iter_mut().enumerate() {
+            if slot.is_none()
+                && let Some(p) = predicted[f]
+            {
+                *slot = self.recover(f, &p);
+            }
         }
         Ok(Features3d { head: out[0], left_hand: out[1], right_hand: out[2] })
     }
