@@ -306,8 +306,8 @@ impl Tracker {
         self.field.set_region(low, dims);
         self.field.rebuild(self.component.iter().map(|[i, j, k]| grid.centre(i, j, k)));
         let mut initialized = false;
-        let race =
-            self.subject.is_some() && self.config.reinit_every.is_some_and(|n| n > 0 && index % n == 0);
+        let race = self.subject.is_some()
+            && self.config.reinit_every.is_some_and(|n| n > 0 && index.is_multiple_of(n));
         if self.subject.is_none() || race {
             // Initialization searches many hypotheses: twice the points of a frame-to-frame fit.
             let all_stride = surface_count.div_ceil(2 * self.config.max_fit_points.max(1)).max(1);
