@@ -235,7 +235,9 @@ impl FeatureTracker {
     fn recover(&mut self, f: usize, predicted: &Point3<f64>) -> Option<Feature3d> {
         let config = self.config;
         let n = self.views.len();
-        let mut best: Option<(usize, f64, Vec<(usize, usize)>, Feature3d)> = None;
+        // (views, distance to the prediction m, (camera, blob) pairs used, feature) so far.
+        type Candidate = (usize, f64, Vec<(usize, usize)>, Feature3d);
+        let mut best: Option<Candidate> = None;
         let mut used: Vec<(usize, usize)> = Vec::new();
         let mut observations: Vec<Observation> = Vec::new();
         for c1 in 0..n {
