@@ -35,7 +35,11 @@ impl FeatureKind {
 /// the synthetic avatar (MakeHuman, long sleeves, hair on crown and back), relative to the
 /// head joint (midpoint of the head bone), in the head frame (forward, left, up; up = neck →
 /// head), metres. Measured by `examples/accuracy.rs` on the demo choreography (mean offset);
-/// a measurement model h(pose) should predict this point, not the head joint.
+/// a measurement model h(pose) should predict this point, not the head joint. It does not
+/// transfer between skeletons, whose head joints sit differently in the head: on CMU 131_01
+/// the mean offset is (+36, +22, +27) mm, on Bandai Namco dataset-2 (−1, −3, +39) mm; a
+/// filter should estimate it at initialization. (The hand offset transfers: 36 ± 6 mm on all
+/// three.)
 pub const HEAD_SKIN_OFFSET_M: [f64; 3] = [0.037, 0.0, -0.085];
 /// Where the hand feature (centroid of the visible hand skin) sits beyond the wrist along
 /// elbow → wrist on the synthetic avatar, metres (measured like [`HEAD_SKIN_OFFSET_M`]).

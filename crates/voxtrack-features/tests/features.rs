@@ -219,3 +219,28 @@ fn finds_head_and_hands_on_rendered_frames() {
         assert!(g * 10 >= FRAMES * 8, "feature {f}: {g} of {FRAMES} frames within 60 mm");
     }
 }
+
+proptest! {
+    /// The allocation-free DLT + Gauss–Newton of `triangulate_robust` agrees with
+    /// `voxtrack_camera::triangulate_weighted` (DLT + Levenberg–Marquardt) on noisy views.
+    #[test]
+    fn robust_triangulation_matches_camera_crate(
+        x in -0.8f64..0.8, y in -0.8f64..0.8, z in 0.2f64..2.0,
+        noise in proptest::collection::vec(-2.0f64..2.0, 8), views in 2usize..5
+    ) {
+        let rig = ring_rig();
+        let point = Point3::new(x, y, z);
+        let observations: Vec<Observation> = (0..views)
+            .map(|c| {
+                let p = rig.cameras[c].project(&point).unwrap();
+                Observation::new(CameraId(c), p + nalgebra::Vector2::new(noise[2 * c], noise[2 * c + 1]))
+            })
+            .collect();
+        let loose = TriangulationConfig { max_reprojection_px: 1e3, ..TriangulationConfig::default() };
+        let ours = triangulate_robust(&rig, &observations, &loose).unwrap();
+        let reference = voxtrack_camera::triangulate_weighted(&rig, &observations).unwrap();
+        prop_assert_eq!(ours.views, views);
+        prop_assert!((ours.position - reference.point).norm() < 1e-6, "{} vs {}", ours.position, reference.point);
+        prop_assert!((ours.rms_px - reference.rms_px).abs() < 1e-6);
+    }
+}
