@@ -244,3 +244,38 @@ proptest! {
         prop_assert!((ours.rms_px - reference.rms_px).abs() < 1e-6);
     }
 }
+
+fn blob_at(x: f64, y: f64, cells: usize) -> voxtrack_features::Blob {
+    voxtrack_features::Blob {
+        centroid_px: Point2::new(x, y),
+        cells,
+        area_px: cells * 4,
+        covariance_px2: nalgebra::Matrix2::identity(),
+    }
+}
+
+#[test]
+fn assignment_gates_and_bootstraps_the_head() {
+    use voxtrack_features::assign_blobs;
+    let config = FeatureConfig::default();
+    let mut scratch = Vec::new();
+    // Sorted by size like `extract_blobs`: head, two hands, one far-off blob.
+    let blobs = [
+        blob_at(300.0, 100.0, 200),
+        blob_at(250.0, 250.0, 60),
+        blob_at(350.0, 240.0, 50),
+        blob_at(600.0, 400.0, 40),
+    ];
+    // Predictions near each: identities follow them, even when swapped in size order.
+    let predicted =
+        [Some(Point2::new(305.0, 95.0)), Some(Point2::new(345.0, 245.0)), Some(Point2::new(255.0, 255.0))];
+    assert_eq!(assign_blobs(&blobs, &predicted, &config, &mut scratch), [Some(0), Some(2), Some(1)]);
+    // A prediction beyond the gate gets nothing; two predictions never share a blob.
+    let predicted =
+        [Some(Point2::new(305.0, 95.0)), Some(Point2::new(100.0, 400.0)), Some(Point2::new(300.0, 110.0))];
+    assert_eq!(assign_blobs(&blobs, &predicted, &config, &mut scratch), [Some(0), None, None]);
+    // No predictions: the topmost large blob is the head, hands stay unknown.
+    let mut raised = blobs;
+    raised[3] = blob_at(500.0, 50.0, 10); // small blob above the head: too small to be it
+    assert_eq!(assign_blobs(&raised, &[None; 3], &config, &mut scratch), [Some(0), None, None]);
+}
