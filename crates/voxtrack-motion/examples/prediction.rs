@@ -7,6 +7,10 @@
 //! out); the clip is pushed frame by frame into an `OnlineRecognizer` and, at each frame t
 //! after the first second, wrists and head are predicted H frames ahead and compared with
 //! the truth at t + H. Errors are mean Euclidean distances (mm) over the three joints.
+//! Methods: hold (last position), const-velocity (last position + last frame's velocity),
+//! hmm-position (`PredictedJoint::position_world_m`), hmm-velocity (last position + H·dt ·
+//! `velocity_world_mps`), their mean with const-velocity, and hmm-anchored
+//! (`PredictedJoint::anchored_position_world_m`).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -15,8 +19,8 @@ use voxtrack_motion::eval::stratified_folds;
 use voxtrack_motion::{LearnConfig, OnlineRecognizer, learn_supervised, load_labelled_dir, predict_ahead};
 
 const JOINTS: [J; 3] = [J::LWrist, J::RWrist, J::Head];
-const METHODS: [&str; 5] =
-    ["hold", "const-velocity", "hmm-position", "hmm-velocity", "mean(cv, hmm-velocity)"];
+const METHODS: [&str; 6] =
+    ["hold", "const-velocity", "hmm-position", "hmm-velocity", "mean(cv,hmm-v)", "hmm-anchored"];
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -41,7 +45,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let labels: Vec<&str> = clips.iter().map(|c| c.label.as_str()).collect();
     let config = LearnConfig::default();
     // Per class and method: (sum of errors in m, count).
-    let mut errors: BTreeMap<String, [(f64, usize); 5]> = BTreeMap::new();
+    let mut errors: BTreeMap<String, [(f64, usize); 6]> = BTreeMap::new();
     for fold in stratified_folds(&labels, folds, 0) {
         let train: Vec<_> =
             (0..clips.len()).filter(|i| !fold.contains(i)).map(|i| clips[i].clone()).collect();
@@ -51,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let dt = 1.0 / clip.fps;
             let warmup = clip.fps.round() as usize;
             let mut rec = OnlineRecognizer::new(&model, clip.fps)?;
-            let entry = errors.entry(clip.label.clone()).or_insert([(0.0, 0); 5]);
+            let entry = errors.entry(clip.label.clone()).or_insert([(0.0, 0); 6]);
             for t in 0..clip.poses.len() {
                 rec.push_pose(Some(&clip.poses[t]));
                 if t < warmup || t + horizon >= clip.poses.len() || t == 0 {
@@ -68,7 +72,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let ahead = horizon as f64 * dt;
                     let cv = p + v * ahead;
                     let hv = p + hmm.velocity_world_mps * ahead;
-                    let guesses = [p, cv, hmm.position_world_m, hv, nalgebra::center(&cv, &hv)];
+                    let guesses = [
+                        p,
+                        cv,
+                        hmm.position_world_m,
+                        hv,
+                        nalgebra::center(&cv, &hv),
+                        hmm.anchored_position_world_m,
+                    ];
                     for (m, g) in guesses.iter().enumerate() {
                         entry[m].0 += (g - truth.get(joint)).norm();
                         entry[m].1 += 1;
@@ -82,14 +93,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     print!("{:<22}", "class");
     for m in METHODS {
-        print!("{m:>24}");
+        print!("{m:>16}");
     }
     println!();
-    let mut total = [(0.0, 0usize); 5];
+    let mut total = [(0.0, 0usize); 6];
     for (label, e) in &errors {
         print!("{label:<22}");
         for (m, (s, n)) in e.iter().enumerate() {
-            print!("{:>24.1}", 1000.0 * s / (*n).max(1) as f64);
+            print!("{:>16.1}", 1000.0 * s / (*n).max(1) as f64);
             total[m].0 += s;
             total[m].1 += n;
         }
@@ -97,7 +108,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     print!("{:<22}", "all");
     for (s, n) in total {
-        print!("{:>24.1}", 1000.0 * s / n.max(1) as f64);
+        print!("{:>16.1}", 1000.0 * s / n.max(1) as f64);
     }
     println!();
     Ok(())

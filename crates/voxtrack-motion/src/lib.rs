@@ -42,8 +42,10 @@
 //! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.679 with K = 10
 //!   (styles and wave/raise of the same hand are not separated).
 //! - `cargo run --release -p voxtrack-motion --example prediction [-- --horizon 4]`: from
-//!   truth poses constant-velocity extrapolation beats the HMM prediction (1 frame: 5.2 mm
-//!   against 17.6 mm; 4 frames: 46.7 mm against 66.5 mm), except for running 4 frames ahead.
+//!   truth poses constant-velocity extrapolation beats every HMM prediction of wrists and
+//!   head (mean error 1 frame ahead: 5.2 mm against 14.8 mm for the anchored HMM prediction;
+//!   4 frames ahead: 46.7 mm against 53.8 mm), except for running 4 frames ahead (182.8 against
+//!   144.0 mm).
 //! - Learning on all 140 clips: 13.8 s; recognition ≈ 0.1 ms per frame; model file 5.7 MB.
 //!
 //! # Conventions

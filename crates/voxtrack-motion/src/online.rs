@@ -270,8 +270,13 @@ pub fn recognize_with_gaps(
 pub struct PredictedJoint {
     /// Which joint (one of [`FEATURE_JOINTS`]).
     pub joint: CanonicalJoint,
-    /// Expected world position (m, z up) at the predicted frame.
+    /// Expected world position (m, z up) at the predicted frame: the state means' body-frame
+    /// position mapped with the predicted body frame (coarse: a state covers a range of poses).
     pub position_world_m: Point3<f64>,
+    /// The last observed body-frame position plus the change the HMM expects
+    /// (`E[x_{t+h}] − E[x_t]`, both from the state means), mapped with the predicted body
+    /// frame: the prediction anchored on the measurement.
+    pub anchored_position_world_m: Point3<f64>,
     /// Expected world velocity (m/s) at the predicted frame.
     pub velocity_world_mps: Vector3<f64>,
 }
@@ -320,6 +325,7 @@ pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Op
     let posteriors = recognizer.posteriors();
     let h = horizon_frames.max(1);
     let mut z = vec![0.0; dim];
+    let mut z_now = vec![0.0; dim];
     for (k, (tab, means)) in recognizer.tables.iter().zip(&recognizer.state_means).enumerate() {
         let n = tab.log_initial.len();
         let mut p: Vec<f64> = if recognizer.log_filter[k].is_empty() {
@@ -327,6 +333,12 @@ pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Op
         } else {
             recognizer.log_filter[k].iter().map(|l| l.exp()).collect()
         };
+        for (pj, mean) in p.iter().zip(means) {
+            let w = posteriors[k] * pj;
+            for (v, m) in z_now.iter_mut().zip(mean) {
+                *v += w * m;
+            }
+        }
         for _ in 0..h {
             p = (0..n).map(|j| (0..n).map(|i| p[i] * tab.transition[i * n + j]).sum()).collect();
         }
@@ -338,6 +350,7 @@ pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Op
         }
     }
     let features = model.normalizer.denormalize(&z);
+    let features_now = model.normalizer.denormalize(&z_now);
     let ahead_secs = (h + recognizer.frames_since_features) as f64 * recognizer.extractor.dt_secs();
     let body_frame = BodyFrame {
         origin: last.frame.origin + last.root_velocity_world_mps * ahead_secs,
@@ -354,12 +367,19 @@ pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Op
             let v = POSITION_DIMS + 3 * j;
             let vel = Vector3::new(features[v], features[v + 1], features[v + 2]);
             let position_world_m = body_frame.world_from_body(&p);
+            let change = Vector3::new(
+                features[3 * j] - features_now[3 * j],
+                features[3 * j + 1] - features_now[3 * j + 1],
+                features[3 * j + 2] - features_now[3 * j + 2],
+            );
+            let observed = Point3::new(last.values[3 * j], last.values[3 * j + 1], last.values[3 * j + 2]);
+            let anchored_position_world_m = body_frame.world_from_body(&(observed + change));
             // World velocity = root velocity + yaw rate × lever arm + body-relative velocity.
             let omega = Vector3::new(0.0, 0.0, last.yaw_rate_rad_per_s);
             let velocity_world_mps = last.root_velocity_world_mps
                 + omega.cross(&(position_world_m - body_frame.origin))
                 + body_frame.world_vector_from_body(&vel);
-            PredictedJoint { joint: *joint, position_world_m, velocity_world_mps }
+            PredictedJoint { joint: *joint, position_world_m, anchored_position_world_m, velocity_world_mps }
         })
         .collect();
     Some(PredictedFeatures {

@@ -181,6 +181,9 @@ fn prediction_follows_the_recognized_movement() {
             // The waving wrist is predicted above the head, near where it will be.
             let predicted = p.position_world_m(J::RWrist).unwrap();
             err_hmm += (predicted - next.get(J::RWrist)).norm();
+            let anchored = p.joints[1].anchored_position_world_m;
+            assert_eq!(p.joints[1].joint, J::RWrist);
+            assert!((anchored - next.get(J::RWrist)).norm() < 0.1, "anchored {anchored}");
             n += 1.0;
             let head = p.position_world_m(J::Head).unwrap();
             assert!((head - next.get(J::Head)).norm() < 0.05, "head {head} vs {}", next.get(J::Head));
