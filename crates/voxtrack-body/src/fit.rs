@@ -45,6 +45,9 @@ pub struct FitConfig {
     pub samples_per_bone: usize,
     /// Weight of the prior pulling angles towards the start pose (per radian²).
     pub prior_weight: f64,
+    /// Huber threshold of point goals (metres): a wrong measurement pulls linearly, not
+    /// quadratically.
+    pub goal_huber_m: f64,
     /// Initial damping.
     pub damping: f64,
     /// Stop when a step moves no DOF more than this (radians or metres).
@@ -63,6 +66,7 @@ impl Default for FitConfig {
             inside_weight: 4.0,
             samples_per_bone: 5,
             prior_weight: 0.05,
+            goal_huber_m: 0.05,
             damping: 1.0,
             min_step: 1e-5,
         }
@@ -237,9 +241,17 @@ fn fit_cost(
     start: &[f64],
     points: &[Point3<f64>],
     shape: Option<&dyn ShapeDistance>,
+    goals: &[Goal],
     config: &FitConfig,
 ) -> f64 {
     let frames = skeleton.forward(q);
+    let goal_cost: f64 = goals
+        .iter()
+        .map(|g| {
+            let a = (skeleton.marker_position(&frames, &g.marker) - g.target).norm();
+            g.weight * huber(a, config.goal_huber_m).0
+        })
+        .sum();
     let segments = bone_segments(skeleton, &frames);
     let capsules = Capsules::new(skeleton.bones(), &segments);
     use rayon::prelude::*;
@@ -268,7 +280,7 @@ fn fit_cost(
             cost += config.prior_weight * e * e;
         }
     }
-    cost
+    cost + goal_cost
 }
 
 /// The data cost of a pose per voxel, without the prior: robust voxel→capsule distances plus the
@@ -281,10 +293,10 @@ pub fn fit_score(
     config: &FitConfig,
 ) -> f64 {
     let config = FitConfig { prior_weight: 0.0, ..*config };
-    fit_cost(skeleton, q, q, points, shape, &config) / points.len().max(1) as f64
+    fit_cost(skeleton, q, q, points, shape, &[], &config) / points.len().max(1) as f64
 }
 
-/// The Gauss–Newton normal equations (JᵀWJ, JᵀWr) of [`fit_cost`] at `q`, the plain way:
+/// The Gauss–Newton normal equations (JᵀWJ, JᵀWr) of `fit_cost` at `q`, the plain way:
 /// one Jacobian row per residual over the DOFs above its bone. The reference for
 /// [`normal_equations`].
 pub fn normal_equations_reference(
@@ -473,6 +485,30 @@ pub fn normal_equations(
     (normal, gradient)
 }
 
+/// Adds point goals (a body point should be at a measured position, weight per goal, Huber
+/// loss on the distance) to the normal equations.
+fn add_goals(
+    skeleton: &Skeleton,
+    frames: &[Isometry3<f64>],
+    goals: &[Goal],
+    config: &FitConfig,
+    normal: &mut DMatrix<f64>,
+    gradient: &mut DVector<f64>,
+) {
+    let mut row = Vec::new();
+    for goal in goals {
+        let p = skeleton.marker_position(frames, &goal.marker);
+        let e = p - goal.target;
+        let w = goal.weight * huber(e.norm(), config.goal_huber_m).1;
+        let dofs = skeleton.ancestry(goal.marker.dof);
+        for axis in 0..3 {
+            row.clear();
+            row.extend(dofs.iter().map(|&j| skeleton.point_derivative(frames, goal.marker.dof, &p, j)[axis]));
+            accumulate(normal, gradient, dofs, &row, e[axis], w);
+        }
+    }
+}
+
 /// Fits the model to voxel centres by robust Levenberg–Marquardt; `q` is the start pose and
 /// receives the result (always within limits).
 pub fn fit_levenberg_marquardt(
@@ -482,16 +518,32 @@ pub fn fit_levenberg_marquardt(
     shape: Option<&dyn ShapeDistance>,
     config: &FitConfig,
 ) -> FitReport {
+    fit_levenberg_marquardt_with_goals(skeleton, q, points, shape, &[], config)
+}
+
+/// [`fit_levenberg_marquardt`] with point goals besides the voxels: independent measurements
+/// of body points (hands and head found by skin colour, thesis §4.3.2), each a [`Goal`] whose
+/// weight is relative to one voxel's residual.
+pub fn fit_levenberg_marquardt_with_goals(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    goals: &[Goal],
+    config: &FitConfig,
+) -> FitReport {
     let n = skeleton.dof_count();
     let start = q.to_vec();
     let mut lambda = config.damping;
-    let mut cost = fit_cost(skeleton, q, &start, points, shape, config);
+    let mut cost = fit_cost(skeleton, q, &start, points, shape, goals, config);
     let mut iterations = 0;
     let mut trial = q.to_vec();
     while iterations < config.max_iterations {
         iterations += 1;
         let frames = skeleton.forward(q);
-        let (normal, gradient) = normal_equations(skeleton, &frames, q, &start, points, shape, config);
+        let (mut normal, mut gradient) =
+            normal_equations(skeleton, &frames, q, &start, points, shape, config);
+        add_goals(skeleton, &frames, goals, config, &mut normal, &mut gradient);
         // Freeze DOFs at a limit that the step would push further out.
         let mut accepted = false;
         for _ in 0..8 {
@@ -506,7 +558,7 @@ pub fn fit_levenberg_marquardt(
             for j in 0..n {
                 trial[j] = skeleton.dofs()[j].clamp(q[j] + step[j]);
             }
-            let trial_cost = fit_cost(skeleton, &trial, &start, points, shape, config);
+            let trial_cost = fit_cost(skeleton, &trial, &start, points, shape, goals, config);
             if trial_cost < cost {
                 let moved = trial.iter().zip(q.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
                 q.copy_from_slice(&trial);

@@ -169,7 +169,7 @@ const RADIUS_FACTOR_RANGE: (f64, f64) = (0.6, 1.6);
 const MIN_POINTS_PER_BONE: usize = 20;
 
 /// Sets each bone's radius to the median distance of its nearest voxels from its axis, within
-/// [`RADIUS_FACTOR_RANGE`] of the proportional radius.
+/// `RADIUS_FACTOR_RANGE` of the proportional radius.
 pub fn estimate_radii(skeleton: &mut Skeleton, q: &[f64], points: &[Point3<f64>]) {
     let frames = skeleton.forward(q);
     let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&frames, b)).collect();

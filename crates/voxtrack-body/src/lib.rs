@@ -21,8 +21,8 @@ mod skeleton;
 pub use distance::DistanceField;
 pub use fit::{
     AttractionConfig, Capsules, FitConfig, FitReport, ShapeDistance, attraction_weight, closest_on_segment,
-    fit_attraction, fit_levenberg_marquardt, fit_quality, fit_score, nearest_capsule, normal_equations,
-    normal_equations_reference,
+    fit_attraction, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality, fit_score,
+    nearest_capsule, normal_equations, normal_equations_reference,
 };
 pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{

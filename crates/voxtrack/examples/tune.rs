@@ -31,8 +31,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         fit.outlier_distance_m = v;
     }
     let predict = env("VT_NOPREDICT").is_none();
-    let config =
-        SuiteConfig { seconds, masks: MaskSource::Truth, fit: Some(fit), predict, ..SuiteConfig::default() };
+    let masks = if env("VT_SIL").is_some() { MaskSource::Silhouettes } else { MaskSource::Truth };
+    let hands = env("VT_NOHANDS").is_none();
+    let config = SuiteConfig { seconds, masks, fit: Some(fit), predict, hands, ..SuiteConfig::default() };
     let mut results = Vec::new();
     for path in args {
         let r = run_motion(&Motion::from_bvh_file(&path)?, &config)?;

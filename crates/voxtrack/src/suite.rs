@@ -77,6 +77,8 @@ pub struct SuiteConfig {
     pub overlay: Option<(PathBuf, usize)>,
     /// Fitting options (`None`: the tracker's defaults).
     pub fit: Option<voxtrack_body::FitConfig>,
+    /// Hands found by skin colour pull the model's hands (needs [`MaskSource::Silhouettes`]).
+    pub hands: bool,
 }
 
 impl Default for SuiteConfig {
@@ -93,6 +95,7 @@ impl Default for SuiteConfig {
             seed: 1,
             overlay: None,
             fit: None,
+            hands: false,
         }
     }
 }
@@ -150,6 +153,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let tracker_err = |source| SuiteError::Tracker { clip: name.clone(), source };
     let mut tracker_config = TrackerConfig::with_resolution(config.resolution).map_err(tracker_err)?;
     tracker_config.predict = config.predict;
+    tracker_config.hands = config.hands;
     if let Some(fit) = config.fit {
         tracker_config.fit = fit;
     }

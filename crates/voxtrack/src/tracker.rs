@@ -3,12 +3,15 @@
 use nalgebra::{Point3, Vector3};
 use std::time::Instant;
 use voxtrack_body::{
-    BodyDimensions, DistanceField, FitConfig, InitConfig, Skeleton, fit_levenberg_marquardt, fit_quality,
-    fit_score, initialize,
+    BodyDimensions, DistanceField, FitConfig, InitConfig, Skeleton, fit_levenberg_marquardt,
+    fit_levenberg_marquardt_with_goals, fit_quality, fit_score, initialize,
 };
 use voxtrack_camera::CameraRig;
 use voxtrack_core::{FrameSet, RgbImage};
 use voxtrack_core::{JointPositions, Mask, Timestamp};
+use voxtrack_features::{
+    FeatureConfig, FeatureTracker, Features3d, Predicted3d, SkinModel, sample_pixels_in_disc,
+};
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, largest_component, surface_voxels};
 use voxtrack_silhouette::{CleanupConfig, Mixture, MixtureConfig, SilhouetteError, SilhouetteExtractor};
 
@@ -54,6 +57,10 @@ pub struct TrackerConfig {
     pub max_mean_distance_m: f64,
     /// Predict the next pose (constant velocity) instead of starting from the last one.
     pub predict: bool,
+    /// Track hands by skin colour and pull the model's hands to them (frames only).
+    pub hands: bool,
+    /// Weight of a hand measurement in the fit, relative to one voxel.
+    pub hand_weight: f64,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None`: never.
     pub reinit_every: Option<usize>,
@@ -70,6 +77,14 @@ const DISTANCE_FIELD_MARGIN_M: f64 = 0.3;
 /// A fresh initialization replaces the tracked pose when its score is below this fraction of
 /// the tracked pose's.
 const REINIT_MARGIN: f64 = 0.8;
+
+/// Default weight of a hand measurement (relative to one voxel residual).
+pub const DEFAULT_HAND_WEIGHT: f64 = 150.0;
+/// The centroid of a hand's visible skin lies this far beyond the wrist along the forearm
+/// (measured on three skeletons by voxtrack-features' accuracy example).
+pub const HAND_SKIN_BEYOND_WRIST_M: f64 = 0.036;
+/// Radius of the head, in metres, used to sample skin colour around its projection.
+const SKIN_SAMPLE_RADIUS_M: f64 = 0.08;
 
 /// Default period of the re-initialization race (frames).
 pub const DEFAULT_REINIT_EVERY: usize = 10;
@@ -95,6 +110,11 @@ impl TrackerConfig {
             max_mean_distance_m: 0.04,
             predict: true,
             reinit_every: Some(DEFAULT_REINIT_EVERY),
+            // Measured on 5 clips with background subtraction: 105.3 mm without, 108.2 mm with
+            // (the predicted hands come from a model that has already drifted, so blobs are
+            // assigned wrongly); off until the filter's prediction feeds them.
+            hands: false,
+            hand_weight: DEFAULT_HAND_WEIGHT,
             mixture: MixtureConfig::default(),
             cleanup: CleanupConfig::default(),
         })
@@ -161,6 +181,9 @@ pub struct Tracker {
     all_points: Vec<Point3<f64>>,
     silhouettes: SilhouetteExtractor<Mixture>,
     masks: Vec<Mask>,
+    features: FeatureTracker,
+    skin_learned: bool,
+    last_features: Option<Features3d>,
 }
 
 impl Tracker {
@@ -176,6 +199,9 @@ impl Tracker {
         let silhouettes = SilhouetteExtractor::new(models, config.cleanup)?;
         let masks = rig.cameras.iter().map(|c| Mask::new(c.width as usize, c.height as usize)).collect();
         Ok(Self {
+            features: FeatureTracker::new(rig.clone(), FeatureConfig::default()),
+            skin_learned: false,
+            last_features: None,
             silhouettes,
             masks,
             component: occupancy.clone(),
@@ -245,13 +271,67 @@ impl Tracker {
         let mut masks = std::mem::take(&mut self.masks);
         let result = self.silhouettes.process(frames, &mut masks);
         let silhouette_ms = started.elapsed().as_secs_f64() * 1e3;
-        let state = result
-            .map_err(TrackerError::from)
-            .and_then(|()| self.step_masks(frames.index, frames.timestamp, &masks));
+        let state = result.map_err(TrackerError::from).and_then(|()| {
+            if self.config.hands {
+                self.measure_hands(frames, &masks);
+            }
+            self.step_masks(frames.index, frames.timestamp, &masks)
+        });
         self.masks = masks;
         let mut state = state?;
         state.timings.silhouette_ms = silhouette_ms;
         Ok(state)
+    }
+
+    /// The hands' skin points on the model: the wrist markers moved along the forearm.
+    fn hand_markers(skeleton: &Skeleton) -> [voxtrack_body::Marker; 2] {
+        let markers = skeleton.markers();
+        [voxtrack_core::CanonicalJoint::LWrist, voxtrack_core::CanonicalJoint::RWrist].map(|j| {
+            let m = markers[j.index()];
+            // The forearm runs along −z of the wrist frame in the human model.
+            voxtrack_body::Marker {
+                dof: m.dof,
+                local: m.local + Vector3::new(0.0, 0.0, -HAND_SKIN_BEYOND_WRIST_M),
+            }
+        })
+    }
+
+    /// Finds the hands by skin colour, predicted from the current model (nothing before the
+    /// first initialization; the skin model is learnt around the model's head once).
+    fn measure_hands(&mut self, frames: &FrameSet, masks: &[Mask]) {
+        self.last_features = None;
+        let Some(subject) = &self.subject else { return };
+        let world = subject.skeleton.forward(&subject.q);
+        let [left, right] = Self::hand_markers(&subject.skeleton);
+        let head = subject.skeleton.marker_position(
+            &world,
+            &subject.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()],
+        );
+        if !self.skin_learned {
+            let mut samples = Vec::new();
+            for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
+                let Some(centre) = camera.project(&head) else { continue };
+                let depth = (camera.camera_from_world * head).z.max(0.1);
+                let radius_px = camera.intrinsics.fx_px * SKIN_SAMPLE_RADIUS_M / depth;
+                sample_pixels_in_disc(image, mask, centre, radius_px, 1, &mut samples);
+            }
+            if let Ok(model) = SkinModel::learn(&samples) {
+                self.features.set_skin_model(model);
+            }
+            self.skin_learned = true;
+        }
+        let predicted = Predicted3d {
+            head: Some(head),
+            left_hand: Some(subject.skeleton.marker_position(&world, &left)),
+            right_hand: Some(subject.skeleton.marker_position(&world, &right)),
+        };
+        let result = self.features.process(frames, masks, Some(&predicted));
+        self.last_features = result.ok();
+    }
+
+    /// The hands and head found by skin colour in the last [`Tracker::step`].
+    pub fn features(&self) -> Option<&Features3d> {
+        self.last_features.as_ref()
     }
 
     /// Runs hull and fit on given silhouettes (one per camera, rig order).
@@ -360,11 +440,25 @@ impl Tracker {
                 }
                 subject.skeleton.clamp(&mut subject.q);
             }
-            fit_levenberg_marquardt(
+            let mut goals = Vec::new();
+            if let Some(features) = &self.last_features {
+                let [left, right] = Self::hand_markers(&subject.skeleton);
+                for (marker, found) in [(left, features.left_hand), (right, features.right_hand)] {
+                    if let Some(found) = found {
+                        goals.push(voxtrack_body::Goal {
+                            marker,
+                            target: found.position,
+                            weight: self.config.hand_weight,
+                        });
+                    }
+                }
+            }
+            fit_levenberg_marquardt_with_goals(
                 &subject.skeleton,
                 &mut subject.q,
                 &self.points,
                 Some(&self.field),
+                &goals,
                 &self.config.fit,
             );
             subject.previous_q = Some(last);
