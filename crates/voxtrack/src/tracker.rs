@@ -115,7 +115,10 @@ impl TrackerConfig {
             // assigned wrongly); off until the filter's prediction feeds them.
             hands: false,
             hand_weight: DEFAULT_HAND_WEIGHT,
-            mixture: MixtureConfig::default(),
+            // A person who keeps still would be absorbed into the background after
+            // `absorb_frames`; the tracker keeps the largest component anyway, so a newly
+            // static object elsewhere does no harm. Measured on the demo: see the note.
+            mixture: MixtureConfig { absorb_frames: 0, ..MixtureConfig::default() },
             cleanup: CleanupConfig::default(),
         })
     }
