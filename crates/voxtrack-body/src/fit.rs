@@ -264,6 +264,9 @@ fn fit_cost(
                 .map(|(_, _, d)| data_loss(d, config).0)
                 .sum::<f64>()
         })
+        // Summed in chunk order, so the result does not depend on thread scheduling.
+        .collect::<Vec<f64>>()
+        .into_iter()
         .sum();
     if let Some(shape) = shape {
         for (a, b) in &segments {
@@ -435,7 +438,15 @@ pub fn normal_equations(
         }
         a
     };
-    let mut blocks = points.par_chunks(POINTS_PER_CHUNK).fold(empty, data).reduce(empty, sum);
+    // One partial sum per fixed chunk, combined in chunk order: the same floating-point result
+    // whatever the thread scheduling (a fold/reduce tree would not be, and the tracker is
+    // sensitive enough for that to change its figures from run to run).
+    let mut blocks = points
+        .par_chunks(POINTS_PER_CHUNK)
+        .map(|chunk| data(empty(), chunk))
+        .collect::<Vec<_>>()
+        .into_iter()
+        .fold(empty(), sum);
     if let Some(shape) = shape {
         for (k, (a, b)) in segments.iter().enumerate() {
             for s in 0..config.samples_per_bone {
