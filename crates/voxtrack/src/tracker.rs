@@ -61,6 +61,9 @@ pub struct TrackerConfig {
     pub hands: bool,
     /// Weight of a hand measurement in the fit, relative to one voxel.
     pub hand_weight: f64,
+    /// After an initialization from frames, turn the model round when the face's skin is
+    /// behind its head.
+    pub face_check: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None`: never.
     pub reinit_every: Option<usize>,
@@ -85,6 +88,9 @@ pub const DEFAULT_HAND_WEIGHT: f64 = 150.0;
 pub const HAND_SKIN_BEYOND_WRIST_M: f64 = 0.036;
 /// Radius of the head, in metres, used to sample skin colour around its projection.
 const SKIN_SAMPLE_RADIUS_M: f64 = 0.08;
+
+/// The face's skin must lie at least this far behind the head centre to turn the model round.
+const FACE_BEHIND_MARGIN_M: f64 = 0.01;
 
 /// Default period of the re-initialization race (frames).
 pub const DEFAULT_REINIT_EVERY: usize = 10;
@@ -115,6 +121,7 @@ impl TrackerConfig {
             // assigned wrongly); off until the filter's prediction feeds them.
             hands: false,
             hand_weight: DEFAULT_HAND_WEIGHT,
+            face_check: true,
             // A person who keeps still would be absorbed into the background after
             // `absorb_frames`; the tracker keeps the largest component anyway, so a newly
             // static object elsewhere does no harm. Measured on the demo: see the note.
@@ -280,10 +287,41 @@ impl Tracker {
             }
             self.step_masks(frames.index, frames.timestamp, &masks)
         });
-        self.masks = masks;
         let mut state = state?;
+        if state.initialized && self.config.face_check {
+            self.check_front(frames, &masks, &mut state);
+        }
+        self.masks = masks;
         state.timings.silhouette_ms = silhouette_ms;
         Ok(state)
+    }
+
+    /// Resolves the front/back ambiguity of a fresh initialization (capsules look the same
+    /// from both sides): the face's skin lies in front of the head centre, so when the skin
+    /// found around the head lies behind it, the model is turned by half a turn and refitted.
+    fn check_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
+        let Some(subject) = self.subject.as_mut() else { return };
+        let world = subject.skeleton.forward(&subject.q);
+        let marker = subject.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
+        let head = subject.skeleton.marker_position(&world, &marker);
+        let forward = world[marker.dof].rotation * Vector3::x();
+        let predicted = Predicted3d { head: Some(head), left_hand: None, right_hand: None };
+        let Ok(found) = self.features.process(frames, masks, Some(&predicted)) else { return };
+        let Some(face) = found.head else { return };
+        if (face.position - head).dot(&forward) >= -FACE_BEHIND_MARGIN_M {
+            return;
+        }
+        subject.q[3] += std::f64::consts::PI;
+        fit_levenberg_marquardt(
+            &subject.skeleton,
+            &mut subject.q,
+            &self.points,
+            Some(&self.field),
+            &self.config.fit,
+        );
+        subject.previous_q = None;
+        state.joints = Some(subject.skeleton.canonical_positions(&subject.skeleton.forward(&subject.q)));
+        state.pose = Some(subject.q.clone());
     }
 
     /// The hands' skin points on the model: the wrist markers moved along the forearm.
