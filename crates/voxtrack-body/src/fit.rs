@@ -97,6 +97,12 @@ fn bone_segments(skeleton: &Skeleton, frames: &[Isometry3<f64>]) -> Vec<(Point3<
     skeleton.bones().iter().map(|b| skeleton.bone_segment(frames, b)).collect()
 }
 
+/// The `n` points of the model→data term along a bone axis [a, b] (centres of `n` equal parts).
+fn bone_samples(a: &Point3<f64>, b: &Point3<f64>, n: usize) -> impl Iterator<Item = Point3<f64>> + use<> {
+    let (a, b) = (*a, *b);
+    (0..n).map(move |s| a + (b - a) * ((s as f64 + 0.5) / n as f64))
+}
+
 /// The capsules of one pose, laid out for [`Capsules::nearest`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Capsules {
@@ -270,9 +276,8 @@ fn fit_cost(
         .sum();
     if let Some(shape) = shape {
         for (a, b) in &segments {
-            for s in 0..config.samples_per_bone {
-                let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
-                let d = shape.distance_outside(&(a + (b - a) * t));
+            for x in bone_samples(a, b, config.samples_per_bone) {
+                let d = shape.distance_outside(&x);
                 cost += config.inside_weight * d * d;
             }
         }
@@ -333,9 +338,7 @@ pub fn normal_equations_reference(
     if let Some(shape) = shape {
         for (bone, (a, b)) in skeleton.bones().iter().zip(&segments) {
             let dofs = skeleton.ancestry(bone.dof);
-            for s in 0..config.samples_per_bone {
-                let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
-                let x = a + (b - a) * t;
+            for x in bone_samples(a, b, config.samples_per_bone) {
                 let d = shape.distance_outside(&x);
                 if d <= 0.0 {
                     continue;
@@ -449,9 +452,7 @@ pub fn normal_equations(
         .fold(empty(), sum);
     if let Some(shape) = shape {
         for (k, (a, b)) in segments.iter().enumerate() {
-            for s in 0..config.samples_per_bone {
-                let t = (s as f64 + 0.5) / config.samples_per_bone as f64;
-                let x = a + (b - a) * t;
+            for x in bone_samples(a, b, config.samples_per_bone) {
                 let d = shape.distance_outside(&x);
                 if d <= 0.0 {
                     continue;

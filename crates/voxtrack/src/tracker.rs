@@ -178,6 +178,12 @@ struct Subject {
     previous_q: Option<Vec<f64>>,
 }
 
+impl From<voxtrack_body::Initialization> for Subject {
+    fn from(init: voxtrack_body::Initialization) -> Self {
+        Self { skeleton: init.skeleton, q: init.q, previous_q: None }
+    }
+}
+
 /// Tracks one person from masks (or frames, through the silhouette stage).
 pub struct Tracker {
     config: TrackerConfig,
@@ -455,13 +461,12 @@ impl Tracker {
                         &self.config.fit,
                     );
                     if init.score < tracked_score * REINIT_MARGIN {
-                        *subject = Subject { skeleton: init.skeleton, q: init.q, previous_q: None };
+                        *subject = init.into();
                         initialized = true;
                     }
                 }
                 (None, found) => {
-                    self.subject =
-                        found.map(|init| Subject { skeleton: init.skeleton, q: init.q, previous_q: None });
+                    self.subject = found.map(Subject::from);
                     initialized = self.subject.is_some();
                 }
                 (Some(_), None) => {}
