@@ -33,6 +33,12 @@ enum Command {
     Suite(commands::suite::SuiteArgs),
     /// Compare a track with ground truth: MPJPE, PCK@50/100 mm, lost frames, per-joint error.
     Eval(commands::eval::EvalArgs),
+    /// Camera calibration from checkerboards: intrinsics, then extrinsics in a shared world.
+    Calibrate(commands::calibrate::CalibrateArgs),
+    /// Learn movement models (HMMs) from motion clips, with or without labels.
+    Learn(commands::learn::LearnArgs),
+    /// Recognize the movement of a clip (from truth poses or through the tracker).
+    Recognize(commands::recognize::RecognizeArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,6 +53,9 @@ fn main() -> ExitCode {
         Command::Track(args) => commands::track::run(&args),
         Command::Suite(args) => commands::suite::run(&args),
         Command::Calibration(args) => commands::calibration::run(&args),
+        Command::Calibrate(args) => commands::calibrate::run(&args),
+        Command::Learn(args) => commands::learn::run(&args),
+        Command::Recognize(args) => commands::recognize::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
