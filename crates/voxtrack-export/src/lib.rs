@@ -1,3 +1,56 @@
-//! Skeleton motion out: BVH, JSON, CSV, TRC (OpenSim) and C3D writers.
+//! Skeleton motion out: BVH, JSON, CSV, TRC (OpenSim) and C3D writers that stay valid after
+//! every frame.
 //!
-//! Work in progress (issue #7): the writers land here; nothing is exported yet.
+//! # Entry points
+//! - [`MotionOutputs::create`] opens every selected file in a directory
+//!   (`track.json`, `joints.csv`, `track.trc`, `track.c3d`, `track.bvh`);
+//!   [`MotionOutputs::write_frame`] writes one frame to all of them.
+//! - One writer per format, each generic over `std::io::Write + Seek` (a `File`, or a
+//!   `Cursor<Vec<u8>>` in tests) with a `create(path, …)` shortcut for files:
+//!   [`TrackJsonWriter`], [`CsvWriter`], [`TrcWriter`], [`C3dWriter`], [`BvhWriter`].
+//! - [`read_c3d`]: a small reader for the C3D files we write (the tests re-read with it;
+//!   `scripts/check_c3d.py` re-reads with the Python `c3d` and `ezc3d` packages).
+//!
+//! # Conventions
+//! | file | axes | units | lost frames |
+//! |---|---|---|---|
+//! | `track.json` (`voxtrack-track`, what `voxtrack eval` reads) | world, z up | metres | `"positions": null` |
+//! | `joints.csv` | world, z up | metres, 6 decimals | empty fields |
+//! | `track.trc` (OpenSim) | y up: `(x, z, −y)` | metres (`Units = m`), 6 decimals | empty fields |
+//! | `track.c3d` | world, z up | millimetres, f32 | residual −1 |
+//! | `track.bvh` (Blender) | y up: `(x, z, −y)`, rest pose facing +z | metres, degrees | last pose held |
+//!
+//! World is the tracker's: right-handed, metres, z up, floor at z = 0. Frame numbers in
+//! the JSON and CSV are the sequence's (from 0); TRC's `Frame#` is that plus one.
+//! See each module for its layout and [`bvh`] for how the hierarchy and channels are made.
+//!
+//! # Valid after every frame
+//! Every writer writes a frame before it updates any count that covers it, each piece in
+//! one `write` call at a known offset, and flushes: a run that stops anywhere (Ctrl-C,
+//! a crash, `kill -9`) leaves files that read back with every completed frame. Frame
+//! counts sit in fixed-width fields rewritten in place (BVH `Frames:`, TRC `NumFrames`,
+//! C3D header and `POINT:FRAMES`); the JSON file's closing brackets are rewritten after
+//! each frame with the frame, in one write. The one window: between a BVH or TRC motion
+//! line and its count update (two writes, microseconds apart) the file holds one line
+//! more than it declares (see [`bvh`]).
+
+mod error;
+mod outputs;
+mod target;
+
+pub mod bvh;
+pub mod c3d;
+pub mod csv;
+pub mod json;
+pub mod trc;
+
+pub use bvh::{BvhFrameReport, BvhWriter};
+pub use c3d::{C3dData, C3dWriter, read_c3d};
+pub use csv::CsvWriter;
+pub use error::ExportError;
+pub use json::TrackJsonWriter;
+pub use outputs::{
+    JOINTS_CSV, MotionOutputs, OutputConfig, OutputSummary, TRACK_BVH, TRACK_C3D, TRACK_JSON, TRACK_TRC,
+};
+pub use target::ExportFrame;
+pub use trc::TrcWriter;
