@@ -108,12 +108,15 @@ fn parse_args() -> Args {
     args
 }
 
-/// The mixture settings; `ABSORB_FRAMES` overrides the absorption time.
+/// The mixture settings; `ABSORB_FRAMES` and `ABSORB_STATIC_FRAMES` override the absorption times.
 fn mixture_config() -> MixtureConfig {
     let absorb = std::env::var("ABSORB_FRAMES").ok().and_then(|r| r.parse().ok());
+    let absorb_static = std::env::var("ABSORB_STATIC_FRAMES").ok().and_then(|r| r.parse().ok());
+    let default = MixtureConfig::default();
     MixtureConfig {
-        absorb_frames: absorb.unwrap_or(MixtureConfig::default().absorb_frames),
-        ..MixtureConfig::default()
+        absorb_frames: absorb.unwrap_or(default.absorb_frames),
+        absorb_static_frames: absorb_static.unwrap_or(default.absorb_static_frames),
+        ..default
     }
 }
 
@@ -269,14 +272,23 @@ fn main() {
                         && index % 50 == 49
                     {
                         let dir = PathBuf::from(dir);
-                        save_mask(
-                            &clean_masks[0],
-                            &dir.join(format!("{}-{}-{index:06}.png", condition.name, run.name)),
-                        );
-                        save_rgb(
-                            &frame.frame_set.images[0],
-                            &dir.join(format!("{}-frame-{index:06}.png", condition.name)),
-                        );
+                        for cam in 0..args.cameras {
+                            save_mask(
+                                &clean_masks[cam],
+                                &dir.join(format!(
+                                    "{}-{}-cam{cam:02}-{index:06}.png",
+                                    condition.name, run.name
+                                )),
+                            );
+                            save_mask(
+                                &frame.masks[cam],
+                                &dir.join(format!("{}-truth-cam{cam:02}-{index:06}.png", condition.name)),
+                            );
+                            save_rgb(
+                                &frame.frame_set.images[cam],
+                                &dir.join(format!("{}-frame-cam{cam:02}-{index:06}.png", condition.name)),
+                            );
+                        }
                     }
                     run.raw.add(&raw_masks, &frame.masks).unwrap();
                     run.cleaned.add(&clean_masks, &frame.masks).unwrap();

@@ -44,6 +44,7 @@
 // Parallel arrays indexed by mode and channel read more clearly with an index.
 #![allow(clippy::needless_range_loop)]
 
+pub mod absorb;
 pub mod bench;
 pub mod cleanup;
 mod error;

@@ -51,12 +51,16 @@
 //! bit-identical states and masks (checked by a property test).
 
 use crate::SilhouetteError;
+use crate::absorb::{CandidateAccess, StaticAbsorber};
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
 use voxtrack_core::{Mask, RgbImage};
 use wide::{f32x8, i16x8, i32x8};
 
 /// Modes per pixel.
 pub const MAX_MODES: usize = 3;
+/// Default of [`MixtureConfig::absorb_static_frames`] (0.67 s at 30 fps; 30 frames gave F
+/// 0.950 / 0.944 on the distractor / all conditions, 20 frames 0.959 / 0.953).
+pub const DEFAULT_ABSORB_STATIC_FRAMES: u32 = 20;
 /// Weight given to an absorbed object's mode (the other modes share the rest).
 pub const ABSORBED_WEIGHT: f32 = 0.5;
 /// The candidate colour of a foreground pixel follows a running mean over at most this
@@ -123,8 +127,15 @@ pub struct MixtureConfig {
     /// Darkest brightness ratio still taken as shadow `τ` (default 0.5).
     pub shadow_tau: f32,
     /// Frames a foreground pixel must keep one colour before it is absorbed into the
-    /// background; 0 disables absorption (default 150).
+    /// background, whatever component it belongs to (a person who keeps still too); 0
+    /// disables this per-pixel absorption (default 0: static objects are absorbed by
+    /// component instead, see `absorb_static_frames`).
     pub absorb_frames: u32,
+    /// Frames a foreground pixel of a static component that is not the person must keep
+    /// one colour before it is absorbed (default [`DEFAULT_ABSORB_STATIC_FRAMES`] = 20, 0.67 s at
+    /// 30 fps; 0 disables it).
+    /// See [`crate::absorb`] for how the person is told apart.
+    pub absorb_static_frames: u32,
     /// Estimate and remove a global per-channel illumination gain each frame (default true).
     pub compensate_illumination: bool,
     /// Estimate the sensor noise each frame (mean squared distance of matching samples)
@@ -147,7 +158,8 @@ impl Default for MixtureConfig {
             complexity_reduction: 0.05,
             detect_shadows: true,
             shadow_tau: 0.5,
-            absorb_frames: 150,
+            absorb_frames: 0,
+            absorb_static_frames: DEFAULT_ABSORB_STATIC_FRAMES,
             compensate_illumination: true,
             adaptive_noise_floor: true,
         }
@@ -234,6 +246,8 @@ pub(crate) struct MixtureStep {
     detect_shadows: bool,
     tau: f32,
     absorb_frames: u32,
+    /// Component absorption time (0 = off).
+    pub(crate) absorb_static_frames: u32,
     /// Plate learning: every pixel is background.
     force_background: bool,
     /// This frame's number (for "consecutive foreground" stamps).
@@ -259,6 +273,7 @@ impl MixtureStep {
             detect_shadows: config.detect_shadows,
             tau: config.shadow_tau,
             absorb_frames: config.absorb_frames,
+            absorb_static_frames: config.absorb_static_frames,
             force_background,
             // Frame numbers wrap after 2³² frames; only equality with `now − 1` matters.
             now: frames as u32,
@@ -457,7 +472,7 @@ impl PixelMixture {
     }
 
     /// Absorbs the candidate: it becomes the heaviest mode; the weakest mode is dropped.
-    fn absorb(&mut self, s: &MixtureStep) {
+    pub(crate) fn absorb(&mut self, s: &MixtureStep) {
         for k in (1..MAX_MODES).rev() {
             self.weight[k] = self.weight[k - 1] * (1.0 - ABSORBED_WEIGHT);
             self.variance[k] = self.variance[k - 1];
@@ -654,6 +669,27 @@ pub struct Mixture {
     shadow_pixels: usize,
     slow_pixels: usize,
     plain_pixels: usize,
+    absorber: StaticAbsorber,
+}
+
+/// [`CandidateAccess`] over the blocked state.
+struct BlockAccess<'a> {
+    hot: &'a mut [Hot],
+    cold: &'a mut [Cold],
+    words_per_row: usize,
+}
+
+impl CandidateAccess for BlockAccess<'_> {
+    fn candidate_frames(&self, x: usize, y: usize) -> u32 {
+        self.cold[y * self.words_per_row + x / LANES].candidate_frames[x % LANES]
+    }
+
+    fn absorb(&mut self, x: usize, y: usize, s: &MixtureStep) {
+        let b = y * self.words_per_row + x / LANES;
+        let mut p = get_pixel(&self.hot[b], &self.cold[b], x % LANES);
+        p.absorb(s);
+        put_pixel(&mut self.hot[b], &mut self.cold[b], x % LANES, &p);
+    }
 }
 
 /// Pixel `px` (u8) scaled by the gain, as every path computes it.
@@ -698,6 +734,7 @@ impl Mixture {
             shadow_pixels: 0,
             slow_pixels: 0,
             plain_pixels: 0,
+            absorber: StaticAbsorber::default(),
         })
     }
 
@@ -738,6 +775,11 @@ impl Mixture {
         self.plain_pixels
     }
 
+    /// Pixels absorbed by component (static, not the person) in the last frame.
+    pub fn absorbed_pixels(&self) -> usize {
+        self.absorber.absorbed_px()
+    }
+
     fn ensure_size(&mut self, image: &RgbImage) {
         if self.size.is_none() {
             self.words_per_row = image.width().div_ceil(LANES);
@@ -750,6 +792,7 @@ impl Mixture {
             self.frames = 0;
             self.gain = [1.0; 3];
             self.noise_floor = self.config.var_min;
+            self.absorber.reset();
         }
     }
 
@@ -924,6 +967,9 @@ impl BackgroundModel for Mixture {
                 mask.row_mut(y)[j] = foreground;
             }
         }
+        let mut access =
+            BlockAccess { hot: &mut self.hot, cold: &mut self.cold, words_per_row: self.words_per_row };
+        self.absorber.process(mask, &mut access, &step);
         self.frames += 1;
         Ok(())
     }
@@ -936,6 +982,7 @@ impl BackgroundModel for Mixture {
         self.cold.clear();
         self.gain = [1.0; 3];
         self.noise_floor = self.config.var_min;
+        self.absorber.reset();
     }
 
     fn frames_learned(&self) -> u64 {
@@ -1092,6 +1139,7 @@ pub mod reference {
     use super::{
         Label, MixtureConfig, MixtureStep, PixelMixture, estimate_light_and_noise, initial_pixel, scaled,
     };
+    use crate::absorb::{CandidateAccess, StaticAbsorber};
     use voxtrack_core::{Mask, RgbImage};
 
     /// The plain model: a `Vec<PixelMixture>` and a per-pixel loop.
@@ -1101,14 +1149,39 @@ pub mod reference {
         frames: u64,
         gain: [f32; 3],
         noise_floor: f32,
+        absorber: StaticAbsorber,
         /// Pixel states, row-major.
         pub pixels: Vec<PixelMixture>,
+    }
+
+    struct RowMajor<'a> {
+        pixels: &'a mut [PixelMixture],
+        width: usize,
+    }
+
+    impl CandidateAccess for RowMajor<'_> {
+        fn candidate_frames(&self, x: usize, y: usize) -> u32 {
+            self.pixels[y * self.width + x].candidate_frames
+        }
+
+        fn absorb(&mut self, x: usize, y: usize, s: &MixtureStep) {
+            let p = &mut self.pixels[y * self.width + x];
+            p.absorb(s);
+            p.quantize_hot();
+        }
     }
 
     impl PlainMixture {
         /// An empty model.
         pub fn new(config: MixtureConfig) -> Self {
-            Self { config, frames: 0, gain: [1.0; 3], noise_floor: config.var_min, pixels: Vec::new() }
+            Self {
+                config,
+                frames: 0,
+                gain: [1.0; 3],
+                noise_floor: config.var_min,
+                absorber: StaticAbsorber::default(),
+                pixels: Vec::new(),
+            }
         }
 
         /// The current illumination gain.
@@ -1149,6 +1222,9 @@ pub mod reference {
                 if let Some(mask) = mask.as_deref_mut() {
                     mask.set(i % width, i / width, label == Label::Foreground);
                 }
+            }
+            if let Some(mask) = mask {
+                self.absorber.process(mask, &mut RowMajor { pixels: &mut self.pixels, width }, &step);
             }
             self.frames += 1;
         }

@@ -67,7 +67,7 @@ fn sequence(width: usize, height: usize, frames: usize, seed: u64) -> Vec<RgbIma
 }
 
 fn mixture_config() -> impl Strategy<Value = MixtureConfig> {
-    (0.005f32..0.3, any::<bool>(), any::<bool>(), any::<bool>(), 0u32..5, 4.0f32..20.0).prop_map(
+    (0.005f32..0.3, any::<bool>(), any::<bool>(), any::<bool>(), 0u32..5, 4.0f32..20.0, 0u32..6).prop_map(
         |(
             learning_rate,
             detect_shadows,
@@ -75,6 +75,7 @@ fn mixture_config() -> impl Strategy<Value = MixtureConfig> {
             adaptive_noise_floor,
             absorb_frames,
             var_threshold,
+            absorb_static_frames,
         )| {
             MixtureConfig {
                 learning_rate,
@@ -82,6 +83,7 @@ fn mixture_config() -> impl Strategy<Value = MixtureConfig> {
                 compensate_illumination,
                 adaptive_noise_floor,
                 absorb_frames,
+                absorb_static_frames,
                 var_threshold,
                 var_threshold_gen: var_threshold * 0.6,
                 ..MixtureConfig::default()

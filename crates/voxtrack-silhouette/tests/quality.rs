@@ -101,3 +101,50 @@ fn issue_4_static_object_is_absorbed_after_the_configured_time() {
         assert!(!mask.get(50, 4), "frame {f}: background");
     }
 }
+
+/// A frame of the absorption tests: `plate`, a "person" (a bar whose stripes move every
+/// frame while `walking`) and, from `box_from` on, a static box apart from it.
+fn absorption_frame(plate: &RgbImage, f: u32, person_x: usize, walking: bool, box_on: bool) -> RgbImage {
+    let mut frame = plate.clone();
+    for y in 8..56 {
+        for x in person_x..person_x + 16 {
+            let phase = if walking { f as usize } else { 0 };
+            let c = if (x + y + phase).is_multiple_of(2) { [220, 40, 40] } else { [30, 30, 220] };
+            frame.put(x, y, c);
+        }
+        if box_on && y >= 30 {
+            for x in 100..124 {
+                frame.put(x, y, [40, 200, 60]);
+            }
+        }
+    }
+    frame
+}
+
+/// Issue 4: a box that appears and stays apart from the moving person is absorbed after
+/// `absorb_static_frames`; the person, once seen moving, is not absorbed when they keep
+/// still (the tracker relies on this).
+#[test]
+fn issue_4_static_component_is_absorbed_but_a_still_person_is_not() {
+    let (w, h) = (160, 64);
+    let config = MixtureConfig { absorb_static_frames: 15, ..MixtureConfig::default() };
+    let mut model = Mixture::new(config).unwrap();
+    let plate =
+        RgbImage::from_raw(w, h, (0..w * h * 3).map(|i| (60 + (i * 7) % 50) as u8).collect()).unwrap();
+    model.learn(&plate).unwrap();
+    let mut mask = Mask::new(w, h);
+    for f in 0..120u32 {
+        // Walks for 40 frames, then keeps perfectly still; the box appears at frame 20.
+        let walking = f < 40;
+        let person_x = 20 + if walking { f as usize } else { 40 };
+        let box_on = f >= 20;
+        model.apply(&absorption_frame(&plate, f, person_x, walking, box_on), &mut mask).unwrap();
+        let box_fg = mask.get(110, 40);
+        if (20..20 + config.absorb_static_frames - 1).contains(&f) {
+            assert!(box_fg, "frame {f}: the box should still be foreground");
+        } else if f > 20 + config.absorb_static_frames {
+            assert!(!box_fg, "frame {f}: the box should be absorbed");
+        }
+        assert!(mask.get(person_x + 8, 30), "frame {f}: the person must stay foreground");
+    }
+}
