@@ -9,7 +9,7 @@
 //! (everything, σ = 4). Every run: 4 cameras, 640×480, the embedded demo choreography,
 //! one background plate per camera. Times are the thread's on-CPU time around `apply`. `--dump DIR` also writes the frames, plates and truth
 //! masks of the `--condition` as PNGs plus `DIR/ours.json` for `benches/mog2_compare.py`.
-#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::needless_range_loop)]
 
 use std::path::{Path, PathBuf};
 use voxtrack_core::{Mask, RgbImage};
