@@ -1,7 +1,11 @@
 //! Frame sources: where frame sets come from.
 //!
-//! [`FrameSource`] yields [`FrameSet`]s one at a time; [`DatasetSource`] reads a dataset
-//! directory as in DESIGN.md:
+//! Entry point: [`open`] takes a dataset directory, a `dataset.toml` manifest ([`manifest`]),
+//! or a directory holding one, and returns a [`Dataset`]: the rig in our world, frame sets
+//! ([`FrameSource::read_into`]), background plates, given masks, frame count, frame rate and
+//! the workspace box.
+//!
+//! [`DatasetSource`] reads a dataset directory as in DESIGN.md:
 //!
 //! ```text
 //! DIR/calibration.toml          the rig (any format voxtrack-camera reads)
@@ -15,9 +19,37 @@
 //! frames and every image the size its calibration says; a mismatch is an error naming the
 //! file. Frames are decoded on demand.
 //!
+//! [`ManifestSource`] reads a `dataset.toml` (fields in [`manifest`]): per camera a video
+//! (feature `video`, FFmpeg through `ffmpeg-next`), an image folder or one image; a
+//! calibration in any format `voxtrack-camera` reads, converted to our world with the
+//! manifest's `units` and `up`; plates from a background video, image or folder (per-pixel
+//! temporal median of sampled frames, [`plates`]), or, with neither plates nor masks, the
+//! temporal median of the recording itself ([`PlatesOrigin::Recording`]); given masks; the
+//! workspace (the manifest's, else [`workspace::workspace_from_cameras`]). Cameras may start
+//! at different frames (`offset_frames`); the frame count is the smallest any camera has
+//! left. Videos are decoded front to back (`video::VideoReader`): reading frames in order
+//! decodes each once and allocates no image per frame.
+//!
+//! Live V4L2 cameras (feature `v4l`): `live::V4lSource`.
+//!
 //! # Conventions
-//! Images are 8-bit RGB, row-major, origin top-left; the frame rate (the caller's, else
-//! `truth.json`'s, else [`DEFAULT_FPS`]) sets the timestamps.
+//! Images are 8-bit RGB, row-major, origin top-left; the frame rate (the caller's, else the
+//! manifest's, else the first video's, else `truth.json`'s, else [`DEFAULT_FPS`]) sets the
+//! timestamps. Errors ([`CaptureError`]) name the file, the manifest field and the value.
+
+pub mod frames;
+#[cfg(feature = "v4l")]
+pub mod live;
+pub mod manifest;
+pub mod plates;
+mod source;
+#[cfg(feature = "video")]
+pub mod video;
+pub mod workspace;
+
+pub use manifest::{MANIFEST_FILE_NAME, Manifest};
+pub use source::{Dataset, ManifestSource, PlatesOrigin, open};
+pub use workspace::{Workspace, WorkspaceOrigin};
 
 use std::path::{Path, PathBuf};
 use voxtrack_camera::{CameraError, CameraRig, load_any};
@@ -99,6 +131,54 @@ pub enum CaptureError {
     /// The frame rate is not a positive number.
     #[error("frame rate must be positive and finite, got {0}")]
     InvalidFps(f64),
+    /// A manifest field has a bad value.
+    #[error("{path}: field `{field}` = {value:?}: {reason}")]
+    Manifest {
+        /// The manifest.
+        path: PathBuf,
+        /// The field (`cameras[2].frames`).
+        field: String,
+        /// Its value.
+        value: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A manifest is not valid TOML or has an unknown or mistyped field.
+    #[error("{path}{}: {message}", line.map(|l| format!(" line {l}")).unwrap_or_default())]
+    ManifestSyntax {
+        /// The manifest.
+        path: PathBuf,
+        /// 1-based line, when known.
+        line: Option<usize>,
+        /// The parser's message.
+        message: String,
+    },
+    /// A path in a manifest does not exist.
+    #[error("{manifest}: field `{field}`: {path} does not exist")]
+    MissingFile {
+        /// The manifest.
+        manifest: PathBuf,
+        /// The field.
+        field: String,
+        /// The missing path.
+        path: PathBuf,
+    },
+    /// A video could not be opened or decoded.
+    #[error("{path}: {message}")]
+    Video {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        message: String,
+    },
+    /// Reading this needs a cargo feature that this build lacks.
+    #[error("{path}: reading this needs voxtrack built with the cargo feature `{feature}`")]
+    FeatureDisabled {
+        /// The file or device.
+        path: PathBuf,
+        /// The feature.
+        feature: &'static str,
+    },
 }
 
 /// Something that yields synchronised frame sets.
