@@ -8,8 +8,10 @@
 //! angle (exact: every model axis is a coordinate axis). Joints with fewer than three
 //! DOFs are padded with zero rotation channels, so every `JOINT` has three rotation
 //! channels and the `ROOT` six (Blender's importer derives each joint's Euler order from
-//! its channel order). A leaf joint ends in an `End Site` at the farthest end of its bone
-//! capsule (hand tip, toe, head top). With the same skeleton, our reader's forward
+//! its channel order). A leaf joint ends in an `End Site`: the neck's is the head centre
+//! (the canonical head), the others the farthest end of the leaf's bone capsule (hand tip,
+//! toe). [`BVH_CANONICAL_RULES`] reads the canonical joints back by joint name, without
+//! the model; [`BvhWriter::canonical_map`] gives them exactly. With the same skeleton, our reader's forward
 //! kinematics of the file reproduces the tracker's canonical joints to the rounding of
 //! the file's 6 decimals (see the crate tests).
 //!
@@ -48,7 +50,7 @@ use std::io::{Seek, Write};
 use std::path::Path;
 use voxtrack_body::{DampedLeastSquares, DofKind, Goal, IkSolver, Skeleton};
 use voxtrack_core::{CANONICAL_JOINT_COUNT, JointPositions};
-use voxtrack_mocap::{CanonicalMap, CanonicalSource, Channel};
+use voxtrack_mocap::{CanonicalMap, CanonicalRule, CanonicalSource, Channel};
 
 /// Decimals of offsets and channel values.
 pub const BVH_DECIMALS: usize = 6;
@@ -58,6 +60,29 @@ const FRAME_COUNT_WIDTH: usize = 12;
 const ZERO_TOLERANCE: f64 = 1e-9;
 /// The constant yaw (degrees) that turns the model's rest pose (facing +x) to face BVH +z.
 const REST_YAW_DEG: f64 = 90.0;
+
+/// The canonical joints by joint name in a file written from
+/// [`voxtrack_body::human_skeleton`] (for [`voxtrack_mocap::CanonicalMap::from_rules`]):
+/// the pelvis is the midpoint of the hip centres, the head the neck's End Site, the spine
+/// the thoracic joint, the others the joints of the same name.
+pub static BVH_CANONICAL_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
+    CanonicalRule::Midpoint(&["l_hip"], &["r_hip"]),
+    CanonicalRule::Joint(&["thoracic"]),
+    CanonicalRule::Joint(&["neck"]),
+    CanonicalRule::Joint(&["neck_end"]),
+    CanonicalRule::Joint(&["l_shoulder"]),
+    CanonicalRule::Joint(&["l_elbow"]),
+    CanonicalRule::Joint(&["l_wrist"]),
+    CanonicalRule::Joint(&["r_shoulder"]),
+    CanonicalRule::Joint(&["r_elbow"]),
+    CanonicalRule::Joint(&["r_wrist"]),
+    CanonicalRule::Joint(&["l_hip"]),
+    CanonicalRule::Joint(&["l_knee"]),
+    CanonicalRule::Joint(&["l_ankle"]),
+    CanonicalRule::Joint(&["r_hip"]),
+    CanonicalRule::Joint(&["r_knee"]),
+    CanonicalRule::Joint(&["r_ankle"]),
+];
 
 /// `bvh_from_world`: world (z up) to BVH (y up), `(x, y, z) ↦ (x, z, −y)`.
 pub fn bvh_from_world() -> Matrix3<f64> {
@@ -151,7 +176,12 @@ fn rotation_channel(axis: usize) -> Channel {
 impl<W: Write + Seek> BvhWriter<W> {
     /// Writes the hierarchy of `skeleton` and an empty `MOTION` section to `inner`
     /// (positioned at its start); `name` names it in errors.
-    pub fn new(inner: W, name: impl Into<String>, fps: f64, skeleton: &Skeleton) -> Result<Self, ExportError> {
+    pub fn new(
+        inner: W,
+        name: impl Into<String>,
+        fps: f64,
+        skeleton: &Skeleton,
+    ) -> Result<Self, ExportError> {
         let mut target = Target::new(inner, name);
         check_fps(&target.name, fps)?;
         let unsupported =
@@ -159,7 +189,13 @@ impl<W: Write + Seek> BvhWriter<W> {
         let groups = group_dofs(skeleton).map_err(unsupported)?;
         let mut joints = Vec::new();
         let mut group_joint = vec![0usize; groups.len()];
-        emit(skeleton, &groups, 0, 0, &mut joints, &mut group_joint)
+        let mut marker_end_site = [None; CANONICAL_JOINT_COUNT];
+        let mut out = Emitted {
+            joints: &mut joints,
+            group_joint: &mut group_joint,
+            marker_end_site: &mut marker_end_site,
+        };
+        emit(skeleton, &groups, 0, 0, &mut out)
             .map_err(|reason| ExportError::UnsupportedSkeleton { file: target.name.clone(), reason })?;
         let root_dof = *groups[0].dofs.last().unwrap_or(&0);
         let mut group_of = vec![0usize; skeleton.dof_count()];
@@ -175,12 +211,17 @@ impl<W: Write + Seek> BvhWriter<W> {
             let joint = group_joint[g];
             canonical[k] = if marker.local.norm() < ZERO_TOLERANCE {
                 CanonicalSource::Joint(joint)
+            } else if let Some(end_site) = marker_end_site[k] {
+                CanonicalSource::Joint(end_site)
             } else if groups[g].dofs.last() == Some(&marker.dof) {
                 CanonicalSource::Local { joint, offset_m: m * marker.local }
             } else {
                 return Err(ExportError::UnsupportedSkeleton {
                     file: target.name.clone(),
-                    reason: format!("canonical marker {k} sits off-centre on a middle DOF of {}", groups[g].name),
+                    reason: format!(
+                        "canonical marker {k} sits off-centre on a middle DOF of {}",
+                        groups[g].name
+                    ),
                 });
             };
         }
@@ -196,13 +237,7 @@ impl<W: Write + Seek> BvhWriter<W> {
             }
             text.push_str(&format!("{pad}{{\n"));
             let o = j.offset;
-            text.push_str(&format!(
-                "{pad}  OFFSET {:.d$} {:.d$} {:.d$}\n",
-                o.x,
-                o.y,
-                o.z,
-                d = BVH_DECIMALS
-            ));
+            text.push_str(&format!("{pad}  OFFSET {:.d$} {:.d$} {:.d$}\n", o.x, o.y, o.z, d = BVH_DECIMALS));
             if !j.end_site {
                 let names: Vec<&str> = j.channels.iter().map(|(c, _)| c.name()).collect();
                 text.push_str(&format!("{pad}  CHANNELS {} {}\n", names.len(), names.join(" ")));
@@ -275,13 +310,21 @@ impl<W: Write + Seek> BvhWriter<W> {
             });
         }
         if let Some(k) = q.iter().position(|v| !v.is_finite()) {
-            return Err(ExportError::NonFinite { file: file.clone(), frame, field: format!("pose[{k}]"), value: q[k] });
+            return Err(ExportError::NonFinite {
+                file: file.clone(),
+                frame,
+                field: format!("pose[{k}]"),
+                value: q[k],
+            });
         }
         let mut q_file = q.to_vec();
         let retargeted = !same_dofs_and_markers(&self.skeleton, skeleton);
         if retargeted {
-            same_tree(&self.skeleton, skeleton)
-                .map_err(|reason| ExportError::SkeletonChanged { file: file.clone(), frame, reason })?;
+            same_tree(&self.skeleton, skeleton).map_err(|reason| ExportError::SkeletonChanged {
+                file: file.clone(),
+                frame,
+                reason,
+            })?;
             if let Some(targets) = joints {
                 let goals: Vec<Goal> = self
                     .skeleton
@@ -413,7 +456,9 @@ fn group_dofs(skeleton: &Skeleton) -> Result<Vec<Group>, String> {
                 if !at_end {
                     return Err(format!("DOF {} hangs off the middle of joint {}", dof.name, groups[g].name));
                 }
-                let joins = dof.offset.norm() < ZERO_TOLERANCE && groups[g].name == name && groups[g].children.is_empty();
+                let joins = dof.offset.norm() < ZERO_TOLERANCE
+                    && groups[g].name == name
+                    && groups[g].children.is_empty();
                 if joins {
                     groups[g].dofs.push(d);
                     group_of[d] = g;
@@ -431,15 +476,22 @@ fn group_dofs(skeleton: &Skeleton) -> Result<Vec<Group>, String> {
     Ok(groups)
 }
 
-/// Emits group `g` and its subtree in depth-first pre-order; `group_joint[g]` gets each
-/// group's joint index.
+/// What [`emit`] fills in.
+struct Emitted<'a> {
+    joints: &'a mut Vec<OutJoint>,
+    /// Each group's joint index.
+    group_joint: &'a mut [usize],
+    /// For a canonical marker that is a leaf's End Site, the End Site's joint index.
+    marker_end_site: &'a mut [Option<usize>; CANONICAL_JOINT_COUNT],
+}
+
+/// Emits group `g` and its subtree in depth-first pre-order.
 fn emit(
     skeleton: &Skeleton,
     groups: &[Group],
     g: usize,
     depth: usize,
-    out: &mut Vec<OutJoint>,
-    group_joint: &mut [usize],
+    out: &mut Emitted,
 ) -> Result<(), String> {
     let dofs = skeleton.dofs();
     let group = &groups[g];
@@ -459,15 +511,17 @@ fn emit(
         let dof = &dofs[d];
         match dof.kind {
             DofKind::Prismatic if is_root && !seen_revolute => {}
-            DofKind::Prismatic => return Err(format!("prismatic DOF {} outside the root's translation", dof.name)),
+            DofKind::Prismatic => {
+                return Err(format!("prismatic DOF {} outside the root's translation", dof.name));
+            }
             DofKind::Revolute => {
                 seen_revolute = true;
                 if !is_root && dof.offset.norm() >= ZERO_TOLERANCE && d != first {
                     return Err(format!("DOF {} is off its joint's centre", dof.name));
                 }
                 let axis = m * dof.axis.into_inner();
-                let (j, sign) =
-                    signed_axis(&axis).ok_or_else(|| format!("DOF {} turns about a tilted axis", dof.name))?;
+                let (j, sign) = signed_axis(&axis)
+                    .ok_or_else(|| format!("DOF {} turns about a tilted axis", dof.name))?;
                 if used[j] {
                     return Err(format!("joint {} turns twice about one axis", group.name));
                 }
@@ -490,18 +544,35 @@ fn emit(
             _ => return Err("the root's first rotation is not about the model's up axis".into()),
         }
     }
-    group_joint[g] = out.len();
-    out.push(OutJoint { name: group.name.clone(), offset, channels, end_site: false, depth, closes: 0 });
+    out.group_joint[g] = out.joints.len();
+    out.joints.push(OutJoint {
+        name: group.name.clone(),
+        offset,
+        channels,
+        end_site: false,
+        depth,
+        closes: 0,
+    });
     if group.children.is_empty() {
+        // The End Site: an off-centre canonical marker on this leaf (the head centre), else
+        // the farthest end of the leaf's bone capsules (hand tip, toe).
         let last = *group.dofs.last().unwrap_or(&first);
-        let tip = skeleton
-            .bones()
-            .iter()
-            .filter(|b| b.dof == last)
-            .flat_map(|b| [b.start, b.end])
-            .max_by(|a, b| a.norm().total_cmp(&b.norm()))
-            .unwrap_or_default();
-        out.push(OutJoint {
+        let marker =
+            skeleton.markers().iter().position(|mk| mk.dof == last && mk.local.norm() >= ZERO_TOLERANCE);
+        let tip = match marker {
+            Some(k) => {
+                out.marker_end_site[k] = Some(out.joints.len());
+                skeleton.markers()[k].local
+            }
+            None => skeleton
+                .bones()
+                .iter()
+                .filter(|b| b.dof == last)
+                .flat_map(|b| [b.start, b.end])
+                .max_by(|a, b| a.norm().total_cmp(&b.norm()))
+                .unwrap_or_default(),
+        };
+        out.joints.push(OutJoint {
             name: String::new(),
             offset: m * tip,
             channels: Vec::new(),
@@ -511,9 +582,9 @@ fn emit(
         });
     }
     for &c in &group.children {
-        emit(skeleton, groups, c, depth + 1, out, group_joint)?;
+        emit(skeleton, groups, c, depth + 1, out)?;
     }
-    if let Some(last) = out.last_mut() {
+    if let Some(last) = out.joints.last_mut() {
         last.closes += 1;
     }
     Ok(())

@@ -64,7 +64,15 @@ impl Params {
     }
 
     /// Adds a parameter; returns the offset of its data within `bytes`.
-    fn param(&mut self, group: u8, name: &str, kind: i8, dims: &[u8], data: &[u8], description: &str) -> usize {
+    fn param(
+        &mut self,
+        group: u8,
+        name: &str,
+        kind: i8,
+        dims: &[u8],
+        data: &[u8],
+        description: &str,
+    ) -> usize {
         self.bytes.push(name.len() as u8);
         self.bytes.push(group);
         self.bytes.extend_from_slice(name.as_bytes());
@@ -169,7 +177,8 @@ impl<W: Write + Seek> C3dWriter<W> {
         put_u16(&mut header, 6, 0); // max interpolation gap
         header[12..16].copy_from_slice(&(-1.0f32).to_le_bytes());
         put_u16(&mut header, 9, data_block as u16);
-        put_u16(&mut header, 10, 0); // analog samples per frame
+        // Analog samples per frame: ANALOG:RATE / POINT:RATE (readers check it), with 0 channels.
+        put_u16(&mut header, 10, 1);
         header[20..24].copy_from_slice(&rate.to_le_bytes());
 
         let mut bytes = header;
@@ -296,9 +305,13 @@ pub fn read_c3d(bytes: &[u8], file: &str) -> Result<C3dData, ExportError> {
     if scale >= 0.0 {
         return Err(bad(12, format!("scale {scale}: integer data is not supported")));
     }
-    let frame_count = (last + 1).checked_sub(first).ok_or_else(|| bad(8, format!("last frame {last} < first {first}")))?;
+    let frame_count =
+        (last + 1).checked_sub(first).ok_or_else(|| bad(8, format!("last frame {last} < first {first}")))?;
 
-    let start = param_block.checked_sub(1).map(|b| b * C3D_BLOCK_BYTES).ok_or_else(|| bad(0, "parameter block 0".into()))?;
+    let start = param_block
+        .checked_sub(1)
+        .map(|b| b * C3D_BLOCK_BYTES)
+        .ok_or_else(|| bad(0, "parameter block 0".into()))?;
     let section = bytes.get(start..start + 4).ok_or_else(|| bad(start, "no parameter section".into()))?;
     if section[3] != PROCESSOR_INTEL {
         return Err(bad(start + 3, format!("processor type {}: only Intel (84) is supported", section[3])));
@@ -313,7 +326,8 @@ pub fn read_c3d(bytes: &[u8], file: &str) -> Result<C3dData, ExportError> {
         if name_len == 0 || id == 0 {
             break;
         }
-        let name_bytes = bytes.get(at + 2..at + 2 + name_len).ok_or_else(|| bad(at, "name past the end".into()))?;
+        let name_bytes =
+            bytes.get(at + 2..at + 2 + name_len).ok_or_else(|| bad(at, "name past the end".into()))?;
         let name = String::from_utf8_lossy(name_bytes).into_owned();
         let offset_pos = at + 2 + name_len;
         let next = u16_at(offset_pos)? as i16;
@@ -332,7 +346,8 @@ pub fn read_c3d(bytes: &[u8], file: &str) -> Result<C3dData, ExportError> {
                 .collect();
             p += ndims;
             let len = kind.unsigned_abs() as usize * dims.iter().product::<usize>();
-            let data = bytes.get(p..p + len).ok_or_else(|| bad(p, format!("{name}: data past the end")))?.to_vec();
+            let data =
+                bytes.get(p..p + len).ok_or_else(|| bad(p, format!("{name}: data past the end")))?.to_vec();
             params.push((id, RawParam { group: String::new(), name, kind, dims, data }));
         }
         if next <= 0 {
@@ -359,13 +374,18 @@ pub fn read_c3d(bytes: &[u8], file: &str) -> Result<C3dData, ExportError> {
     let labels = match find("POINT", "LABELS") {
         Some(p) if p.kind == TYPE_CHAR && p.dims.len() == 2 => {
             let len = p.dims[0];
-            (0..p.dims[1]).map(|k| String::from_utf8_lossy(&p.data[k * len..(k + 1) * len]).trim_end().to_string()).collect()
+            (0..p.dims[1])
+                .map(|k| String::from_utf8_lossy(&p.data[k * len..(k + 1) * len]).trim_end().to_string())
+                .collect()
         }
         _ => Vec::new(),
     };
     let units = find("POINT", "UNITS").map(text).unwrap_or_default();
 
-    let data_start = data_block.checked_sub(1).map(|b| b * C3D_BLOCK_BYTES).ok_or_else(|| bad(16, "data block 0".into()))?;
+    let data_start = data_block
+        .checked_sub(1)
+        .map(|b| b * C3D_BLOCK_BYTES)
+        .ok_or_else(|| bad(16, "data block 0".into()))?;
     let frame_bytes = points * 16;
     let mut frames = Vec::with_capacity(frame_count.min(1 << 16));
     for f in 0..frame_count {

@@ -93,6 +93,14 @@ pub enum ExportError {
         /// What differs.
         reason: String,
     },
+    /// A written file did not read back (from [`crate::check_outputs`]).
+    #[error("{file}: does not read back: {message}")]
+    Reread {
+        /// The file.
+        file: String,
+        /// What the reader said.
+        message: String,
+    },
     /// A C3D file could not be parsed.
     #[error("{file}: byte {offset}: {what}")]
     C3dRead {

@@ -40,7 +40,12 @@ impl TrackJsonWriter<File> {
 impl<W: Write + Seek> TrackJsonWriter<W> {
     /// Writes the header (with no frames) to `inner`, positioned at its start; `name`
     /// names it in errors.
-    pub fn new(inner: W, name: impl Into<String>, fps: f64, source: Option<&str>) -> Result<Self, ExportError> {
+    pub fn new(
+        inner: W,
+        name: impl Into<String>,
+        fps: f64,
+        source: Option<&str>,
+    ) -> Result<Self, ExportError> {
         let mut target = Target::new(inner, name);
         check_fps(&target.name, fps)?;
         let mut head = String::new();
@@ -66,7 +71,8 @@ impl<W: Write + Seek> TrackJsonWriter<W> {
             None => Value::Null,
             Some(p) => Value::Array(p.positions.iter().map(|q| json!([q.x, q.y, q.z])).collect()),
         };
-        let row = json!({"index": frame.index, "time_s": frame.time_s, "lost": frame.lost, "positions": positions});
+        let row =
+            json!({"index": frame.index, "time_s": frame.time_s, "lost": frame.lost, "positions": positions});
         let mut text = String::from(if self.frames == 0 { "\n    " } else { ",\n    " });
         text.push_str(&row.to_string());
         let next_tail = self.tail_pos + text.len() as u64;

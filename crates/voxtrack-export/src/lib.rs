@@ -8,6 +8,8 @@
 //! - One writer per format, each generic over `std::io::Write + Seek` (a `File`, or a
 //!   `Cursor<Vec<u8>>` in tests) with a `create(path, …)` shortcut for files:
 //!   [`TrackJsonWriter`], [`CsvWriter`], [`TrcWriter`], [`C3dWriter`], [`BvhWriter`].
+//! - [`check_outputs`] re-reads a run directory with independent readers and compares
+//!   every file with `track.json` (`cargo run -p voxtrack-export --bin export-check -- DIR`).
 //! - [`read_c3d`]: a small reader for the C3D files we write (the tests re-read with it;
 //!   `scripts/check_c3d.py` re-reads with the Python `c3d` and `ezc3d` packages).
 //!
@@ -34,6 +36,7 @@
 //! line and its count update (two writes, microseconds apart) the file holds one line
 //! more than it declares (see [`bvh`]).
 
+mod check;
 mod error;
 mod outputs;
 mod target;
@@ -44,8 +47,9 @@ pub mod csv;
 pub mod json;
 pub mod trc;
 
-pub use bvh::{BvhFrameReport, BvhWriter};
+pub use bvh::{BVH_CANONICAL_RULES, BvhFrameReport, BvhWriter};
 pub use c3d::{C3dData, C3dWriter, read_c3d};
+pub use check::{CheckReport, FileCheck, check_outputs};
 pub use csv::CsvWriter;
 pub use error::ExportError;
 pub use json::TrackJsonWriter;

@@ -1,12 +1,12 @@
 //! [`MotionOutputs`]: every motion file of a run in one directory, written frame by frame.
 
+use crate::ExportError;
 use crate::bvh::BvhWriter;
 use crate::c3d::C3dWriter;
 use crate::csv::CsvWriter;
 use crate::json::TrackJsonWriter;
 use crate::target::ExportFrame;
 use crate::trc::TrcWriter;
-use crate::ExportError;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 use voxtrack_body::Skeleton;
@@ -53,7 +53,9 @@ impl OutputConfig {
 enum BvhState {
     Off,
     /// Frames seen before the first tracked one.
-    Pending { leading: usize },
+    Pending {
+        leading: usize,
+    },
     Writing(Box<BvhWriter<File>>),
 }
 
@@ -91,7 +93,9 @@ impl MotionOutputs {
             dir: dir.to_path_buf(),
             fps: config.fps,
             json: match config.json {
-                true => Some(TrackJsonWriter::create(&path(TRACK_JSON), config.fps, config.source.as_deref())?),
+                true => {
+                    Some(TrackJsonWriter::create(&path(TRACK_JSON), config.fps, config.source.as_deref())?)
+                }
                 false => None,
             },
             csv: match config.csv {
@@ -115,7 +119,11 @@ impl MotionOutputs {
     /// it tracked this frame (for the BVH). A format that cannot go on (C3D past 65535
     /// frames, a BVH whose model changed shape) stops with a warning in the summary; I/O
     /// errors are returned.
-    pub fn write_frame(&mut self, frame: &ExportFrame, pose: Option<(&Skeleton, &[f64])>) -> Result<(), ExportError> {
+    pub fn write_frame(
+        &mut self,
+        frame: &ExportFrame,
+        pose: Option<(&Skeleton, &[f64])>,
+    ) -> Result<(), ExportError> {
         if let Some(w) = &mut self.json {
             w.write_frame(frame)?;
         }
@@ -138,7 +146,11 @@ impl MotionOutputs {
         self.write_bvh(frame, pose)
     }
 
-    fn write_bvh(&mut self, frame: &ExportFrame, pose: Option<(&Skeleton, &[f64])>) -> Result<(), ExportError> {
+    fn write_bvh(
+        &mut self,
+        frame: &ExportFrame,
+        pose: Option<(&Skeleton, &[f64])>,
+    ) -> Result<(), ExportError> {
         let pose = pose.filter(|_| !frame.lost);
         let joints = frame.tracked_joints();
         let result = match (&mut self.bvh, pose) {
@@ -149,13 +161,14 @@ impl MotionOutputs {
             }
             (BvhState::Pending { leading }, Some((skeleton, q))) => {
                 let leading = *leading;
-                let started = BvhWriter::create(&self.dir.join(TRACK_BVH), self.fps, skeleton).and_then(|mut w| {
-                    for _ in 0..leading {
-                        w.write_pose(frame.index, skeleton, q, None)?;
-                    }
-                    let report = w.write_pose(frame.index, skeleton, q, joints)?;
-                    Ok((w, report))
-                });
+                let started =
+                    BvhWriter::create(&self.dir.join(TRACK_BVH), self.fps, skeleton).and_then(|mut w| {
+                        for _ in 0..leading {
+                            w.write_pose(frame.index, skeleton, q, None)?;
+                        }
+                        let report = w.write_pose(frame.index, skeleton, q, joints)?;
+                        Ok((w, report))
+                    });
                 match started {
                     Ok((w, report)) => {
                         self.bvh = BvhState::Writing(Box::new(w));
@@ -165,13 +178,16 @@ impl MotionOutputs {
                 }
             }
             (BvhState::Writing(w), None) => w.repeat_last(frame.index).map(|_| None),
-            (BvhState::Writing(w), Some((skeleton, q))) => w.write_pose(frame.index, skeleton, q, joints).map(Some),
+            (BvhState::Writing(w), Some((skeleton, q))) => {
+                w.write_pose(frame.index, skeleton, q, joints).map(Some)
+            }
         };
         match result {
             Ok(Some(report)) => {
                 self.summary.bvh_retargeted_frames += usize::from(report.retargeted);
                 if let Some(e) = report.max_error_m {
-                    self.summary.bvh_max_error_m = Some(self.summary.bvh_max_error_m.map_or(e, |m: f64| m.max(e)));
+                    self.summary.bvh_max_error_m =
+                        Some(self.summary.bvh_max_error_m.map_or(e, |m: f64| m.max(e)));
                 }
                 Ok(())
             }

@@ -53,7 +53,11 @@ pub(crate) fn create_file(path: &Path) -> Result<File, ExportError> {
 }
 
 /// Checks the frame order and that every number to be written is finite.
-pub(crate) fn check_frame(file: &str, previous: Option<usize>, frame: &ExportFrame) -> Result<(), ExportError> {
+pub(crate) fn check_frame(
+    file: &str,
+    previous: Option<usize>,
+    frame: &ExportFrame,
+) -> Result<(), ExportError> {
     if let Some(previous) = previous.filter(|&p| frame.index <= p) {
         return Err(ExportError::FrameOrder { file: file.to_string(), index: frame.index, previous });
     }

@@ -6,14 +6,15 @@
 //! 1), `Time` is seconds from the first frame. A lost frame has empty marker fields, which
 //! OpenSim reads as missing (NaN). Numbers have 6 decimals.
 //!
+//! Fields are tab-separated (→ below):
 //! ```text
-//! PathFileType	4	(X/Y/Z)	track.trc
-//! DataRate	CameraRate	NumFrames	NumMarkers	Units	OrigDataRate	OrigDataStartFrame	OrigNumFrames
-//! 30.000000	30.000000	000000042	16	m	30.000000	1	000000042
-//! Frame#	Time	pelvis			spine			…
-//! 		X1	Y1	Z1	X2	Y2	Z2	…
+//! PathFileType→4→(X/Y/Z)→track.trc
+//! DataRate→CameraRate→NumFrames→NumMarkers→Units→OrigDataRate→OrigDataStartFrame→OrigNumFrames
+//! 30.000000→30.000000→000000042→16→m→30.000000→1→000000042
+//! Frame#→Time→pelvis→→→spine→→→…
+//! →→X1→Y1→Z1→X2→Y2→Z2→…
 //!
-//! 1	0.000000	0.012345	0.950000	0.020000	…
+//! 1→0.000000→0.012345→0.950000→0.020000→…
 //! ```
 //! `NumFrames` and `OrigNumFrames` are zero-padded to [`TRC_COUNT_DIGITS`] digits and
 //! rewritten in place after each frame (after the frame's row), so the file is valid after
@@ -86,7 +87,14 @@ impl<W: Write + Seek> TrcWriter<W> {
         }
         head.push_str("\n\n");
         target.write_at(0, head.as_bytes(), "writing the header")?;
-        Ok(Self { target, fps, count_pos: [first, second], end: head.len() as u64, frames: 0, last_index: None })
+        Ok(Self {
+            target,
+            fps,
+            count_pos: [first, second],
+            end: head.len() as u64,
+            frames: 0,
+            last_index: None,
+        })
     }
 
     /// Appends one row, then rewrites the frame counts.
