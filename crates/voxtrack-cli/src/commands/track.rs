@@ -1,19 +1,60 @@
-//! `voxtrack track DATASET --out DIR [--resolution R] [--no-predict] [--every K]`.
+//! `voxtrack track DATASET --out DIR [--resolution R] [--no-predict] [--every K] [--save-hull]
+//! [--save-masks] [--formats …]`.
+//!
+//! DATASET is a dataset directory, a `dataset.toml` manifest or a directory holding one
+//! (`voxtrack_capture::open`). Every output is written as the run goes, so a run stopped
+//! anywhere (Ctrl-C, a crash, `kill -9`) leaves valid files up to the last completed frame:
+//! - `DIR/track.json` (`voxtrack eval --track DIR` reads it), `DIR/joints.csv`,
+//!   `DIR/track.trc` (OpenSim), `DIR/track.c3d`, `DIR/track.bvh` (Blender): see
+//!   `voxtrack_export` for axes and units;
+//! - with `--save-hull`, `DIR/hull/NNNNNN.ply` (the person's hull as a marching-tetrahedra
+//!   mesh, world metres), and with `--save-masks`, `DIR/masks/<camera>/NNNNNN.png` (the
+//!   silhouettes at the camera's image size); each written to a temporary name and renamed.
+//!
+//! Ctrl-C stops after the current frame and prints the summary (a second Ctrl-C exits at
+//! once; the files are still valid). A progress bar (indicatif) shows on a terminal; the run
+//! ends with a per-stage timing table.
 
 use anyhow::Context;
-use clap::Args;
-use std::path::PathBuf;
-use voxtrack::core::FrameSet;
-use voxtrack::mocap::{Track, TrackFrame};
-use voxtrack::{Tracker, TrackerConfig};
-use voxtrack_capture::{DatasetSource, FrameSource};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+use voxtrack::core::{FrameSet, Mask};
+use voxtrack::hull::{Mesh, VoxelGrid};
+use voxtrack::{TrackState, Tracker, TrackerConfig};
+use voxtrack_capture::{Dataset, WorkspaceOrigin};
+use voxtrack_export::{ExportFrame, MotionOutputs, OutputConfig, TRACK_JSON};
+
+/// Exit status after Ctrl-C (128 + SIGINT), as shells report an interrupted command.
+const INTERRUPTED_EXIT_CODE: i32 = 130;
+/// Without a terminal, one progress line per this fraction of the run.
+const PLAIN_PROGRESS_STEP: f64 = 0.1;
+
+/// A motion file format of `--formats`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// `track.json` (always written: `voxtrack eval` reads it).
+    Json,
+    /// `joints.csv`.
+    Csv,
+    /// `track.trc` (OpenSim).
+    Trc,
+    /// `track.c3d`.
+    C3d,
+    /// `track.bvh` (Blender).
+    Bvh,
+}
 
 /// Arguments of `voxtrack track`.
 #[derive(Debug, Args)]
 pub struct TrackArgs {
-    /// Dataset directory.
+    /// Dataset directory, `dataset.toml` manifest, or a directory holding one.
     dataset: PathBuf,
-    /// Output directory (writes DIR/track.json).
+    /// Output directory (track.json, joints.csv, track.trc, track.c3d, track.bvh).
     #[arg(long)]
     out: PathBuf,
     /// Voxels per axis over the workspace.
@@ -25,12 +66,229 @@ pub struct TrackArgs {
     /// Track every K-th frame only.
     #[arg(long, default_value_t = 1)]
     every: usize,
-    /// Use the dataset's masks/ instead of background subtraction.
+    /// Track at most this many frame sets.
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Use the dataset's given silhouettes instead of background subtraction.
     #[arg(long)]
     given_masks: bool,
-    /// Frame rate of the image folders (default: truth.json's, else 30).
+    /// Frame rate (default: the dataset's; synthetic: truth.json's, else 30).
     #[arg(long)]
     fps: Option<f64>,
+    /// Motion files to write (track.json is always written).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "json,csv,trc,c3d,bvh")]
+    formats: Vec<Format>,
+    /// Also write the hull of every tracked frame set: OUT/hull/NNNNNN.ply.
+    #[arg(long)]
+    save_hull: bool,
+    /// Also write the silhouettes: OUT/masks/<camera name>/NNNNNN.png.
+    #[arg(long)]
+    save_masks: bool,
+    /// No progress bar or progress lines.
+    #[arg(long)]
+    no_progress: bool,
+}
+
+/// What one frame's outputs see (the place a rerun logger hooks in, too).
+pub struct FrameView<'a> {
+    /// Frame number in the sequence.
+    pub index: usize,
+    /// The images (empty with `--given-masks`).
+    pub frames: &'a FrameSet,
+    /// The silhouettes the tracker used.
+    pub masks: &'a [Mask],
+    /// The tracker after this frame (model, pose, hull).
+    pub tracker: &'a Tracker,
+    /// The tracker's output for this frame.
+    pub state: &'a TrackState,
+}
+
+/// One kind of per-frame output.
+trait FrameSink {
+    /// Timing-table name.
+    fn stage(&self) -> &'static str;
+    /// Writes this frame's output.
+    fn frame(&mut self, view: &FrameView) -> anyhow::Result<()>;
+}
+
+/// The motion files (voxtrack-export).
+struct MotionSink {
+    outputs: MotionOutputs,
+    tracker_ms: f64,
+    tracked: usize,
+}
+
+impl FrameSink for MotionSink {
+    fn stage(&self) -> &'static str {
+        "write motion files"
+    }
+
+    fn frame(&mut self, view: &FrameView) -> anyhow::Result<()> {
+        let state = view.state;
+        let frame = ExportFrame {
+            index: view.index,
+            time_s: view.frames.timestamp.secs,
+            lost: state.lost,
+            joints: state.joints,
+        };
+        let pose = match (view.tracker.skeleton(), &state.pose) {
+            (Some(skeleton), Some(q)) if !state.lost => Some((skeleton, q.as_slice())),
+            _ => None,
+        };
+        self.outputs.write_frame(&frame, pose)?;
+        self.tracker_ms += state.timings.total_ms();
+        self.tracked += 1;
+        self.outputs.set_tracker_fps(Some(1000.0 * self.tracked as f64 / self.tracker_ms.max(1e-9)))?;
+        Ok(())
+    }
+}
+
+/// `--save-hull`: the person's component as a PLY mesh.
+struct HullSink {
+    dir: PathBuf,
+    grid: VoxelGrid,
+}
+
+impl FrameSink for HullSink {
+    fn stage(&self) -> &'static str {
+        "save hull (PLY)"
+    }
+
+    fn frame(&mut self, view: &FrameView) -> anyhow::Result<()> {
+        let mesh = Mesh::from_occupancy(&self.grid, view.tracker.hull());
+        write_atomically(&self.dir.join(format!("{:06}.ply", view.index)), |tmp| {
+            std::fs::write(tmp, mesh.to_ply_bytes()).map_err(anyhow::Error::from)
+        })
+    }
+}
+
+/// `--save-masks`: one PNG per camera.
+struct MaskSink {
+    dirs: Vec<PathBuf>,
+}
+
+impl FrameSink for MaskSink {
+    fn stage(&self) -> &'static str {
+        "save masks (PNG)"
+    }
+
+    fn frame(&mut self, view: &FrameView) -> anyhow::Result<()> {
+        for (mask, dir) in view.masks.iter().zip(&self.dirs) {
+            let mut bytes = vec![0u8; mask.width() * mask.height()];
+            for y in 0..mask.height() {
+                for x in 0..mask.width() {
+                    if mask.get(x, y) {
+                        bytes[y * mask.width() + x] = u8::MAX;
+                    }
+                }
+            }
+            write_atomically(&dir.join(format!("{:06}.png", view.index)), |tmp| {
+                image::save_buffer_with_format(
+                    tmp,
+                    &bytes,
+                    mask.width() as u32,
+                    mask.height() as u32,
+                    image::ColorType::L8,
+                    image::ImageFormat::Png,
+                )
+                .map_err(anyhow::Error::from)
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes through `write` to a hidden temporary name beside `path`, then renames, so a
+/// killed run never leaves a half-written file under the final name.
+fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>) -> anyhow::Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.part"));
+    write(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}
+
+/// Per-stage milliseconds, accumulated over the run.
+#[derive(Debug, Default)]
+struct StageClock {
+    rows: Vec<(&'static str, Vec<f64>)>,
+}
+
+impl StageClock {
+    fn add(&mut self, stage: &'static str, ms: f64) {
+        match self.rows.iter_mut().find(|(s, _)| *s == stage) {
+            Some((_, v)) => v.push(ms),
+            None => self.rows.push((stage, vec![ms])),
+        }
+    }
+
+    /// The table: stage, frames, total, mean, max, share of the sum.
+    fn table(&self, wall_s: f64) -> String {
+        let sum_ms: f64 = self.rows.iter().map(|(_, v)| v.iter().sum::<f64>()).sum();
+        let mut out = format!(
+            "{:<22} {:>7} {:>10} {:>10} {:>10} {:>7}\n",
+            "stage", "frames", "total s", "mean ms", "max ms", "share"
+        );
+        for (stage, v) in &self.rows {
+            let total: f64 = v.iter().sum();
+            let max = v.iter().copied().fold(0.0, f64::max);
+            out.push_str(&format!(
+                "{:<22} {:>7} {:>10.2} {:>10.2} {:>10.2} {:>6.1}%\n",
+                stage,
+                v.len(),
+                total / 1e3,
+                total / v.len().max(1) as f64,
+                max,
+                100.0 * total / sum_ms.max(1e-9)
+            ));
+        }
+        out.push_str(&format!("{:<22} {:>7} {:>10.2}  (wall clock)\n", "all", "", wall_s));
+        out
+    }
+}
+
+/// Sets up Ctrl-C: the first sets the flag (stop after this frame), a second exits at once.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let seen = Arc::clone(&flag);
+    let installed = ctrlc::set_handler(move || {
+        if seen.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond Ctrl-C: exiting now (files are valid up to the last completed frame)");
+            std::process::exit(INTERRUPTED_EXIT_CODE);
+        }
+    });
+    if let Err(e) = installed {
+        eprintln!("warning: Ctrl-C handler not installed ({e}); Ctrl-C ends the run at once");
+    }
+    flag
+}
+
+fn progress_bar(len: usize, enabled: bool) -> ProgressBar {
+    if !enabled || !std::io::stderr().is_terminal() {
+        return ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::hidden());
+    }
+    let bar = ProgressBar::new(len as u64);
+    let style = ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:32.cyan/blue}] {pos}/{len} frames  {per_sec}  eta {eta}  {msg}",
+    )
+    .map(|s| s.progress_chars("=> "));
+    if let Ok(style) = style {
+        bar.set_style(style);
+    }
+    bar
+}
+
+/// The tracker configuration for the dataset: its workspace box when it has its own.
+fn tracker_config(args: &TrackArgs, dataset: &dyn Dataset) -> anyhow::Result<TrackerConfig> {
+    let mut config = TrackerConfig::with_resolution(args.resolution)?;
+    let workspace = dataset.workspace();
+    if workspace.origin != WorkspaceOrigin::Default {
+        config.grid = VoxelGrid::new(workspace.min_m, workspace.max_m, [args.resolution; 3])
+            .with_context(|| format!("workspace {:?} .. {:?}", workspace.min_m, workspace.max_m))?;
+        let voxel = config.grid.voxel_size_m();
+        config.fit.surface_offset_m = 0.5 * voxel.x.min(voxel.y).min(voxel.z);
+    }
+    config.predict = !args.no_predict;
+    Ok(config)
 }
 
 /// Runs `voxtrack track`.
@@ -41,60 +299,190 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         "--resolution must be 16–512, got {}",
         args.resolution
     );
-    let mut source = DatasetSource::open(&args.dataset, args.fps)?;
-    let rig = source.rig().clone();
-    let mut config = TrackerConfig::with_resolution(args.resolution)?;
-    config.predict = !args.no_predict;
+    let mut dataset = voxtrack_capture::open(&args.dataset, args.fps)
+        .with_context(|| format!("opening {}", args.dataset.display()))?;
+    let rig = dataset.rig().clone();
+    let config = tracker_config(args, dataset.as_ref())?;
+    let grid = config.grid.clone();
     let mut tracker = Tracker::new(&rig, config)?;
-    if !args.given_masks {
-        if let Some(plates) = source.plates()? {
-            tracker.learn_background(&plates)?;
-        } else {
-            eprintln!("no background/ plates: the background model learns from the first frames");
-        }
+    if args.given_masks {
+        anyhow::ensure!(
+            dataset.has_masks(),
+            "{}: --given-masks, but no masks for every camera",
+            args.dataset.display()
+        );
+    } else if let Some(plates) = dataset.plates()? {
+        tracker.learn_background(&plates)?;
+    } else {
+        eprintln!("no background plates: the background model learns from the first frames");
     }
+
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let has = |f: Format| args.formats.contains(&f);
+    let output_config = OutputConfig {
+        fps: dataset.fps(),
+        source: Some(args.dataset.display().to_string()),
+        json: true,
+        csv: has(Format::Csv),
+        trc: has(Format::Trc),
+        c3d: has(Format::C3d),
+        bvh: has(Format::Bvh),
+    };
+    let mut motion = MotionSink {
+        outputs: MotionOutputs::create(&args.out, &output_config)?,
+        tracker_ms: 0.0,
+        tracked: 0,
+    };
+    let mut sinks: Vec<Box<dyn FrameSink>> = Vec::new();
+    if args.save_hull {
+        let dir = args.out.join("hull");
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        sinks.push(Box::new(HullSink { dir, grid }));
+    }
+    if args.save_masks {
+        let mut dirs = Vec::new();
+        for camera in &rig.cameras {
+            let dir = args.out.join("masks").join(&camera.name);
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            dirs.push(dir);
+        }
+        sinks.push(Box::new(MaskSink { dirs }));
+    }
+    // `--rerun FILE.rrd` (feature "rerun", voxtrack-viz): push its sink here; it then sees
+    // every frame through `FrameSink::frame` below, like the other outputs.
+
+    let count = dataset.frame_count();
+    let indices: Vec<usize> =
+        (0..count).step_by(args.every).take(args.frames.unwrap_or(usize::MAX)).collect();
+    let bar = progress_bar(indices.len(), !args.no_progress);
+    let plain_progress = !args.no_progress && !std::io::stderr().is_terminal();
+    let plain_step = ((indices.len() as f64 * PLAIN_PROGRESS_STEP).ceil() as usize).max(1);
+    let interrupted = interrupt_flag();
+    let mut clock = StageClock::default();
     let mut frames = FrameSet { index: 0, timestamp: Default::default(), images: Vec::new() };
-    let mut out = Vec::new();
-    let mut total_ms = 0.0;
-    let count = source.frame_count();
-    for index in (0..count).step_by(args.every) {
-        source.read_into(index, &mut frames)?;
+    let mut lost = 0usize;
+    let mut done = 0usize;
+    let started = Instant::now();
+    for &index in &indices {
+        let t = Instant::now();
         let state = if args.given_masks {
             let masks =
-                source.masks(index)?.with_context(|| format!("frame {index}: no masks/ for every camera"))?;
-            tracker.step_masks(index, frames.timestamp, &masks)?
+                dataset.masks(index)?.with_context(|| format!("frame {index}: no masks for every camera"))?;
+            frames.index = index;
+            frames.timestamp = voxtrack::core::Timestamp { secs: index as f64 / dataset.fps() };
+            clock.add("read masks", ms_since(t));
+            let state = tracker.step_masks(index, frames.timestamp, &masks)?;
+            add_tracker_stages(&mut clock, &state);
+            let view = FrameView { index, frames: &frames, masks: &masks, tracker: &tracker, state: &state };
+            run_sinks(&mut motion, &mut sinks, &view, &mut clock)?;
+            state
         } else {
-            tracker.step(&frames)?
+            dataset.read_into(index, &mut frames).with_context(|| format!("reading frame {index}"))?;
+            clock.add("read frames", ms_since(t));
+            let state = tracker.step(&frames)?;
+            add_tracker_stages(&mut clock, &state);
+            let view = FrameView {
+                index,
+                frames: &frames,
+                masks: tracker.masks(),
+                tracker: &tracker,
+                state: &state,
+            };
+            run_sinks(&mut motion, &mut sinks, &view, &mut clock)?;
+            state
         };
-        total_ms += state.timings.total_ms();
-        out.push(TrackFrame {
-            index,
-            time_s: frames.timestamp.secs,
-            lost: state.lost,
-            positions: state.joints,
-        });
-        if index % 30 == 0 {
-            eprint!("\rtracking {index}/{count}");
+        done += 1;
+        lost += usize::from(state.lost);
+        bar.inc(1);
+        bar.set_message(format!("lost {lost}"));
+        if plain_progress && (done % plain_step == 0 || done == indices.len()) {
+            eprintln!("tracked {done}/{} frames ({lost} lost)", indices.len());
+        }
+        if interrupted.load(Ordering::SeqCst) {
+            break;
         }
     }
-    eprintln!("\rtracking {count}/{count}");
-    let tracked = out.len().max(1) as f64;
-    let track = Track {
-        fps: source.fps(),
-        tracker_fps: Some(1000.0 * tracked / total_ms.max(1e-9)),
-        source: Some(args.dataset.display().to_string()),
-        frames: out,
-    };
-    let path = args.out.join("track.json");
-    track.write(&path)?;
-    let lost = track.frames.iter().filter(|f| f.lost).count();
+    bar.finish_and_clear();
+    let wall_s = started.elapsed().as_secs_f64();
+
+    let was_interrupted = interrupted.load(Ordering::SeqCst) && done < indices.len();
+    if was_interrupted {
+        println!(
+            "interrupted by Ctrl-C after {done} of {} frames; every file is complete up to there",
+            indices.len()
+        );
+    }
+    let summary = motion.outputs.summary();
+    let tracker_fps = 1000.0 * motion.tracked as f64 / motion.tracker_ms.max(1e-9);
     println!(
-        "wrote {}: {} frames, {} lost, tracker {:.1} fps",
-        path.display(),
-        track.frames.len(),
-        lost,
-        track.tracker_fps.unwrap_or(0.0)
+        "wrote {}: {done} frames, {lost} lost, tracker {tracker_fps:.1} fps",
+        args.out.join(TRACK_JSON).display()
     );
+    for (path, frames) in summary.files.iter().skip(1) {
+        println!("wrote {}: {frames} frames", path.display());
+    }
+    if let Some(e) = summary.bvh_max_error_m {
+        println!(
+            "BVH: model pose {} (max canonical-joint error {:.3} mm, {} frames retargeted)",
+            if summary.bvh_retargeted_frames == 0 {
+                "written exactly"
+            } else {
+                "retargeted by IK where the model changed"
+            },
+            e * 1e3,
+            summary.bvh_retargeted_frames
+        );
+    }
+    if args.save_hull {
+        println!("wrote {}/NNNNNN.ply: {done} hulls", args.out.join("hull").display());
+    }
+    if args.save_masks {
+        println!(
+            "wrote {}/<camera>/NNNNNN.png: {done} × {} masks",
+            args.out.join("masks").display(),
+            rig.len()
+        );
+    }
+    for w in &summary.warnings {
+        eprintln!("warning: {w}");
+    }
+    print!("{}", clock.table(wall_s));
+    if was_interrupted {
+        std::process::exit(INTERRUPTED_EXIT_CODE);
+    }
+    Ok(())
+}
+
+fn ms_since(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The tracker's own stage timings of one frame.
+fn add_tracker_stages(clock: &mut StageClock, state: &TrackState) {
+    let t = &state.timings;
+    clock.add("silhouettes", t.silhouette_ms);
+    clock.add("hull", t.hull_ms);
+    clock.add("fit", t.fit_ms);
+    let other = t.total_ms() - (t.silhouette_ms + t.hull_ms + t.fit_ms);
+    if other > 0.0 {
+        clock.add("tracker (other)", other);
+    }
+}
+
+/// The one per-frame call site of every output.
+fn run_sinks(
+    motion: &mut MotionSink,
+    sinks: &mut [Box<dyn FrameSink>],
+    view: &FrameView,
+    clock: &mut StageClock,
+) -> anyhow::Result<()> {
+    let t = Instant::now();
+    motion.frame(view)?;
+    clock.add(motion.stage(), ms_since(t));
+    for sink in sinks.iter_mut() {
+        let t = Instant::now();
+        sink.frame(view)?;
+        clock.add(sink.stage(), ms_since(t));
+    }
     Ok(())
 }
