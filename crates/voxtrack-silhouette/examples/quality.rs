@@ -169,6 +169,7 @@ struct Run {
     /// Mixture only: pixels off the first fast pass, and run through the plain step.
     slow_pixels: usize,
     plain_pixels: usize,
+    int_pixels: usize,
     mixtures: Vec<Mixture>,
 }
 
@@ -179,8 +180,8 @@ fn main() {
     let mut json_out = Vec::new();
     if !args.json {
         println!(
-            "{:<11} {:<8} {:>7} {:>7} {:>7} {:>9} {:>11} {:>7} {:>7}",
-            "condition", "model", "P", "R", "F", "F raw", "ms/frame", "slow%", "plain%"
+            "{:<11} {:<8} {:>7} {:>7} {:>7} {:>9} {:>11} {:>7} {:>7} {:>7}",
+            "condition", "model", "P", "R", "F", "F raw", "ms/frame", "int%", "slow%", "plain%"
         );
     }
     for condition in &args.conditions {
@@ -208,6 +209,7 @@ fn main() {
                     applies: 0,
                     slow_pixels: 0,
                     plain_pixels: 0,
+                    int_pixels: 0,
                     mixtures: Vec::new(),
                 }
             })
@@ -261,6 +263,7 @@ fn main() {
                         if let Some(m) = run.mixtures.get(cam) {
                             run.slow_pixels += m.slow_pixels();
                             run.plain_pixels += m.plain_pixels();
+                            run.int_pixels += m.int_pixels();
                         }
                         run.applies += 1;
                         for y in 0..raw_masks[cam].height() {
@@ -318,7 +321,7 @@ fn main() {
                 }));
             } else {
                 println!(
-                    "{:<11} {:<8} {:>7.4} {:>7.4} {:>7.4} {:>9.4} {:>11.3} {:>7.2} {:>7.3}",
+                    "{:<11} {:<8} {:>7.4} {:>7.4} {:>7.4} {:>9.4} {:>11.3} {:>7.2} {:>7.2} {:>7.3}",
                     condition.name,
                     run.name,
                     q.precision,
@@ -326,6 +329,7 @@ fn main() {
                     cleaned.f,
                     raw.f,
                     ms,
+                    100.0 * run.int_pixels as f64 / pixels,
                     100.0 * run.slow_pixels as f64 / pixels,
                     100.0 * run.plain_pixels as f64 / pixels
                 );

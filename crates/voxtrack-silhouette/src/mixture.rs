@@ -54,7 +54,7 @@ use crate::SilhouetteError;
 use crate::absorb::{CandidateAccess, StaticAbsorber};
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
 use voxtrack_core::{Mask, RgbImage};
-use wide::{f32x8, i16x8, i32x8};
+use wide::{f32x8, i16x8, i32x8, u8x16, u16x8};
 
 /// Modes per pixel.
 pub const MAX_MODES: usize = 3;
@@ -288,6 +288,61 @@ impl MixtureStep {
     }
 }
 
+/// Stored weight of a pixel with a single live mode (`w = [1, 0, 0]`).
+const SINGLE_MODE_WEIGHT_Q: i16 = 16384;
+/// The integer path handles squared distances below this, in 1/4 level² (2048 level²,
+/// so that `4·d²` still fits an i16).
+pub const INT_D2_LIMIT: i16 = 8192;
+
+/// `(a·b) >> 16` (floor), as SSE2's `pmulhw`.
+#[inline(always)]
+fn mulhi(a: i16, b: i16) -> i16 {
+    ((i32::from(a) * i32::from(b)) >> 16) as i16
+}
+
+/// `(a·b + 2^15) >> 16`: `a·b / 65536` rounded half up, from the high and low halves.
+#[inline(always)]
+fn mul_round(a: i16, b: i16) -> i16 {
+    mulhi(a, b).wrapping_add(((a.wrapping_mul(b) as u16) >> 15) as i16)
+}
+
+/// Constants of the integer single-mode path of one frame.
+///
+/// A pixel whose only live mode has weight 1 (the common case on a static background)
+/// and which matches it is updated in integer arithmetic on the stored fixed point: the
+/// pixel scaled by the gain in Q6 (`⌊I·g_q14 / 256⌋`), `d` in Q6, `d²` per channel as
+/// `round((8d)² / 65536)` in 1/4 level² (saturating), the match test
+/// `d² < T_g/4 · max(σ², floor)` (σ² in Q4) in f32, and `μ += round(α·d)`,
+/// `σ² += round(α·(4d² − σ²))` with `α` in Q16, clamped to `[var_min, var_max]`; the
+/// weights stay `[1, 0, 0]` (they are a fixed point of the update). Both implementations
+/// take this path for the same pixels (the plain one through
+/// `PixelMixture::single_mode_step`), so they stay bit-exact.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct IntStep {
+    enabled: bool,
+    gain_q14: [u16; 3],
+    alpha_q16: i16,
+    tg_quarter: f32,
+    floor_q4: i16,
+    var_min_q4: i16,
+    var_max_q4: i16,
+}
+
+impl IntStep {
+    fn new(s: &MixtureStep, gain: [f32; 3]) -> Self {
+        let in_range = gain.iter().all(|g| (0.0..=2.0).contains(g));
+        Self {
+            enabled: !s.force_background && s.alpha <= 32767.0 / 65536.0 && in_range,
+            gain_q14: gain.map(|g| (g * 16384.0).round().clamp(0.0, 65535.0) as u16),
+            alpha_q16: (s.alpha * 65536.0).round().clamp(0.0, 32767.0) as i16,
+            tg_quarter: s.tg * 0.25,
+            floor_q4: quantize(s.noise_floor, VARIANCE_SCALE),
+            var_min_q4: quantize(s.var_min, VARIANCE_SCALE),
+            var_max_q4: quantize(s.var_max, VARIANCE_SCALE),
+        }
+    }
+}
+
 /// What a pixel was classified as.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Label {
@@ -381,6 +436,42 @@ impl PixelMixture {
         for m in &mut self.mean[0] {
             *m = stored(*m, MEAN_SCALE);
         }
+    }
+
+    /// The integer single-mode path (see [`IntStep`]): updates the pixel and returns true
+    /// when it applies, else leaves the pixel alone and returns false.
+    pub(crate) fn single_mode_step(&mut self, px: &[u8], s: &IntStep) -> bool {
+        if !s.enabled {
+            return false;
+        }
+        let w = self.weight.map(|w| quantize(w, WEIGHT_SCALE));
+        if w != [SINGLE_MODE_WEIGHT_Q, 0, 0] {
+            return false;
+        }
+        let mean = self.mean[0].map(|m| quantize(m, MEAN_SCALE));
+        let var = quantize(self.variance[0], VARIANCE_SCALE);
+        let mut d = [0i16; 3];
+        let mut d2 = 0i16;
+        for c in 0..3 {
+            let scaled = ((u32::from(u16::from(px[c]) << 8) * u32::from(s.gain_q14[c])) >> 16) as i16;
+            d[c] = scaled.wrapping_sub(mean[c]);
+            // 8d, saturating: each square is at most 16384 (4096 level²).
+            let mut e = d[c].saturating_add(d[c]);
+            e = e.saturating_add(e);
+            e = e.saturating_add(e);
+            d2 = d2.saturating_add(mul_round(e, e));
+        }
+        let floored = var.max(s.floor_q4);
+        if !(d2 < INT_D2_LIMIT && f32::from(d2) < s.tg_quarter * f32::from(floored)) {
+            return false;
+        }
+        for c in 0..3 {
+            let m = mean[c].wrapping_add(mul_round(s.alpha_q16, d[c]));
+            self.mean[0][c] = dequantize(m, MEAN_SCALE);
+        }
+        let v = var.wrapping_add(mul_round(s.alpha_q16, (d2 << 2).wrapping_sub(var)));
+        self.variance[0] = dequantize(v.max(s.var_min_q4).min(s.var_max_q4), VARIANCE_SCALE);
+        true
     }
 
     fn step_unquantized(&mut self, px: [f32; 3], s: &MixtureStep) -> Label {
@@ -669,6 +760,7 @@ pub struct Mixture {
     shadow_pixels: usize,
     slow_pixels: usize,
     plain_pixels: usize,
+    int_pixels: usize,
     absorber: StaticAbsorber,
 }
 
@@ -734,6 +826,7 @@ impl Mixture {
             shadow_pixels: 0,
             slow_pixels: 0,
             plain_pixels: 0,
+            int_pixels: 0,
             absorber: StaticAbsorber::default(),
         })
     }
@@ -773,6 +866,11 @@ impl Mixture {
     /// Pixels that ran the plain per-pixel step in the last frame.
     pub fn plain_pixels(&self) -> usize {
         self.plain_pixels
+    }
+
+    /// Pixels that took the integer single-mode path in the last frame.
+    pub fn int_pixels(&self) -> usize {
+        self.int_pixels
     }
 
     /// Pixels absorbed by component (static, not the person) in the last frame.
@@ -912,18 +1010,32 @@ impl BackgroundModel for Mixture {
         self.shadow_pixels = 0;
         self.slow_pixels = 0;
         self.plain_pixels = 0;
+        self.int_pixels = 0;
         let mut px: [Lanes; 3] = [[f32x8::ZERO; VECS]; 3];
+        let mut planes = [[0u8; LANES]; 3];
+        let int_step = IntStep::new(&step, gain);
         for y in 0..image.height() {
             for j in 0..self.words_per_row {
                 let x0 = j * LANES;
                 let n = LANES.min(width - x0);
                 let i0 = y * width + x0;
                 let rgb = &raw[3 * i0..3 * (i0 + n)];
-                deinterleave(rgb, &gain, &mut px);
                 let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
                 let b = y * self.words_per_row + j;
                 let (hot, cold) = (&mut self.hot[b], &mut self.cold[b]);
-                let slow = fast_pass(&px, hot, &step) & valid;
+                let done = if int_step.enabled {
+                    deinterleave_u8(rgb, &mut planes);
+                    int_pass(&planes, hot, &int_step) & valid
+                } else {
+                    0
+                };
+                self.int_pixels += done.count_ones() as usize;
+                if done == valid {
+                    mask.row_mut(y)[j] = 0;
+                    continue;
+                }
+                deinterleave(rgb, &gain, &mut px);
+                let slow = fast_pass(&px, hot, &step, done) & valid;
                 let mut foreground = 0u64;
                 if slow != 0 {
                     self.slow_pixels += slow.count_ones() as usize;
@@ -1022,10 +1134,93 @@ fn clamp_vars(v: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
     v.simd_lt(lo).bitselect(lo, v.simd_gt(hi).bitselect(hi, v))
 }
 
+/// Up to 64 RGB pixels into three byte planes (lanes past the end keep their old values).
+#[inline(always)]
+fn deinterleave_u8(rgb: &[u8], planes: &mut [[u8; LANES]; 3]) {
+    for (l, p) in rgb.chunks_exact(3).enumerate().take(LANES) {
+        planes[0][l] = p[0];
+        planes[1][l] = p[1];
+        planes[2][l] = p[2];
+    }
+}
+
+#[inline(always)]
+fn mul_round_v(a: i16x8, b: i16x8) -> i16x8 {
+    let low: u16x8 = (a * b).cast_unsigned() >> 15;
+    a.mul_keep_high(b) + low.cast_signed()
+}
+
+/// Lane masks of the bits of a byte.
+const LANE_BITS: [i16; 8] = [1, 2, 4, 8, 16, 32, 64, 128];
+
+/// Pass 0, integer, branch-free over 64 lanes (8 × i16x8, SSE2): the single-mode path
+/// of [`IntStep`] with the same integer operations as `PixelMixture::single_mode_step`;
+/// updates the lanes it applies to and returns their bits.
+#[inline(always)]
+fn int_pass(planes: &[[u8; LANES]; 3], block: &mut Hot, s: &IntStep) -> u64 {
+    let gain = s.gain_q14.map(u16x8::splat);
+    let alpha = i16x8::splat(s.alpha_q16);
+    let (floor, vmin, vmax) =
+        (i16x8::splat(s.floor_q4), i16x8::splat(s.var_min_q4), i16x8::splat(s.var_max_q4));
+    let (single, zero) = (i16x8::splat(SINGLE_MODE_WEIGHT_Q), i16x8::splat(0));
+    let (limit, tg) = (i16x8::splat(INT_D2_LIMIT), f32x8::splat(s.tg_quarter));
+    let lane_bits = i16x8::new(LANE_BITS);
+    let mut done = 0u64;
+    for half in 0..VECS / 2 {
+        let mut px = [[zero; 2]; 3];
+        for c in 0..3 {
+            let mut bytes = [0u8; 16];
+            bytes.copy_from_slice(&planes[c][16 * half..16 * half + 16]);
+            let bytes = u8x16::new(bytes);
+            for (h, wide) in
+                [u16x8::from_u8x16_low(bytes), u16x8::from_u8x16_high(bytes)].into_iter().enumerate()
+            {
+                let high: u16x8 = wide << 8;
+                px[c][h] = high.mul_keep_high(gain[c]).cast_signed();
+            }
+        }
+        for h in 0..2 {
+            let v = 2 * half + h;
+            let one_mode = block.weight[0][v].simd_eq(single)
+                & block.weight[1][v].simd_eq(zero)
+                & block.weight[2][v].simd_eq(zero);
+            if one_mode.to_bitmask() == 0 {
+                continue;
+            }
+            let mean = [block.mean0[0][v], block.mean0[1][v], block.mean0[2][v]];
+            let var = block.variance0[v];
+            let mut d = [zero; 3];
+            let mut d2 = zero;
+            for c in 0..3 {
+                d[c] = px[c][h] - mean[c];
+                let mut e = d[c].saturating_add(d[c]);
+                e = e.saturating_add(e);
+                e = e.saturating_add(e);
+                d2 = d2.saturating_add(mul_round_v(e, e));
+            }
+            let floored = var.max(floor);
+            let matched = f32x8::from_i32x8(i32x8::from_i16x8(d2))
+                .simd_lt(tg * f32x8::from_i32x8(i32x8::from_i16x8(floored)));
+            let bits = one_mode.to_bitmask() & d2.simd_lt(limit).to_bitmask() & matched.to_bitmask() & 0xFF;
+            if bits == 0 {
+                continue;
+            }
+            let take = (i16x8::splat(bits as i16) & lane_bits).simd_eq(lane_bits);
+            for c in 0..3 {
+                block.mean0[c][v] = take.bitselect(mean[c] + mul_round_v(alpha, d[c]), mean[c]);
+            }
+            let nv = (var + mul_round_v(alpha, (d2 << 2) - var)).max(vmin).min(vmax);
+            block.variance0[v] = take.bitselect(nv, var);
+            done |= u64::from(bits) << (8 * v);
+        }
+    }
+    done
+}
+
 /// Pass 1, branch-free over 64 lanes (8 × f32x8): updates the lanes whose heaviest mode
 /// matches, exactly as the plain step would, and returns the bits of the others.
 #[inline(always)]
-fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
+fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep, done: u64) -> u64 {
     let (keep, prune, alpha) = (f32x8::splat(s.keep), f32x8::splat(s.prune), f32x8::splat(s.alpha));
     let (tg, var_min, var_max) = (f32x8::splat(s.tg), f32x8::splat(s.var_min), f32x8::splat(s.var_max));
     let floor = f32x8::splat(s.noise_floor);
@@ -1038,6 +1233,12 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
     );
     let mut slow = 0u64;
     for v in 0..VECS {
+        let done_bits = ((done >> (8 * v)) & 0xFF) as u32;
+        if done_bits == 0xFF {
+            continue;
+        }
+        let todo = f32x8::new(std::array::from_fn(|l| if done_bits >> l & 1 == 0 { 1.0 } else { 0.0 }))
+            .simd_gt(f32x8::ZERO);
         let w0 = load_q(block.weight[0][v], iws);
         let w1 = load_q(block.weight[1][v], iws);
         let w2 = load_q(block.weight[2][v], iws);
@@ -1049,7 +1250,7 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
         let dg = px[1][v] - m0g;
         let db = px[2][v] - m0b;
         let d2 = dr * dr + dg * dg + db * db;
-        let fast = w0.simd_gt(f32x8::ZERO) & d2.simd_lt(tg * v0.simd_gt(floor).bitselect(v0, floor));
+        let fast = todo & w0.simd_gt(f32x8::ZERO) & d2.simd_lt(tg * v0.simd_gt(floor).bitselect(v0, floor));
         let a0 = clip_weights(keep * w0 + prune + alpha);
         let a1 = clip_weights(keep * w1 + prune);
         let a2 = clip_weights(keep * w2 + prune);
@@ -1066,7 +1267,7 @@ fn fast_pass(px: &[Lanes; 3], block: &mut Hot, s: &MixtureStep) -> u64 {
         block.mean0[1][v] = store_q(fast.bitselect(m0g + rate * dg, m0g), ms);
         block.mean0[2][v] = store_q(fast.bitselect(m0b + rate * db, m0b), ms);
         block.variance0[v] = store_q(fast.bitselect(nv, v0), vs);
-        slow |= u64::from(!fast.to_bitmask() & 0xFF) << (8 * v);
+        slow |= u64::from(!fast.to_bitmask() & !done_bits & 0xFF) << (8 * v);
     }
     slow
 }
@@ -1137,7 +1338,8 @@ pub mod reference {
     //! Plain per-pixel mixture model, array-of-structs: the reference for the fast passes.
 
     use super::{
-        Label, MixtureConfig, MixtureStep, PixelMixture, estimate_light_and_noise, initial_pixel, scaled,
+        IntStep, Label, MixtureConfig, MixtureStep, PixelMixture, estimate_light_and_noise, initial_pixel,
+        scaled,
     };
     use crate::absorb::{CandidateAccess, StaticAbsorber};
     use voxtrack_core::{Mask, RgbImage};
@@ -1217,8 +1419,13 @@ pub mod reference {
                 self.noise_floor = floor;
             }
             let step = MixtureStep::new(&self.config, self.frames, force, self.noise_floor);
+            let int_step = IntStep::new(&step, self.gain);
             for (i, (p, px)) in self.pixels.iter_mut().zip(image.as_raw().chunks_exact(3)).enumerate() {
-                let label = p.step(scaled(px, &self.gain), &step);
+                let label = if p.single_mode_step(px, &int_step) {
+                    Label::Background
+                } else {
+                    p.step(scaled(px, &self.gain), &step)
+                };
                 if let Some(mask) = mask.as_deref_mut() {
                     mask.set(i % width, i / width, label == Label::Foreground);
                 }

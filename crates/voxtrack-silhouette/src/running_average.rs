@@ -1,30 +1,41 @@
 //! Running-average background (thesis eq. 2.1) with a per-pixel threshold.
 //!
-//! Per pixel: background colour `B` (3 × f32) and a running mean squared distance `v`
+//! Per pixel: background colour `B` (3 channels) and a running mean squared distance `v`
 //! (level², summed over the three channels). With `d = I − B` and `d² = |d|²`:
 //! - foreground iff `d² > k² · max(v, v_floor)` (a k-sigma test with a noise floor);
 //! - update `B ← B + a·d` (that is eq. 2.1, `B ← aI + (1−a)B`) and `v ← v + a·(d² − v)`,
 //!   with `a = alpha` on background pixels and `a = foreground_alpha` on foreground pixels
 //!   (small, so a newly static object is slowly absorbed, as §4.1 describes).
 //!
-//! The fast path works on structure-of-arrays f32 blocks of 64 pixels (one mask word),
-//! branch-free with fixed-length loops so the compiler vectorizes it; [`reference`](mod@reference) is the plain per-pixel
-//! loop. Both give bit-identical results (same operations in the same order).
+//! # Fixed point
+//! All arithmetic is integer: `B` is stored in Q8.7 (levels × 128, an i16), `v` in whole
+//! level² (an i16, saturating at [`VARIANCE_LIMIT`]); `d²` is computed exactly in Q14 and
+//! truncated to Q12 per channel; `k²` is Q8, the rates Q15 (means) and Q14 (variance), and
+//! every update rounds half up. Compared with the f32 formulation the means carry 1/128
+//! level and the variance 1 level² of resolution, so an update smaller than half a step is
+//! lost (with `alpha` = 0.02 the mean stops within 0.2 levels of a constant input).
+//!
+//! # Fast path
+//! Structure-of-arrays i16 planes in blocks of 64 pixels (one mask word, 8 bytes a pixel),
+//! branch-free fixed-length loops that the compiler vectorizes with SSE2 (i16 multiplies
+//! widened to i32); [`reference`](mod@reference) is the plain per-pixel loop. Both perform
+//! the same integer operations, so they agree bit for bit (property test).
 
 use crate::SilhouetteError;
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
 use voxtrack_core::{Mask, RgbImage};
-use wide::f32x8;
+use wide::{i16x8, u8x16, u16x8};
 
 /// Settings of the [`RunningAverage`] model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RunningAverageConfig {
-    /// Learning rate `alpha` of eq. 2.1 on background pixels (default 0.02).
+    /// Learning rate `alpha` of eq. 2.1 on background pixels (default 0.02). Rates are held
+    /// in Q16 fixed point: a rate above [`MAX_RATE`] (just under 0.5) acts as `MAX_RATE`.
     pub alpha: f32,
     /// Learning rate on foreground pixels (default 0.001: a static object is absorbed in
     /// a few hundred frames).
     pub foreground_alpha: f32,
-    /// Threshold in deviations `k` (default 3.5).
+    /// Threshold in deviations `k`, at least 1 (default 3.5).
     pub threshold_sigmas: f32,
     /// Floor of the mean squared distance, level² summed over channels (default 3 · 4²).
     pub variance_floor: f32,
@@ -66,11 +77,15 @@ impl RunningAverageConfig {
                 reason: "must be in [0, 1]",
             });
         }
-        for (field, value) in [
-            ("threshold_sigmas", self.threshold_sigmas),
-            ("variance_floor", self.variance_floor),
-            ("variance_init", self.variance_init),
-        ] {
+        if !(self.threshold_sigmas >= 1.0 && self.threshold_sigmas.is_finite()) {
+            return Err(SilhouetteError::InvalidConfig {
+                field: "threshold_sigmas",
+                value: f64::from(self.threshold_sigmas),
+                reason: "must be >= 1",
+            });
+        }
+        for (field, value) in [("variance_floor", self.variance_floor), ("variance_init", self.variance_init)]
+        {
             if !(value > 0.0 && value.is_finite()) {
                 return Err(SilhouetteError::InvalidConfig {
                     field,
@@ -83,44 +98,101 @@ impl RunningAverageConfig {
     }
 }
 
-/// Learning rates of one step (they depend on the number of frames already learned).
+/// Fractional bits of the stored means (Q8.7: levels × 128 fit an i16).
+pub const MEAN_FRAC_BITS: u32 = 7;
+/// Largest stored variance and squared distance, level² (the i16 range).
+pub const VARIANCE_LIMIT: i16 = i16::MAX;
+/// Largest learning rate the Q16 fixed point holds (rates above act as this one).
+pub const MAX_RATE: f32 = 32767.0 / 65536.0;
+
+/// A learning rate in Q16, at most 32767 (just under 0.5).
+fn rate_q16(rate: f32) -> i16 {
+    (rate * 65536.0).round().clamp(0.0, 32767.0) as i16
+}
+
+/// `(a·b) >> 16` (floor), as SSE2's `pmulhw`.
+#[inline(always)]
+fn mulhi(a: i16, b: i16) -> i16 {
+    ((i32::from(a) * i32::from(b)) >> 16) as i16
+}
+
+/// `(a·b + 2^15) >> 16`: `a·b / 65536` rounded half up, from the high and low halves.
+#[inline(always)]
+fn mul_round(a: i16, b: i16) -> i16 {
+    mulhi(a, b).wrapping_add(((a.wrapping_mul(b) as u16) >> 15) as i16)
+}
+
+/// Fixed-point constants of one step (the rates depend on the frames already learned).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct AverageStep {
-    pub alpha: f32,
-    pub foreground_alpha: f32,
-    pub threshold2: f32,
-    pub variance_floor: f32,
+    /// Background rate, Q16.
+    pub alpha_q16: i16,
+    /// Foreground rate, Q16.
+    pub foreground_alpha_q16: i16,
+    /// `1 / k²`, Q16 (k ≥ 1).
+    pub inv_threshold2_q16: u16,
+    /// Variance floor, level².
+    pub variance_floor: i16,
 }
 
-/// `max(v, floor)` written as a select, so the fast and plain paths compile to the same maths.
-#[inline(always)]
-fn floored(v: f32, floor: f32) -> f32 {
-    if v > floor { v } else { floor }
+impl AverageStep {
+    fn new(config: &RunningAverageConfig, frames: u64, plate: bool) -> Self {
+        // Cumulative mean over the first frames, then the configured rate.
+        let warm = 1.0 / (frames as f32 + 1.0);
+        let alpha = if warm > config.alpha { warm } else { config.alpha };
+        let foreground_alpha = if plate { alpha } else { config.foreground_alpha };
+        let k2 = config.threshold_sigmas * config.threshold_sigmas;
+        Self {
+            alpha_q16: rate_q16(alpha),
+            foreground_alpha_q16: rate_q16(foreground_alpha),
+            inv_threshold2_q16: (65536.0 / k2).round().clamp(1.0, 65535.0) as u16,
+            variance_floor: config.variance_floor.round().clamp(1.0, 32767.0) as i16,
+        }
+    }
 }
 
-/// One pixel of the running-average model.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// One pixel of the running-average model, in the stored fixed point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct PixelAverage {
-    /// Background colour (levels).
-    pub mean: [f32; 3],
-    /// Running mean squared distance (level², summed over channels).
-    pub variance: f32,
+    /// Background colour, levels × 2^[`MEAN_FRAC_BITS`].
+    pub mean_q: [i16; 3],
+    /// Running mean squared distance, level² summed over channels (saturates at
+    /// [`VARIANCE_LIMIT`]).
+    pub variance: i16,
 }
 
 impl PixelAverage {
-    /// Classifies `px` (true = foreground) and updates the pixel (plain reference).
+    /// The background colour in levels.
+    pub fn mean(&self) -> [f32; 3] {
+        self.mean_q.map(|m| f32::from(m) / (1 << MEAN_FRAC_BITS) as f32)
+    }
+
+    fn from_pixel(px: &[u8], variance_init: f32) -> Self {
+        Self {
+            mean_q: [0, 1, 2].map(|c| i16::from(px[c]) << MEAN_FRAC_BITS),
+            variance: variance_init.round().clamp(0.0, 32767.0) as i16,
+        }
+    }
+
+    /// Classifies `px` (true = foreground) and updates the pixel: the plain reference.
     #[inline(always)]
-    pub(crate) fn step(&mut self, px: [f32; 3], step: &AverageStep) -> bool {
-        let dr = px[0] - self.mean[0];
-        let dg = px[1] - self.mean[1];
-        let db = px[2] - self.mean[2];
-        let d2 = dr * dr + dg * dg + db * db;
-        let foreground = d2 > step.threshold2 * floored(self.variance, step.variance_floor);
-        let a = if foreground { step.foreground_alpha } else { step.alpha };
-        self.mean[0] += a * dr;
-        self.mean[1] += a * dg;
-        self.mean[2] += a * db;
-        self.variance += a * (d2 - self.variance);
+    pub(crate) fn step(&mut self, px: [u8; 3], s: &AverageStep) -> bool {
+        let mut d = [0i16; 3];
+        let mut d2 = 0i16;
+        for c in 0..3 {
+            d[c] = (i16::from(px[c]) << MEAN_FRAC_BITS).wrapping_sub(self.mean_q[c]);
+            // 2d saturates for |d| ≥ 128 levels, so each square is at most 16383 level².
+            let e = d[c].saturating_add(d[c]);
+            d2 = d2.saturating_add(mulhi(e, e));
+        }
+        let floored = self.variance.max(s.variance_floor);
+        let scaled = ((u32::from(d2 as u16) * u32::from(s.inv_threshold2_q16)) >> 16) as i16;
+        let foreground = scaled > floored;
+        let a = if foreground { s.foreground_alpha_q16 } else { s.alpha_q16 };
+        for c in 0..3 {
+            self.mean_q[c] = self.mean_q[c].wrapping_add(mul_round(a, d[c]));
+        }
+        self.variance = self.variance.wrapping_add(mul_round(a, d2.wrapping_sub(self.variance)));
         foreground
     }
 }
@@ -130,26 +202,27 @@ const LANES: usize = 64;
 /// SIMD vectors per block.
 const VECS: usize = LANES / 8;
 
-/// The state of 64 pixels, each field contiguous.
+/// The state of 64 pixels, each field contiguous (i16 fixed point, 8 bytes a pixel).
 #[derive(Debug, Clone)]
 struct Block {
-    mean: [[f32x8; VECS]; 3],
-    variance: [f32x8; VECS],
+    mean: [[i16x8; VECS]; 3],
+    variance: [i16x8; VECS],
 }
 
 impl Default for Block {
     fn default() -> Self {
-        Self { mean: [[f32x8::ZERO; VECS]; 3], variance: [f32x8::ZERO; VECS] }
+        let zero = [i16x8::splat(0); VECS];
+        Self { mean: [zero; 3], variance: zero }
     }
 }
 
 #[inline(always)]
-fn lane(v: &[f32x8; VECS], l: usize) -> f32 {
+fn lane(v: &[i16x8; VECS], l: usize) -> i16 {
     v[l / 8].as_array()[l % 8]
 }
 
 #[inline(always)]
-fn set_lane(v: &mut [f32x8; VECS], l: usize, x: f32) {
+fn set_lane(v: &mut [i16x8; VECS], l: usize, x: i16) {
     v[l / 8].as_mut_array()[l % 8] = x;
 }
 
@@ -184,7 +257,7 @@ impl RunningAverage {
         let block = &self.blocks[y * self.words_per_row + x / LANES];
         let l = x % LANES;
         Some(PixelAverage {
-            mean: [lane(&block.mean[0], l), lane(&block.mean[1], l), lane(&block.mean[2], l)],
+            mean_q: [lane(&block.mean[0], l), lane(&block.mean[1], l), lane(&block.mean[2], l)],
             variance: lane(&block.variance, l),
         })
     }
@@ -197,47 +270,26 @@ impl RunningAverage {
         for (i, px) in image.as_raw().chunks_exact(3).enumerate() {
             let (x, y) = (i % width, i / width);
             let block = &mut self.blocks[y * self.words_per_row + x / LANES];
+            let p = PixelAverage::from_pixel(px, self.config.variance_init);
             for c in 0..3 {
-                set_lane(&mut block.mean[c], x % LANES, f32::from(px[c]));
+                set_lane(&mut block.mean[c], x % LANES, p.mean_q[c]);
             }
-            set_lane(&mut block.variance, x % LANES, self.config.variance_init);
+            set_lane(&mut block.variance, x % LANES, p.variance);
         }
         self.size = Some((image.width(), image.height()));
         self.frames = 1;
     }
 
-    fn step_params(&self) -> AverageStep {
-        // Cumulative mean over the first frames, then the configured rate.
-        let warm = 1.0 / (self.frames as f32 + 1.0);
-        let alpha = if warm > self.config.alpha { warm } else { self.config.alpha };
-        AverageStep {
-            alpha,
-            foreground_alpha: self.config.foreground_alpha,
-            threshold2: self.config.threshold_sigmas * self.config.threshold_sigmas,
-            variance_floor: self.config.variance_floor,
-        }
-    }
-
     fn run(&mut self, image: &RgbImage, step: &AverageStep, mut mask: Option<&mut Mask>) {
         let width = image.width();
         let raw = image.as_raw();
-        let mut px = [[f32x8::ZERO; VECS]; 3];
+        let mut px = [[0u8; LANES]; 3];
         for y in 0..image.height() {
             for j in 0..self.words_per_row {
                 let x0 = j * LANES;
                 let n = LANES.min(width - x0);
                 let i0 = y * width + x0;
-                for (v, chunk) in raw[3 * i0..3 * (i0 + n)].chunks(24).enumerate().take(VECS) {
-                    let mut planes = [[0f32; 8]; 3];
-                    for (l, p) in chunk.chunks_exact(3).enumerate() {
-                        planes[0][l] = f32::from(p[0]);
-                        planes[1][l] = f32::from(p[1]);
-                        planes[2][l] = f32::from(p[2]);
-                    }
-                    for c in 0..3 {
-                        px[c][v] = f32x8::new(planes[c]);
-                    }
-                }
+                deinterleave(&raw[3 * i0..3 * (i0 + n)], &mut px);
                 let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
                 let word = average_block(&px, &mut self.blocks[y * self.words_per_row + j], step) & valid;
                 if let Some(mask) = mask.as_deref_mut() {
@@ -245,6 +297,16 @@ impl RunningAverage {
                 }
             }
         }
+    }
+}
+
+/// Up to 64 RGB pixels into three planes (lanes past the end keep their old values).
+#[inline(always)]
+fn deinterleave(rgb: &[u8], px: &mut [[u8; LANES]; 3]) {
+    for (l, p) in rgb.chunks_exact(3).enumerate().take(LANES) {
+        px[0][l] = p[0];
+        px[1][l] = p[1];
+        px[2][l] = p[2];
     }
 }
 
@@ -257,8 +319,7 @@ impl BackgroundModel for RunningAverage {
         }
         check_sizes(self.size, plate, &Mask::new(plate.width(), plate.height()))?;
         // A plate is background everywhere: plain cumulative mean.
-        let mut step = self.step_params();
-        step.foreground_alpha = step.alpha;
+        let step = AverageStep::new(&self.config, self.frames, true);
         self.run(plate, &step, None);
         self.frames += 1;
         Ok(())
@@ -271,7 +332,7 @@ impl BackgroundModel for RunningAverage {
             mask.clear();
             return Ok(());
         }
-        let step = self.step_params();
+        let step = AverageStep::new(&self.config, self.frames, false);
         self.run(image, &step, Some(mask));
         self.frames += 1;
         Ok(())
@@ -293,29 +354,50 @@ impl BackgroundModel for RunningAverage {
     }
 }
 
-/// 64 lanes (8 × f32x8), branch-free, the same f32 operations as [`PixelAverage::step`];
-/// returns the foreground bits (padding lanes included: mask them).
 #[inline(always)]
-fn average_block(px: &[[f32x8; VECS]; 3], block: &mut Block, step: &AverageStep) -> u64 {
-    let threshold2 = f32x8::splat(step.threshold2);
-    let floor = f32x8::splat(step.variance_floor);
-    let (alpha, foreground_alpha) = (f32x8::splat(step.alpha), f32x8::splat(step.foreground_alpha));
+fn mul_round_v(a: i16x8, b: i16x8) -> i16x8 {
+    let low: u16x8 = (a * b).cast_unsigned() >> 15;
+    a.mul_keep_high(b) + low.cast_signed()
+}
+
+/// 64 lanes (8 × i16x8, SSE2), branch-free: the same integer operations as
+/// [`PixelAverage::step`]; returns the foreground bits (padding lanes included: mask them).
+#[inline(always)]
+fn average_block(px: &[[u8; LANES]; 3], block: &mut Block, s: &AverageStep) -> u64 {
+    let floor = i16x8::splat(s.variance_floor);
+    let inv_k2 = u16x8::splat(s.inv_threshold2_q16);
+    let (alpha, foreground_alpha) = (i16x8::splat(s.alpha_q16), i16x8::splat(s.foreground_alpha_q16));
     let mut bits = 0u64;
-    for v in 0..VECS {
-        let (mr, mg, mb) = (block.mean[0][v], block.mean[1][v], block.mean[2][v]);
-        let var = block.variance[v];
-        let dr = px[0][v] - mr;
-        let dg = px[1][v] - mg;
-        let db = px[2][v] - mb;
-        let d2 = dr * dr + dg * dg + db * db;
-        let floored = var.simd_gt(floor).bitselect(var, floor);
-        let foreground = d2.simd_gt(threshold2 * floored);
-        let a = foreground.bitselect(foreground_alpha, alpha);
-        block.mean[0][v] = mr + a * dr;
-        block.mean[1][v] = mg + a * dg;
-        block.mean[2][v] = mb + a * db;
-        block.variance[v] = var + a * (d2 - var);
-        bits |= u64::from(foreground.to_bitmask() & 0xFF) << (8 * v);
+    for half in 0..VECS / 2 {
+        let mut planes = [[i16x8::splat(0); 2]; 3];
+        for c in 0..3 {
+            let bytes = u8x16::new(px[c][16 * half..16 * half + 16].try_into().unwrap_or([0; 16]));
+            planes[c] = [
+                i16x8::from_u8x16_low(bytes) << MEAN_FRAC_BITS,
+                i16x8::from_u8x16_high(bytes) << MEAN_FRAC_BITS,
+            ];
+        }
+        for h in 0..2 {
+            let v = 2 * half + h;
+            let (mr, mg, mb) = (block.mean[0][v], block.mean[1][v], block.mean[2][v]);
+            let var = block.variance[v];
+            let dr = planes[0][h] - mr;
+            let dg = planes[1][h] - mg;
+            let db = planes[2][h] - mb;
+            let (er, eg, eb) = (dr.saturating_add(dr), dg.saturating_add(dg), db.saturating_add(db));
+            let d2 = er
+                .mul_keep_high(er)
+                .saturating_add(eg.mul_keep_high(eg))
+                .saturating_add(eb.mul_keep_high(eb));
+            let scaled = d2.cast_unsigned().mul_keep_high(inv_k2).cast_signed();
+            let foreground = scaled.simd_gt(var.max(floor));
+            let a = foreground.bitselect(foreground_alpha, alpha);
+            block.mean[0][v] = mr + mul_round_v(a, dr);
+            block.mean[1][v] = mg + mul_round_v(a, dg);
+            block.mean[2][v] = mb + mul_round_v(a, db);
+            block.variance[v] = var + mul_round_v(a, d2 - var);
+            bits |= u64::from(foreground.to_bitmask() & 0xFF) << (8 * v);
+        }
     }
     bits
 }
@@ -349,24 +431,15 @@ pub mod reference {
                 self.pixels = image
                     .as_raw()
                     .chunks_exact(3)
-                    .map(|px| PixelAverage {
-                        mean: [f32::from(px[0]), f32::from(px[1]), f32::from(px[2])],
-                        variance: self.config.variance_init,
-                    })
+                    .map(|px| PixelAverage::from_pixel(px, self.config.variance_init))
                     .collect();
                 self.frames = 1;
                 return;
             }
-            let warm = 1.0 / (self.frames as f32 + 1.0);
-            let step = AverageStep {
-                alpha: if warm > self.config.alpha { warm } else { self.config.alpha },
-                foreground_alpha: self.config.foreground_alpha,
-                threshold2: self.config.threshold_sigmas * self.config.threshold_sigmas,
-                variance_floor: self.config.variance_floor,
-            };
+            let step = AverageStep::new(&self.config, self.frames, false);
             let width = image.width();
             for (i, (p, px)) in self.pixels.iter_mut().zip(image.as_raw().chunks_exact(3)).enumerate() {
-                let fg = p.step([f32::from(px[0]), f32::from(px[1]), f32::from(px[2])], &step);
+                let fg = p.step([px[0], px[1], px[2]], &step);
                 mask.set(i % width, i / width, fg);
             }
             self.frames += 1;
