@@ -21,11 +21,24 @@ fn main() -> Result<(), voxtrack_hull::HullError> {
     }
     println!("up axis {:?}", up_axis(&set.rig));
     let max_misses = std::env::var("MAX_MISSES").ok().and_then(|m| m.parse().ok()).unwrap_or(0);
-    let config =
-        HullConfig { resolution, policy: voxtrack_hull::ViewPolicy { max_misses, ..Default::default() } };
+    // NOCLEAN=1 carves the silhouettes as given; OPEN=r sets the clean-up's opening radius.
+    let cleanup = if std::env::var("NOCLEAN").is_ok() {
+        None
+    } else {
+        let mut c = voxtrack_hull::dataset::GIVEN_SILHOUETTE_CLEANUP;
+        if let Some(r) = std::env::var("OPEN").ok().and_then(|r| r.parse().ok()) {
+            c.opening_radius_px = r;
+        }
+        Some(c)
+    };
+    let config = HullConfig {
+        resolution,
+        policy: voxtrack_hull::ViewPolicy { max_misses, ..Default::default() },
+        cleanup,
+    };
     for f in hull_dataset(&data, Path::new(&out), &config)? {
         println!(
-            "{}: grid {:?} {:.3?}..{:.3?} voxels {} height {:.3} coverage {:.3?} body coverage {:.3?}",
+            "{}: grid {:?} {:.3?}..{:.3?} voxels {} height {:.3}\n  coverage of the given silhouettes {:.3?}\n  of their largest components      {:.3?}\n  of the silhouettes carved        {:.3?}",
             f.name,
             f.grid.resolution(),
             f.grid.min_m().coords.as_slice(),
@@ -33,7 +46,8 @@ fn main() -> Result<(), voxtrack_hull::HullError> {
             f.voxels,
             f.height_m,
             f.coverage,
-            f.body_coverage
+            f.body_coverage,
+            f.cleaned_coverage
         );
     }
     {
@@ -46,9 +60,17 @@ fn main() -> Result<(), voxtrack_hull::HullError> {
         use voxtrack_hull::dataset::carve_frame;
         let f = &set.frames[0];
         let (grid, occ) = carve_frame(&set.rig, &f.masks, &config)?;
+        let cleaned = match &config.cleanup {
+            Some(c) => voxtrack_hull::dataset::clean_masks(&f.masks, c),
+            None => f.masks.clone(),
+        };
         for (c, m) in set.rig.cameras.iter().zip(&f.masks) {
             let img = voxtrack_hull::dataset::coverage_image(&grid, &occ, c, m);
             img.save(Path::new(&out).join(format!("overlay_{}.png", c.name))).unwrap();
+        }
+        for (c, m) in set.rig.cameras.iter().zip(&cleaned) {
+            let img = voxtrack_hull::dataset::coverage_image(&grid, &occ, c, m);
+            img.save(Path::new(&out).join(format!("overlay_cleaned_{}.png", c.name))).unwrap();
         }
     }
     Ok(())

@@ -18,8 +18,8 @@ use voxtrack_camera::{Camera, CameraRig, ImageSize, ImportOptions};
 use voxtrack_core::Mask;
 
 use crate::{
-    HullError, Mesh, Occupancy, OctreeCarver, PbmForeground, ViewPolicy, VoxelGrid, largest_component,
-    read_pbm_mask, write_preview_png,
+    HullError, MaskCleanup, Mesh, Occupancy, OctreeCarver, PbmForeground, ViewPolicy, VoxelGrid, clean_mask,
+    largest_component, read_pbm_mask, write_preview_png,
 };
 
 /// Default voxels along the longest side of the fitted workspace for `voxtrack hull`.
@@ -36,6 +36,19 @@ const FIT_MARGIN_FRACTION: f64 = 0.08;
 /// While searching, a voxel must fall inside this fraction of the silhouettes (so that regions
 /// seen by only two cameras do not pass for the subject).
 const SEARCH_MIN_VIEW_FRACTION: f64 = 0.75;
+/// The clean-up of given silhouettes before carving (thesis §4.1: "filters to remove the
+/// isolated pixels and to fill the small gaps"), [`HullConfig`]'s default: isolated pixels
+/// removed, an opening by the 5 × 5 square (cuts strands thinner than 5 px, such as
+/// dancer-8view's cable, off the person), a 3 × 3 closing, and only components of at least
+/// 64 px and a tenth of the largest kept (drops specks).
+pub const GIVEN_SILHOUETTE_CLEANUP: MaskCleanup = MaskCleanup {
+    remove_isolated: true,
+    opening_radius_px: 2,
+    closing_radius_px: 1,
+    min_component_area_px: 64,
+    keep_fraction_of_largest: 0.1,
+};
+
 /// Preview pixels per voxel.
 const PREVIEW_SCALE: u32 = 2;
 
@@ -455,6 +468,9 @@ pub struct FrameHull {
     /// Per camera: the same over the silhouette's largest 8-connected component only (the
     /// person, without detached specks and strands such as dancer-8view's cable).
     pub body_coverage: Vec<f64>,
+    /// Per camera: the same over the silhouettes actually carved (after
+    /// [`HullConfig::cleanup`]; equal to `coverage` without clean-up).
+    pub cleaned_coverage: Vec<f64>,
     /// Written mesh.
     pub ply: PathBuf,
     /// Written preview.
@@ -468,20 +484,42 @@ pub struct HullConfig {
     pub resolution: usize,
     /// The carving rule.
     pub policy: ViewPolicy,
+    /// Clean-up of the given silhouettes before carving (`None`: carve them as given).
+    /// Default [`GIVEN_SILHOUETTE_CLEANUP`].
+    pub cleanup: Option<MaskCleanup>,
 }
 
 impl Default for HullConfig {
     fn default() -> Self {
-        Self { resolution: DEFAULT_RESOLUTION, policy: ViewPolicy::default() }
+        Self {
+            resolution: DEFAULT_RESOLUTION,
+            policy: ViewPolicy::default(),
+            cleanup: Some(GIVEN_SILHOUETTE_CLEANUP),
+        }
     }
 }
 
-/// Carves one frame: fits the workspace, carves, keeps the largest component.
+/// The silhouettes cleaned by `config` ([`clean_mask`]), one per input.
+pub fn clean_masks(masks: &[Mask], config: &MaskCleanup) -> Vec<Mask> {
+    masks.iter().map(|m| clean_mask(m, config)).collect()
+}
+
+/// The masks to carve: cleaned when `config.cleanup` says so, else a copy.
+fn carving_masks(masks: &[Mask], config: &HullConfig) -> Result<Vec<Mask>, HullError> {
+    match &config.cleanup {
+        Some(c) => Ok(clean_masks(masks, c)),
+        None => Ok(masks.to_vec()),
+    }
+}
+
+/// Carves one frame: cleans the silhouettes ([`HullConfig::cleanup`]), fits the workspace,
+/// carves, keeps the largest component.
 pub fn carve_frame(
     rig: &CameraRig,
     masks: &[Mask],
     config: &HullConfig,
 ) -> Result<(VoxelGrid, Occupancy), HullError> {
+    let masks = &carving_masks(masks, config)?;
     let grid = fit_workspace(rig, masks, config.resolution, config.policy)?;
     let mut occ = Occupancy::new(&grid);
     OctreeCarver::new(&grid, rig, config.policy)?.carve(masks, &mut occ)?;
@@ -510,12 +548,13 @@ pub fn hull_dataset(
         DatasetLayout::SilhouetteSet => None,
     };
     for frame in &set.frames {
+        let cleaned = carving_masks(&frame.masks, config)?;
         let (grid, occ) = match &mut fixed {
             Some((grid, carver, occ)) => {
-                carver.carve(&frame.masks, occ)?;
+                carver.carve(&cleaned, occ)?;
                 (*grid, largest_component(occ))
             }
-            None => carve_frame(&set.rig, &frame.masks, config)?,
+            None => carve_frame(&set.rig, &cleaned, &HullConfig { cleanup: None, ..*config })?,
         };
         let name = if frame.name.is_empty() { "frame".to_string() } else { frame.name.clone() };
         let ply = out_dir.join(format!("{name}.ply"));
@@ -537,6 +576,13 @@ pub fn hull_dataset(
             .zip(&frame.masks)
             .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m)))
             .collect();
+        let cleaned_coverage = set
+            .rig
+            .cameras
+            .iter()
+            .zip(&cleaned)
+            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, m))
+            .collect();
         report.push(FrameHull {
             name,
             grid,
@@ -544,6 +590,7 @@ pub fn hull_dataset(
             height_m,
             coverage,
             body_coverage,
+            cleaned_coverage,
             ply,
             png,
         });

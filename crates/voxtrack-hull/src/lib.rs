@@ -14,6 +14,10 @@
 //! - [`dataset`]: loading a multi-view silhouette set and writing hull outputs (for the
 //!   `voxtrack hull` command); [`mod@bench`]: timings on seeded synthetic scenes (for
 //!   `voxtrack bench`); [`synth`]: the synthetic body, rig and masks those use.
+//! - [`rigs`]: camera layouts a user could build ([`rigs::RigPreset`], with the measured
+//!   four-camera recommendation) and [`rigs::rig_from_placements`].
+//! - [`clean_mask`] ([`MaskCleanup`]): silhouette clean-up before carving given silhouettes.
+//! - [`voxelize_mesh`]: ground truth from a closed triangle mesh (non-zero winding number).
 //!
 //! # Conventions
 //! - World frame: right-handed, metres, z up. Camera frame: OpenCV (x right, y down, z forward).
@@ -46,6 +50,7 @@
 //!
 #![doc = include_str!("../README.md")]
 
+mod cleanup;
 mod grid;
 mod lut;
 mod mesh;
@@ -56,11 +61,14 @@ mod project;
 mod reference;
 mod sat;
 mod surface;
+mod voxelize;
 
 pub mod bench;
 pub mod dataset;
+pub mod rigs;
 pub mod synth;
 
+pub use cleanup::{MaskCleanup, clean_mask};
 pub use grid::{DEFAULT_WORKSPACE_HEIGHT_M, DEFAULT_WORKSPACE_XY_M, Occupancy, VoxelGrid};
 pub use lut::LutCarver;
 pub use mesh::{Mesh, largest_component};
@@ -69,6 +77,7 @@ pub use pbm::{PbmForeground, read_pbm_mask};
 pub use preview::{preview_image, write_preview_png};
 pub use reference::{DEFAULT_MAX_MISSES, DEFAULT_MIN_VIEWS, ViewPolicy, carve_reference};
 pub use surface::{surface_voxels, surface_voxels_reference};
+pub use voxelize::{voxelize_mesh, voxelize_mesh_reference};
 
 use std::path::PathBuf;
 

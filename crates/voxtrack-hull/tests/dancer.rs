@@ -1,12 +1,13 @@
 //! Real data: `../shared/data/multiview/dancer-8view` (8 silhouettes, 3×4 projection matrices).
 //!
-//! `REGENERATE=1 cargo test -p voxtrack-hull --test dancer` rewrites `docs/images/dancer-hull.png`.
+//! `REGENERATE=1 cargo test -p voxtrack-hull --test dancer` rewrites `docs/images/dancer-hull.png`
+//! (the hull of the default `voxtrack hull` settings: cleaned silhouettes, 128 voxels high).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
 
 use voxtrack_hull::dataset::{
-    HullConfig, bounds, carve_frame, fit_workspace, largest_mask_component, load_silhouette_set,
+    HullConfig, bounds, carve_frame, clean_masks, fit_workspace, largest_mask_component, load_silhouette_set,
     reprojection_coverage, up_axis,
 };
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, largest_component, write_preview_png};
@@ -52,26 +53,19 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
     assert!(one_body > 0.99, "hull splits into pieces: largest holds {one_body}");
     assert!((1.5..=1.8).contains(&height_m), "height {height_m} m");
 
-    // Coverage with the default policy, over all silhouette pixels and over the person alone
-    // (the largest 8-connected component: cams 03 and 04 also hold a strand — a cable — and
-    // specks that no other view confirms).
+    // Coverage of the hull carved from the silhouettes as given (no clean-up), over all
+    // silhouette pixels and over the person alone (the largest 8-connected component: cams 03
+    // and 04 also hold a strand — a cable — and specks that no other view confirms).
+    let coverage =
+        |occ: &Occupancy, grid: &voxtrack_hull::VoxelGrid, of: &[voxtrack_core::Mask]| -> Vec<f64> {
+            set.rig.cameras.iter().zip(of).map(|(c, m)| reprojection_coverage(grid, occ, c, m)).collect()
+        };
+    let person_masks: Vec<_> = masks.iter().map(largest_mask_component).collect();
     let report = |policy: ViewPolicy| {
-        let (grid, occ) = carve_frame(&set.rig, masks, &HullConfig { resolution: 128, policy }).unwrap();
-        let all: Vec<f64> = set
-            .rig
-            .cameras
-            .iter()
-            .zip(masks)
-            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, m))
-            .collect();
-        let person: Vec<f64> = set
-            .rig
-            .cameras
-            .iter()
-            .zip(masks)
-            .map(|(c, m)| reprojection_coverage(&grid, &occ, c, &largest_mask_component(m)))
-            .collect();
-        println!("{policy:?}: coverage {all:.3?}, person {person:.3?}");
+        let config = HullConfig { resolution: 128, policy, cleanup: None };
+        let (grid, occ) = carve_frame(&set.rig, masks, &config).unwrap();
+        let (all, person) = (coverage(&occ, &grid, masks), coverage(&occ, &grid, &person_masks));
+        println!("raw silhouettes, {policy:?}: coverage {all:.3?}, person {person:.3?}");
         (all, person)
     };
     let (all, person) = report(policy);
@@ -81,8 +75,24 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
     let (_, person) = report(ViewPolicy { max_misses: 1, ..policy });
     assert!(person.iter().all(|c| *c >= 0.95), "k = n − 1 person coverage {person:?}");
 
+    // The default `voxtrack hull` settings clean the silhouettes first (thesis §4.1; the
+    // opening cuts the cable off): the hull covers ≥ 95 % of every cleaned silhouette. Against
+    // the silhouettes as given, cams 03 and 04 stay near 0.92 (the cable's pixels are ~8 %
+    // of them and no consistent volume projects onto them).
+    let config = HullConfig::default();
+    let cleaned = clean_masks(masks, &config.cleanup.unwrap());
+    let (grid, occ) = carve_frame(&set.rig, masks, &config).unwrap();
+    let (raw, clean) = (coverage(&occ, &grid, masks), coverage(&occ, &grid, &cleaned));
+    let (lo, hi) = bounds(&grid, &occ).unwrap();
+    println!(
+        "cleaned: height {:.3} m, coverage of the given {raw:.3?}, of the cleaned {clean:.3?}",
+        hi.z - lo.z
+    );
+    assert!((1.5..=1.8).contains(&(hi.z - lo.z)), "height {} m", hi.z - lo.z);
+    assert!(clean.iter().all(|c| *c >= 0.95), "coverage of the cleaned silhouettes {clean:?}");
+    assert!(raw.iter().all(|c| *c >= 0.90), "coverage of the given silhouettes {raw:?}");
+
     if std::env::var("REGENERATE").is_ok() {
-        let (_, occ) = carve_frame(&set.rig, masks, &HullConfig { resolution: 128, policy }).unwrap();
         let png = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../docs/images/dancer-hull.png");
         std::fs::create_dir_all(png.parent().unwrap()).unwrap();
         write_preview_png(&occ, 2, &png).unwrap();

@@ -26,9 +26,12 @@ fn hull_dataset_writes_a_mesh_and_preview_per_frame() {
     assert_eq!(set.frames[0].masks, s.masks);
 
     let out = dir.path().join("out");
-    let report =
-        hull_dataset(dir.path(), &out, &HullConfig { resolution: 48, policy: ViewPolicy::default() })
-            .unwrap();
+    let report = hull_dataset(
+        dir.path(),
+        &out,
+        &HullConfig { resolution: 48, policy: ViewPolicy::default(), cleanup: None },
+    )
+    .unwrap();
     assert_eq!(report.len(), 2);
     let mut expected = Occupancy::new(&s.grid);
     OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default())
