@@ -5,14 +5,14 @@ use anyhow::Context;
 use clap::Args;
 use std::path::PathBuf;
 use voxtrack::core::FrameSet;
-use voxtrack_capture::{DatasetSource, FrameSource};
+use voxtrack_capture::PlatesOrigin;
 use voxtrack_silhouette::quality::QualityAccumulator;
 use voxtrack_silhouette::{CleanupConfig, Mixture, MixtureConfig, SilhouetteExtractor};
 
 /// Arguments of `voxtrack silhouettes`.
 #[derive(Debug, Args)]
 pub struct SilhouettesArgs {
-    /// Dataset directory.
+    /// Dataset directory, or a dataset.toml (or a folder holding one).
     dataset: PathBuf,
     /// Output directory (masks in DIR/masks/camNN/NNNNNN.png).
     #[arg(long)]
@@ -20,7 +20,7 @@ pub struct SilhouettesArgs {
     /// Print the quality report as JSON.
     #[arg(long)]
     json: bool,
-    /// Frame rate of the image folders (default: truth.json's, else 30).
+    /// Frame rate (default: the manifest's, the videos', truth.json's, else 30).
     #[arg(long)]
     fps: Option<f64>,
 }
@@ -41,15 +41,27 @@ pub fn write_mask_png(mask: &voxtrack::core::Mask, path: &std::path::Path) -> an
 
 /// Runs `voxtrack silhouettes`.
 pub fn run(args: &SilhouettesArgs) -> anyhow::Result<()> {
-    let mut source = DatasetSource::open(&args.dataset, args.fps)?;
+    let mut source = voxtrack_capture::open(&args.dataset, args.fps)
+        .with_context(|| format!("opening {}", args.dataset.display()))?;
     let rig = source.rig().clone();
     let models =
         (0..rig.len()).map(|_| Mixture::new(MixtureConfig::default())).collect::<Result<Vec<_>, _>>()?;
     let mut extractor = SilhouetteExtractor::new(models, CleanupConfig::default())?;
-    if let Some(plates) = source.plates()? {
-        extractor.learn_plates(&plates)?;
-    } else {
-        eprintln!("no background/ plates: the model learns from the first frames");
+    match source.background_frames()? {
+        Some(frames) => {
+            // Every sampled empty-scene frame trains the model (a video's plate is their median).
+            let samples = frames.iter().map(Vec::len).min().unwrap_or(0);
+            for s in 0..samples {
+                let plates: Vec<_> = frames.iter().map(|f| f[s].clone()).collect();
+                extractor.learn_plates(&plates)?;
+            }
+            if let PlatesOrigin::Recording { samples } = source.plates_origin() {
+                eprintln!(
+                    "no empty-scene plates: learnt the temporal median of {samples} frames of the recording"
+                );
+            }
+        }
+        None => eprintln!("no background plates: the model learns from the first frames"),
     }
     for camera in &rig.cameras {
         let dir = args.out.join("masks").join(&camera.name);
@@ -65,14 +77,9 @@ pub fn run(args: &SilhouettesArgs) -> anyhow::Result<()> {
     for index in 0..count {
         source.read_into(index, &mut frames)?;
         extractor.process(&frames, &mut masks).with_context(|| format!("frame {index}"))?;
-        let paths = source.frame_paths(index).unwrap_or_default();
-        for ((camera, mask), frame_path) in rig.cameras.iter().zip(&masks).zip(paths) {
-            let name =
-                frame_path.file_name().map(PathBuf::from).unwrap_or_else(|| format!("{index:06}.png").into());
-            write_mask_png(
-                mask,
-                &args.out.join("masks").join(&camera.name).join(name).with_extension("png"),
-            )?;
+        let name = format!("{}.png", source.frame_name(index));
+        for (camera, mask) in rig.cameras.iter().zip(&masks) {
+            write_mask_png(mask, &args.out.join("masks").join(&camera.name).join(&name))?;
         }
         if let Some(truth) = source.masks(index)? {
             quality.add(&masks, &truth)?;
