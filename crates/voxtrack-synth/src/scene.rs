@@ -2,7 +2,8 @@
 
 use crate::SynthError;
 use crate::avatar::{
-    Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, default_makehuman_dir,
+    Avatar, AvatarFit, CapsuleAvatar, DriveFrame, MeshAvatar, PosedMesh, SHIRT_RGB, SKIN_RGB,
+    default_makehuman_dir,
 };
 use crate::noise::{NOISE_FIELD_SIZE, NoiseField, stream_key};
 use crate::raster::{
@@ -166,6 +167,11 @@ pub struct SynthConfig {
     /// avatar vertex goes to z = 0. Skeletons put their ankle joints at different heights,
     /// so without this the mesh floats or sinks by a few centimetres. The truth moves with it.
     pub place_on_floor: bool,
+    /// Test option: in frame sets `start..end` the hands' skin is drawn in the sleeves'
+    /// colour (gloves), so no skin-colour feature finds them while the silhouettes are
+    /// unchanged (`None`: never). A skin vertex belongs to a hand when a wrist joint is
+    /// nearer to it than the head joint.
+    pub hide_hand_skin_frames: Option<(usize, usize)>,
 }
 
 impl Default for SynthConfig {
@@ -185,6 +191,7 @@ impl Default for SynthConfig {
             distractor: None,
             recentre: true,
             place_on_floor: true,
+            hide_hand_skin_frames: None,
         }
     }
 }
@@ -891,6 +898,23 @@ impl SceneRenderer {
         self.colours.extend(
             self.posed.albedo.iter().zip(&self.posed.normals).map(|(a, n)| shade(a, n, &l32, &light)),
         );
+        if self.config.hide_hand_skin_frames.is_some_and(|(start, end)| (start..end).contains(&index)) {
+            use voxtrack_core::CanonicalJoint as CJ;
+            let joint = |j: CJ| drive.joints.get(j).cast::<f32>();
+            let (head, left, right) = (joint(CJ::Head), joint(CJ::LWrist), joint(CJ::RWrist));
+            for ((albedo, p), (colour, n)) in self
+                .posed
+                .albedo
+                .iter()
+                .zip(&self.posed.positions)
+                .zip(self.colours.iter_mut().zip(&self.posed.normals))
+            {
+                let to_head = (p - head).norm_squared();
+                if *albedo == SKIN_RGB && (p - left).norm_squared().min((p - right).norm_squared()) < to_head {
+                    *colour = shade(&SHIRT_RGB, n, &l32, &light);
+                }
+            }
+        }
         let shadow_strength = self.config.shadow.map(|spec| spec.strength.clamp(0.0, 1.0));
         let distractor = match (&self.box_mesh, &self.config.distractor) {
             (Some(m), Some(d)) if t_secs >= d.appear_at_secs => Some(m),

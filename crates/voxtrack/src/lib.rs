@@ -1,13 +1,15 @@
 //! voxtrack: markerless full-body motion capture from calibrated cameras.
 //!
 //! [`Tracker`] runs the pipeline one frame set at a time: silhouettes → voxel hull → body fit
-//! (with automatic initialization and re-initialization when lost). The stage crates are
-//! re-exported for direct use.
+//! (with automatic initialization and re-initialization when lost), with motion prediction by
+//! an extended Kalman filter fed by the hands and head found by skin colour and by the fitted
+//! pose ([`prediction`]). The stage crates are re-exported for direct use.
 //!
 //! # Conventions
 //! World frame right-handed, metres, z up, floor at z = 0; see each stage crate for its own.
 
 pub mod overlay;
+pub mod prediction;
 pub mod suite;
 mod tracker;
 
@@ -18,6 +20,8 @@ pub use tracker::{
 pub use voxtrack_body as body;
 pub use voxtrack_camera as camera;
 pub use voxtrack_core as core;
+pub use voxtrack_features as features;
+pub use voxtrack_filter as filter;
 pub use voxtrack_hull as hull;
 pub use voxtrack_mocap as mocap;
 pub use voxtrack_synth as synth;

@@ -79,6 +79,11 @@ pub struct SuiteConfig {
     pub fit: Option<voxtrack_body::FitConfig>,
     /// Hands found by skin colour pull the model's hands (needs [`MaskSource::Silhouettes`]).
     pub hands: bool,
+    /// Motion prediction options (`None`: the tracker's defaults).
+    pub prediction: Option<crate::prediction::PredictionConfig>,
+    /// Test of missing measurements: the hands' skin is not drawn from `start` for `duration`
+    /// seconds (see [`SynthConfig::hide_hand_skin_frames`]).
+    pub hide_hands_s: Option<(f64, f64)>,
 }
 
 impl Default for SuiteConfig {
@@ -96,6 +101,8 @@ impl Default for SuiteConfig {
             overlay: None,
             fit: None,
             hands: false,
+            prediction: None,
+            hide_hands_s: None,
         }
     }
 }
@@ -129,6 +136,104 @@ pub struct ClipResult {
     /// The truth of the tracked frames.
     #[serde(skip)]
     pub truth: Track,
+    /// Errors of the skin-colour features against the truth, when they were measured.
+    pub features: FeatureErrors,
+    /// Per tracked frame: frame index and mean joint error (mm; `None` when lost).
+    #[serde(skip)]
+    pub frame_errors_mm: Vec<(usize, Option<f64>)>,
+    /// The frame sets whose hands' skin was hidden (`start..end`), when tested.
+    pub hidden_frames: Option<(usize, usize)>,
+}
+
+/// Errors of the 3-D head and hands found by skin colour, against the truth, per feature in
+/// [`voxtrack_features::FeatureKind`] order (head, left hand, right hand).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct FeatureErrors {
+    /// Frames in which the features were measured.
+    pub frames: usize,
+    /// Per feature: frames in which it was found.
+    pub found: [usize; 3],
+    /// Per feature: errors (m) against the truth's head joint / the truth's hand skin point
+    /// (wrist + [`crate::prediction::HAND_SKIN_BEYOND_WRIST_M`] along elbow → wrist).
+    #[serde(skip)]
+    pub errors_m: [Vec<f64>; 3],
+    /// Per feature: errors (m) against the truth's head and wrist joints.
+    #[serde(skip)]
+    pub joint_errors_m: [Vec<f64>; 3],
+}
+
+/// Median of `values` (`None` when empty).
+pub fn median(values: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    Some(if v.len() % 2 == 0 { 0.5 * (v[m - 1] + v[m]) } else { v[m] })
+}
+
+impl FeatureErrors {
+    /// Median error per feature against the skin points (mm).
+    pub fn median_mm(&self) -> [Option<f64>; 3] {
+        [0, 1, 2].map(|f| median(&self.errors_m[f]).map(|m| m * 1e3))
+    }
+
+    /// Median error per feature against the joints (mm).
+    pub fn median_joint_mm(&self) -> [Option<f64>; 3] {
+        [0, 1, 2].map(|f| median(&self.joint_errors_m[f]).map(|m| m * 1e3))
+    }
+
+    /// Adds another clip's errors.
+    pub fn extend(&mut self, other: &FeatureErrors) {
+        self.frames += other.frames;
+        for f in 0..3 {
+            self.found[f] += other.found[f];
+            self.errors_m[f].extend_from_slice(&other.errors_m[f]);
+            self.joint_errors_m[f].extend_from_slice(&other.joint_errors_m[f]);
+        }
+    }
+
+    fn add(&mut self, found: &voxtrack_features::Features3d, truth: &voxtrack_core::JointPositions) {
+        use voxtrack_core::CanonicalJoint as CJ;
+        self.frames += 1;
+        let skin_point = |wrist: CJ, elbow: CJ| {
+            let (w, e) = (truth.get(wrist), truth.get(elbow));
+            let along = (w - e).try_normalize(1e-9).unwrap_or_else(nalgebra::Vector3::zeros);
+            (w + along * crate::prediction::HAND_SKIN_BEYOND_WRIST_M, w)
+        };
+        let targets = [
+            (truth.get(CJ::Head), truth.get(CJ::Head)),
+            skin_point(CJ::LWrist, CJ::LElbow),
+            skin_point(CJ::RWrist, CJ::RElbow),
+        ];
+        for (f, feature) in found.as_array().iter().enumerate() {
+            if let Some(feature) = feature {
+                self.found[f] += 1;
+                self.errors_m[f].push((feature.position - targets[f].0).norm());
+                self.joint_errors_m[f].push((feature.position - targets[f].1).norm());
+            }
+        }
+    }
+}
+
+/// Frames after the hidden window until the error is back to usual: the first frame at or after
+/// the window's end whose error is within `tolerance` × (median error of the frames before the
+/// window, first second excluded) + 10 mm, counted in tracked frames (0 = at once). `None`
+/// when the clip had no window, no usual error, or never recovers.
+pub fn recovery_frames(result: &ClipResult, fps: f64, tolerance: f64) -> Option<(usize, f64)> {
+    let (start, end) = result.hidden_frames?;
+    let warm = fps.round() as usize;
+    let before: Vec<f64> =
+        result.frame_errors_mm.iter().filter(|(i, _)| *i >= warm && *i < start).filter_map(|(_, e)| *e).collect();
+    let usual = median(&before)?;
+    let threshold = tolerance * usual + 10.0;
+    result
+        .frame_errors_mm
+        .iter()
+        .filter(|(i, _)| *i >= end)
+        .position(|(_, e)| e.is_some_and(|e| e <= threshold))
+        .map(|k| (k, usual))
 }
 
 /// Renders `motion` (in memory), tracks it and evaluates it.
@@ -138,6 +243,10 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let clip = clip_track_from_motion(motion).map_err(synth_err)?;
     let fps = motion.fps();
     let frames = ((config.seconds * fps).round() as usize).clamp(1, motion.frame_count().max(1));
+    let hidden_frames = config.hide_hands_s.map(|(start_s, duration_s)| {
+        let start = (start_s * fps).round().max(0.0) as usize;
+        (start, start + (duration_s * fps).round().max(0.0) as usize)
+    });
     let synth = SynthConfig {
         rig: RigSpec {
             camera_count: config.cameras,
@@ -147,6 +256,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         },
         frames: Some(frames),
         seed: config.seed,
+        hide_hand_skin_frames: hidden_frames,
         ..SynthConfig::default()
     };
     let mut renderer = SceneRenderer::new(synth, clip).map_err(synth_err)?;
@@ -156,6 +266,9 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     tracker_config.hands = config.hands;
     if let Some(fit) = config.fit {
         tracker_config.fit = fit;
+    }
+    if let Some(prediction) = config.prediction {
+        tracker_config.prediction = prediction;
     }
     let mut tracker = Tracker::new(renderer.rig(), tracker_config).map_err(tracker_err)?;
     if config.masks == MaskSource::Silhouettes {
@@ -167,6 +280,8 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let mut track_frames = Vec::new();
     let mut total = StageTimings::default();
     let mut initializations = 0;
+    let mut features = FeatureErrors::default();
+    let mut frame_errors_mm = Vec::new();
     let every = config.every.max(1);
     let count = renderer.frame_count();
     for index in (0..count).step_by(every) {
@@ -181,6 +296,15 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         total.silhouette_ms += state.timings.silhouette_ms;
         total.hull_ms += state.timings.hull_ms;
         total.fit_ms += state.timings.fit_ms;
+        total.predict_ms += state.timings.predict_ms;
+        if let Some(found) = tracker.features() {
+            features.add(found, &rendered.truth);
+        }
+        let error_mm = state.joints.as_ref().map(|j| {
+            let sum: f64 = j.positions.iter().zip(&rendered.truth.positions).map(|(a, b)| (a - b).norm()).sum();
+            1e3 * sum / j.positions.len().max(1) as f64
+        });
+        frame_errors_mm.push((index, error_mm));
         if let Some((dir, every_n)) = &config.overlay
             && (index / every).is_multiple_of((*every_n).max(1))
         {
@@ -214,6 +338,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         silhouette_ms: total.silhouette_ms / tracked,
         hull_ms: total.hull_ms / tracked,
         fit_ms: total.fit_ms / tracked,
+        predict_ms: total.predict_ms / tracked,
     };
     let tracker_fps = 1000.0 / mean_timings.total_ms().max(1e-9);
     let truth =
@@ -237,6 +362,9 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         report,
         track,
         truth,
+        features,
+        frame_errors_mm,
+        hidden_frames,
     })
 }
 

@@ -15,6 +15,8 @@ use voxtrack_features::{
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, largest_component, surface_voxels};
 use voxtrack_silhouette::{CleanupConfig, Mixture, MixtureConfig, SilhouetteError, SilhouetteExtractor};
 
+use crate::prediction::{FeatureVerdict, PredictionConfig, Predictor, skin_markers};
+
 /// Errors of the tracker.
 #[derive(Debug, thiserror::Error)]
 pub enum TrackerError {
@@ -24,6 +26,14 @@ pub enum TrackerError {
     /// The hull stage refused its input.
     #[error("hull: {0}")]
     Hull(#[from] voxtrack_hull::HullError),
+    /// The motion filter refused its input (bad dimensions or a covariance it cannot repair).
+    #[error("motion filter at frame {index}: {source}")]
+    Filter {
+        /// Frame index.
+        index: usize,
+        /// Why.
+        source: voxtrack_filter::FilterError,
+    },
     /// A frame set does not match the rig.
     #[error("frame set {index} has {got} images or masks, the rig has {expected} cameras")]
     CameraCount {
@@ -55,8 +65,13 @@ pub struct TrackerConfig {
     pub min_inlier_fraction: f64,
     /// A fit is lost when the mean inlier distance exceeds this (metres).
     pub max_mean_distance_m: f64,
-    /// Predict the next pose (constant velocity) instead of starting from the last one.
+    /// Motion prediction: the extended Kalman filter of [`crate::prediction`] predicts each
+    /// frame's start pose and is corrected by the hands and head found by skin colour and by
+    /// the fitted pose. Off (`--no-predict`): the fit starts from the last pose and no
+    /// feature is measured (unless [`TrackerConfig::hands`]).
     pub predict: bool,
+    /// Options of the motion prediction.
+    pub prediction: PredictionConfig,
     /// Track hands by skin colour and pull the model's hands to them (frames only).
     pub hands: bool,
     /// Weight of a hand measurement in the fit, relative to one voxel.
@@ -83,11 +98,17 @@ const REINIT_MARGIN: f64 = 0.8;
 
 /// Default weight of a hand measurement (relative to one voxel residual).
 pub const DEFAULT_HAND_WEIGHT: f64 = 150.0;
-/// The centroid of a hand's visible skin lies this far beyond the wrist along the forearm
-/// (measured on three skeletons by voxtrack-features' accuracy example).
-pub const HAND_SKIN_BEYOND_WRIST_M: f64 = 0.036;
 /// Radius of the head, in metres, used to sample skin colour around its projection.
 const SKIN_SAMPLE_RADIUS_M: f64 = 0.08;
+
+/// The hands are swapped when the left one lies this far to the right of the right one,
+/// along the model's shoulder axis (arms crossed less than this are left alone).
+const HAND_SWAP_MARGIN_M: f64 = 0.15;
+/// A head feature further than this from the model's head marker teaches nothing about the
+/// head's skin offset.
+const HEAD_OFFSET_MAX_M: f64 = 0.2;
+/// Weight of a new observation in the running mean of the head's skin offset.
+const HEAD_OFFSET_RATE: f64 = 0.05;
 
 /// The face's skin must lie at least this far behind the head centre to turn the model round.
 const FACE_BEHIND_MARGIN_M: f64 = 0.01;
@@ -115,6 +136,7 @@ impl TrackerConfig {
             min_inlier_fraction: 0.8,
             max_mean_distance_m: 0.04,
             predict: true,
+            prediction: PredictionConfig::default(),
             reinit_every: Some(DEFAULT_REINIT_EVERY),
             // Measured on 5 clips with background subtraction: 105.3 mm without, 108.2 mm with
             // (the predicted hands come from a model that has already drifted, so blobs are
@@ -140,12 +162,14 @@ pub struct StageTimings {
     pub hull_ms: f64,
     /// Fitting (and initialization when it ran).
     pub fit_ms: f64,
+    /// Skin features and the motion filter (0 when off).
+    pub predict_ms: f64,
 }
 
 impl StageTimings {
     /// Sum of the stages.
     pub fn total_ms(&self) -> f64 {
-        self.silhouette_ms + self.hull_ms + self.fit_ms
+        self.silhouette_ms + self.hull_ms + self.fit_ms + self.predict_ms
     }
 }
 
@@ -168,6 +192,11 @@ pub struct TrackState {
     pub voxels: usize,
     /// Per-stage timings.
     pub timings: StageTimings,
+    /// The filter's predicted pose this frame (before any measurement), when predicting.
+    pub predicted_pose: Option<Vec<f64>>,
+    /// The hands and head found by skin colour this frame (head, left hand, right hand), and
+    /// what the filter made of them.
+    pub features: [FeatureVerdict; 3],
 }
 
 /// The tracker's model of the person once found.
@@ -175,13 +204,25 @@ pub struct TrackState {
 struct Subject {
     skeleton: Skeleton,
     q: Vec<f64>,
-    previous_q: Option<Vec<f64>>,
 }
 
 impl From<voxtrack_body::Initialization> for Subject {
     fn from(init: voxtrack_body::Initialization) -> Self {
-        Self { skeleton: init.skeleton, q: init.q, previous_q: None }
+        Self { skeleton: init.skeleton, q: init.q }
     }
+}
+
+/// The filter's work for the frame being tracked, done before the fit.
+#[derive(Debug, Clone, Default)]
+struct Prepared {
+    /// Frame index it was prepared for.
+    index: usize,
+    /// The prediction before any measurement.
+    predicted: Option<Vec<f64>>,
+    /// What the filter made of the features.
+    verdicts: [FeatureVerdict; 3],
+    /// Milliseconds spent.
+    ms: f64,
 }
 
 /// Tracks one person from masks (or frames, through the silhouette stage).
@@ -200,6 +241,13 @@ pub struct Tracker {
     features: FeatureTracker,
     skin_learned: bool,
     last_features: Option<Features3d>,
+    predictor: Option<Predictor>,
+    control: Option<Vec<f64>>,
+    prepared: Option<Prepared>,
+    /// Last frame's features and whether the filter accepted each.
+    previous_features: Option<(Features3d, [bool; 3])>,
+    /// Where the head's skin sits relative to the model's head marker (head frame, m).
+    head_offset_m: Option<Vector3<f64>>,
 }
 
 impl Tracker {
@@ -218,6 +266,11 @@ impl Tracker {
             features: FeatureTracker::new(rig.clone(), FeatureConfig::default()),
             skin_learned: false,
             last_features: None,
+            predictor: None,
+            control: None,
+            prepared: None,
+            previous_features: None,
+            head_offset_m: None,
             silhouettes,
             masks,
             component: occupancy.clone(),
@@ -249,7 +302,8 @@ impl Tracker {
 
     /// Sets the model and its pose (for diagnostics: start the fit from a known pose).
     pub fn set_subject(&mut self, skeleton: Skeleton, q: Vec<f64>) {
-        self.subject = Some(Subject { skeleton, q, previous_q: None });
+        self.subject = Some(Subject { skeleton, q });
+        self.predictor = None;
     }
 
     /// The current pose, once initialized.
@@ -260,6 +314,74 @@ impl Tracker {
     /// Forgets the person (the next step re-initializes).
     pub fn reset(&mut self) {
         self.subject = None;
+        self.predictor = None;
+    }
+
+    /// Sets the control input `u` of the motion filter for the next step only (one value per
+    /// DOF of the model, meaning [`PredictionConfig::control`]; e.g. a movement recognizer's
+    /// expected change of pose). Ignored when its length is not the model's DOF count, when
+    /// prediction is off, or before the first initialization.
+    pub fn set_control(&mut self, u: Option<Vec<f64>>) {
+        self.control = u;
+    }
+
+    /// The motion filter's current pose estimate and rates (`[q, q̇]`), when predicting.
+    pub fn filter_state(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        let p = self.predictor.as_ref()?;
+        Some((p.pose()?, p.rates()?))
+    }
+
+    /// The `R` scales the adaptive trust currently gives the head, left and right hand
+    /// features (1 = nominal; larger = trusted less).
+    pub fn feature_trust(&self) -> Option<[f64; 3]> {
+        self.predictor.as_ref().map(Predictor::feature_scales)
+    }
+
+    /// Predicts the pose at `timestamp` (the filter's time update) and, with frames, measures
+    /// the hands and head and updates the filter with them.
+    fn prepare(&mut self, index: usize, timestamp: Timestamp, frames: Option<(&FrameSet, &[Mask])>) -> Result<(), TrackerError> {
+        let started = Instant::now();
+        let mut prepared = Prepared { index, ..Prepared::default() };
+        let filter_err = |source| TrackerError::Filter { index, source };
+        let control = self.control.take();
+        if self.config.predict
+            && let Some(subject) = &self.subject
+        {
+            if self.predictor.is_none() {
+                self.predictor = Some(Predictor::new(&subject.skeleton, self.config.prediction).map_err(filter_err)?);
+            }
+            if let Some(predictor) = self.predictor.as_mut() {
+                if !predictor.is_running() {
+                    predictor.reset(&subject.q, timestamp.secs).map_err(filter_err)?;
+                }
+                prepared.predicted = predictor.predict(timestamp.secs, control.as_deref()).map_err(filter_err)?;
+            }
+        }
+        let want_features = self.config.hands || (self.config.predict && self.config.prediction.features);
+        self.last_features = None;
+        if want_features
+            && let Some((frames, masks)) = frames
+        {
+            self.measure_hands(frames, masks, prepared.predicted.as_deref());
+            if let (Some(subject), Some(predictor), Some(features)) =
+                (&self.subject, self.predictor.as_mut(), &self.last_features)
+                && self.config.predict
+                && self.config.prediction.features
+            {
+                let markers = {
+                    let mut m = skin_markers(&subject.skeleton);
+                    if let Some(offset) = self.head_offset_m {
+                        m[0].local += offset;
+                    }
+                    m
+                };
+                prepared.verdicts =
+                    predictor.update_features(&subject.skeleton, markers, features).map_err(filter_err)?;
+            }
+        }
+        prepared.ms = started.elapsed().as_secs_f64() * 1e3;
+        self.prepared = Some(prepared);
+        Ok(())
     }
 
     /// Learns the empty scene, one background plate per camera (rig order). Without plates the
@@ -288,9 +410,7 @@ impl Tracker {
         let result = self.silhouettes.process(frames, &mut masks);
         let silhouette_ms = started.elapsed().as_secs_f64() * 1e3;
         let state = result.map_err(TrackerError::from).and_then(|()| {
-            if self.config.hands {
-                self.measure_hands(frames, &masks);
-            }
+            self.prepare(frames.index, frames.timestamp, Some((frames, &masks)))?;
             self.step_masks(frames.index, frames.timestamp, &masks)
         });
         let mut state = state?;
@@ -325,35 +445,23 @@ impl Tracker {
             Some(&self.field),
             &self.config.fit,
         );
-        subject.previous_q = None;
+        if let Some(predictor) = self.predictor.as_mut() {
+            predictor.clear();
+        }
         state.joints = Some(subject.skeleton.canonical_positions(&subject.skeleton.forward(&subject.q)));
         state.pose = Some(subject.q.clone());
     }
 
-    /// The hands' skin points on the model: the wrist markers moved along the forearm.
-    fn hand_markers(skeleton: &Skeleton) -> [voxtrack_body::Marker; 2] {
-        let markers = skeleton.markers();
-        [voxtrack_core::CanonicalJoint::LWrist, voxtrack_core::CanonicalJoint::RWrist].map(|j| {
-            let m = markers[j.index()];
-            // The forearm runs along −z of the wrist frame in the human model.
-            voxtrack_body::Marker {
-                dof: m.dof,
-                local: m.local + Vector3::new(0.0, 0.0, -HAND_SKIN_BEYOND_WRIST_M),
-            }
-        })
-    }
-
     /// Finds the hands by skin colour, predicted from the current model (nothing before the
     /// first initialization; the skin model is learnt around the model's head once).
-    fn measure_hands(&mut self, frames: &FrameSet, masks: &[Mask]) {
+    fn measure_hands(&mut self, frames: &FrameSet, masks: &[Mask], predicted: Option<&[f64]>) {
         self.last_features = None;
         let Some(subject) = &self.subject else { return };
-        let world = subject.skeleton.forward(&subject.q);
-        let [left, right] = Self::hand_markers(&subject.skeleton);
-        let head = subject.skeleton.marker_position(
-            &world,
-            &subject.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()],
-        );
+        let mut q = predicted.map_or_else(|| subject.q.clone(), <[f64]>::to_vec);
+        subject.skeleton.clamp(&mut q);
+        let world = subject.skeleton.forward(&q);
+        let [head_marker, left, right] = self.skin_points(&subject.skeleton);
+        let head = subject.skeleton.marker_position(&world, &head_marker);
         if !self.skin_learned {
             let mut samples = Vec::new();
             for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
@@ -367,13 +475,61 @@ impl Tracker {
             }
             self.skin_learned = true;
         }
-        let predicted = Predicted3d {
+        let mut predicted = Predicted3d {
             head: Some(head),
             left_hand: Some(subject.skeleton.marker_position(&world, &left)),
             right_hand: Some(subject.skeleton.marker_position(&world, &right)),
         };
-        let result = self.features.process(frames, masks, Some(&predicted));
-        self.last_features = result.ok();
+        // A feature the filter accepted last frame predicts itself better than the model
+        // (identity kept from frame to frame).
+        if let Some((previous, accepted)) = &self.previous_features {
+            let found = previous.as_array();
+            let slots = [&mut predicted.head, &mut predicted.left_hand, &mut predicted.right_hand];
+            for (f, slot) in slots.into_iter().enumerate() {
+                if accepted[f]
+                    && let Some(found) = found[f]
+                {
+                    *slot = Some(found.position);
+                }
+            }
+        }
+        let Ok(mut found) = self.features.process(frames, masks, Some(&predicted)) else { return };
+        // Left and right hands clearly on the wrong sides of the body: swap them.
+        let markers = subject.skeleton.markers();
+        let shoulder = |j: voxtrack_core::CanonicalJoint| subject.skeleton.marker_position(&world, &markers[j.index()]);
+        let left_axis = shoulder(voxtrack_core::CanonicalJoint::LShoulder) - shoulder(voxtrack_core::CanonicalJoint::RShoulder);
+        if let (Some(l), Some(r), Some(axis)) = (found.left_hand, found.right_hand, left_axis.try_normalize(1e-9))
+            && (l.position - r.position).dot(&axis) < -HAND_SWAP_MARGIN_M
+        {
+            std::mem::swap(&mut found.left_hand, &mut found.right_hand);
+        }
+        self.last_features = Some(found);
+    }
+
+    /// The model's skin points (head, left hand, right hand), the head's moved by the offset
+    /// learnt since the initialization.
+    fn skin_points(&self, skeleton: &Skeleton) -> [voxtrack_body::Marker; 3] {
+        let mut markers = skin_markers(skeleton);
+        if let Some(offset) = self.head_offset_m {
+            markers[0].local += offset;
+        }
+        markers
+    }
+
+    /// Learns where the head's skin sits relative to the model's head marker (head frame),
+    /// from the fitted pose and this frame's head feature (running mean).
+    fn learn_head_offset(&mut self, skeleton: &Skeleton, q: &[f64]) {
+        let Some(head) = self.last_features.and_then(|f| f.head) else { return };
+        let world = skeleton.forward(q);
+        let marker = skin_markers(skeleton)[0];
+        let local = world[marker.dof].inverse_transform_point(&head.position).coords - marker.local;
+        if local.norm() > HEAD_OFFSET_MAX_M {
+            return;
+        }
+        self.head_offset_m = Some(match self.head_offset_m {
+            None => local,
+            Some(old) => old + (local - old) * HEAD_OFFSET_RATE,
+        });
     }
 
     /// The hands and head found by skin colour in the last [`Tracker::step`].
@@ -389,6 +545,11 @@ impl Tracker {
         masks: &[Mask],
     ) -> Result<TrackState, TrackerError> {
         let mut timings = StageTimings::default();
+        if self.prepared.as_ref().is_none_or(|p| p.index != index) {
+            self.prepare(index, timestamp, None)?;
+        }
+        let prepared = self.prepared.take().unwrap_or_default();
+        timings.predict_ms = prepared.ms;
         let started = Instant::now();
         self.carver.carve(masks, &mut self.occupancy)?;
         self.component = largest_component(&self.occupancy);
@@ -411,9 +572,12 @@ impl Tracker {
             pose: None,
             voxels,
             timings,
+            predicted_pose: None,
+            features: prepared.verdicts,
         };
         if voxels < self.config.init.min_points {
             self.subject = None;
+            self.predictor = None;
             timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
             return Ok(lost_state(timings));
         }
@@ -461,12 +625,15 @@ impl Tracker {
                         &self.config.fit,
                     );
                     if init.score < tracked_score * REINIT_MARGIN {
+                        // A different model (new proportions): the filter starts over.
                         *subject = init.into();
+                        self.predictor = None;
                         initialized = true;
                     }
                 }
                 (None, found) => {
                     self.subject = found.map(Subject::from);
+                    self.predictor = None;
                     initialized = self.subject.is_some();
                 }
                 (Some(_), None) => {}
@@ -476,25 +643,38 @@ impl Tracker {
             timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
             return Ok(lost_state(timings));
         };
+        let filter_err = |source| TrackerError::Filter { index, source };
         if !initialized {
-            let last = subject.q.clone();
-            if self.config.predict
-                && let Some(previous) = &subject.previous_q
-            {
-                for ((q, last), previous) in subject.q.iter_mut().zip(&last).zip(previous) {
-                    *q = last + (last - previous);
-                }
+            let predicting = self.config.predict && self.predictor.as_ref().is_some_and(Predictor::is_running);
+            if predicting && let Some(start) = self.predictor.as_ref().and_then(Predictor::pose) {
+                subject.q = start;
                 subject.skeleton.clamp(&mut subject.q);
             }
             let mut goals = Vec::new();
-            if let Some(features) = &self.last_features {
-                let [left, right] = Self::hand_markers(&subject.skeleton);
-                for (marker, found) in [(left, features.left_hand), (right, features.right_hand)] {
-                    if let Some(found) = found {
+            let feature_goals = self.config.hands || (predicting && self.config.prediction.feature_goals);
+            if feature_goals && let Some(features) = &self.last_features {
+                let mut markers = skin_markers(&subject.skeleton);
+                if let Some(offset) = self.head_offset_m {
+                    markers[0].local += offset;
+                }
+                let found = features.as_array();
+                // Without the filter's verdicts (hands without prediction) every hand is a goal.
+                for f in 1..3 {
+                    let verdict = prepared.verdicts[f];
+                    let trusted = !predicting
+                        || (verdict.accepted
+                            && verdict.nis.is_some_and(|d| d <= self.config.prediction.feature_goal_max_nis));
+                    if let Some(found) = found[f]
+                        && trusted
+                    {
                         goals.push(voxtrack_body::Goal {
-                            marker,
+                            marker: markers[f],
                             target: found.position,
-                            weight: self.config.hand_weight,
+                            weight: if predicting {
+                                self.config.prediction.feature_goal_weight
+                            } else {
+                                self.config.hand_weight
+                            },
                         });
                     }
                 }
@@ -507,8 +687,36 @@ impl Tracker {
                 &goals,
                 &self.config.fit,
             );
-            subject.previous_q = Some(last);
+            if predicting && let Some(predictor) = self.predictor.as_mut() {
+                predictor.update_fit(&subject.q).map_err(filter_err)?;
+                if self.config.prediction.output_filtered
+                    && let Some(mut q) = predictor.pose()
+                {
+                    subject.skeleton.clamp(&mut q);
+                    predictor.set_pose(&q).map_err(filter_err)?;
+                    subject.q = q;
+                }
+            }
+        } else if self.config.predict {
+            // A fresh model: the filter starts at its pose, at rest.
+            let predictor = match self.predictor.take() {
+                Some(p) => p,
+                None => Predictor::new(&subject.skeleton, self.config.prediction).map_err(filter_err)?,
+            };
+            let mut predictor = predictor;
+            predictor.reset(&subject.q, timestamp.secs).map_err(filter_err)?;
+            self.predictor = Some(predictor);
         }
+        let (skeleton, q) = (subject.skeleton.clone(), subject.q.clone());
+        if initialized {
+            self.head_offset_m = None;
+            self.previous_features = None;
+        }
+        self.learn_head_offset(&skeleton, &q);
+        self.previous_features = self.last_features.map(|f| (f, prepared.verdicts.map(|v| v.accepted)));
+        let Some(subject) = self.subject.as_mut() else {
+            return Ok(lost_state(timings));
+        };
         let quality =
             fit_quality(&subject.skeleton, &subject.q, &self.points, self.config.fit.outlier_distance_m);
         let lost = quality.inlier_fraction < self.config.min_inlier_fraction
@@ -517,6 +725,9 @@ impl Tracker {
         let pose = subject.q.clone();
         if lost {
             self.subject = None;
+            self.predictor = None;
+            self.previous_features = None;
+            self.head_offset_m = None;
         }
         timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
         Ok(TrackState {
@@ -528,6 +739,8 @@ impl Tracker {
             pose: (!lost).then_some(pose),
             voxels,
             timings,
+            predicted_pose: prepared.predicted,
+            features: prepared.verdicts,
         })
     }
 }
