@@ -39,7 +39,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     figures.insert("hull_256_8_ms".into(), json!(hull.hull_256_8_ms));
     figures.insert("hull_reference_128_4_ms".into(), json!(hull.hull_reference_128_4_ms));
     figures.insert("hull_lut_128_4_ms".into(), json!(hull.hull_lut_128_4_ms));
-    // The whole tracker (silhouettes + hull + fit, 2 cores) on the embedded choreography with
+    // The whole tracker (silhouettes + hull + fit + features and filter, 2 cores) on the embedded choreography with
     // the suite's defaults: 4 VGA cameras, 128³.
     let motion = voxtrack::synth::demo_choreography();
     let suite = voxtrack::suite::SuiteConfig { seconds: args.tracker_seconds, ..Default::default() };
@@ -48,6 +48,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     figures.insert("tracker_silhouette_ms".into(), json!(tracked.mean_timings.silhouette_ms));
     figures.insert("tracker_hull_ms".into(), json!(tracked.mean_timings.hull_ms));
     figures.insert("tracker_fit_ms".into(), json!(tracked.mean_timings.fit_ms));
+    figures.insert("tracker_predict_ms".into(), json!(tracked.mean_timings.predict_ms));
     if args.json {
         println!("{}", Value::Object(figures));
     } else {

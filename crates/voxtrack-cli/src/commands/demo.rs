@@ -15,6 +15,12 @@ pub struct DemoArgs {
     /// A short run (the first 3 s), as CI uses.
     #[arg(long)]
     quick: bool,
+    /// Switch motion prediction off.
+    #[arg(long)]
+    no_predict: bool,
+    /// Track twice, with and without motion prediction, and print both summaries.
+    #[arg(long, conflicts_with = "no_predict")]
+    compare: bool,
 }
 
 /// Runs `voxtrack demo`.
@@ -32,8 +38,15 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         seconds,
         masks: MaskSource::Silhouettes,
         overlay: args.out.as_ref().map(|d| (d.join("overlays"), 60)),
+        predict: !args.no_predict,
         ..SuiteConfig::default()
     };
+    if args.compare {
+        let without = run_motion(&motion, &SuiteConfig { predict: false, overlay: None, ..config.clone() })?;
+        println!("--- without motion prediction (--no-predict) ---");
+        print_summary(&without);
+        println!("--- with motion prediction ---");
+    }
     let result = run_motion(&motion, &config)?;
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -41,14 +54,20 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         result.track.write(dir.join("track.json"))?;
         println!("wrote {}/truth.json, track.json and overlays/", dir.display());
     }
+    print_summary(&result);
+    Ok(())
+}
+
+fn print_summary(result: &voxtrack::suite::ClipResult) {
     println!("{}", result.report);
     println!(
-        "per frame: silhouettes {:.2} ms, hull {:.2} ms, fit {:.2} ms → tracker {:.1} fps; {} (re)initializations",
+        "per frame: silhouettes {:.2} ms, hull {:.2} ms, fit {:.2} ms, features + filter {:.2} ms → tracker {:.1} fps; {} (re)initializations",
         result.mean_timings.silhouette_ms,
         result.mean_timings.hull_ms,
         result.mean_timings.fit_ms,
+        result.mean_timings.predict_ms,
         result.fps,
         result.initializations
     );
-    Ok(())
+    super::suite::print_features("", &result.features);
 }
