@@ -36,6 +36,25 @@
 //! line and its count update (two writes, microseconds apart) the file holds one line
 //! more than it declares (see [`bvh`]).
 
+//! # Example
+//! ```
+//! use voxtrack_core::JointPositions;
+//! use voxtrack_export::{ExportFrame, MotionOutputs, OutputConfig, check_outputs};
+//! let dir = std::env::temp_dir().join(format!("voxtrack-export-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let mut outputs = MotionOutputs::create(&dir, &OutputConfig::all(30.0))?;
+//! for index in 0..3 {
+//!     let joints = Some(JointPositions::zeros());
+//!     let frame = ExportFrame { index, time_s: index as f64 / 30.0, lost: index == 1, joints };
+//!     // With the tracker's model and pose as the second argument the BVH is written too.
+//!     outputs.write_frame(&frame, None)?;
+//! }
+//! let report = check_outputs(&dir)?; // every file re-read and compared with track.json
+//! assert_eq!(report.frame_range(), Some((3, 3)));
+//! # std::fs::remove_dir_all(&dir).ok();
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
 mod check;
 mod error;
 mod outputs;

@@ -119,6 +119,23 @@ fn bvh_reads_back_after_every_frame_and_reproduces_the_tracked_joints() {
     assert!(max_distance(&a[40], &truth[39]) < BVH_TOLERANCE_M);
 }
 
+/// A second, third-party parser (bvh_anim 0.4.0, f32) loads the file at every frame count.
+#[test]
+fn bvh_loads_in_bvh_anim_after_every_frame() {
+    let (dims, skeleton) = model(1.75);
+    let file = Shared::default();
+    let mut writer = BvhWriter::new(file.clone(), "mem.bvh", 30.0, &skeleton).unwrap();
+    let ours = Motion::from_bvh_str(&file.text()).unwrap();
+    let joint_count = ours.joints().iter().filter(|j| !j.end_site).count();
+    for k in 0..5 {
+        let q = pose(&skeleton, &dims, k as f64 / 30.0);
+        writer.write_pose(k, &skeleton, &q, None).unwrap();
+        let bvh = bvh_anim::from_bytes(file.bytes()).unwrap();
+        assert_eq!(bvh.frames().count(), k + 1);
+        assert_eq!(bvh.joints().count(), joint_count);
+    }
+}
+
 #[test]
 fn bvh_follows_blender_conventions() {
     let (dims, skeleton) = model(1.75);
