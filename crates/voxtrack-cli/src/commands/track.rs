@@ -463,10 +463,8 @@ fn add_tracker_stages(clock: &mut StageClock, state: &TrackState) {
     clock.add("silhouettes", t.silhouette_ms);
     clock.add("hull", t.hull_ms);
     clock.add("fit", t.fit_ms);
-    let other = t.total_ms() - (t.silhouette_ms + t.hull_ms + t.fit_ms);
-    if other > 0.0 {
-        clock.add("tracker (other)", other);
-    }
+    // Whatever else the tracker's total counts (filtering, features), 0 when nothing.
+    clock.add("tracker (other)", (t.total_ms() - (t.silhouette_ms + t.hull_ms + t.fit_ms)).max(0.0));
 }
 
 /// The one per-frame call site of every output.
