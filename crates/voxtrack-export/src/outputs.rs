@@ -25,8 +25,11 @@ pub const TRACK_BVH: &str = "track.bvh";
 /// Which files to write, and the sequence's details.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputConfig {
-    /// The sequence's frame rate (frames per second).
+    /// The sequence's frame rate (frames per second; `track.json`'s `fps`).
     pub fps: f64,
+    /// Every how many sequence frames one is written (`voxtrack track --every K`): the
+    /// BVH, TRC and C3D, which have no frame numbers, play at `fps / frame_step`.
+    pub frame_step: usize,
     /// Free text naming the input (goes into `track.json`).
     pub source: Option<String>,
     /// Write `track.json`.
@@ -44,7 +47,7 @@ pub struct OutputConfig {
 impl OutputConfig {
     /// Every format, at `fps`.
     pub fn all(fps: f64) -> Self {
-        Self { fps, source: None, json: true, csv: true, trc: true, c3d: true, bvh: true }
+        Self { fps, frame_step: 1, source: None, json: true, csv: true, trc: true, c3d: true, bvh: true }
     }
 }
 
@@ -76,6 +79,7 @@ pub struct OutputSummary {
 #[derive(Debug)]
 pub struct MotionOutputs {
     dir: PathBuf,
+    /// Frame rate of the BVH (the sequence's over `frame_step`).
     fps: f64,
     json: Option<TrackJsonWriter<File>>,
     csv: Option<CsvWriter<File>>,
@@ -89,9 +93,19 @@ impl MotionOutputs {
     /// Creates the selected files in `dir` (which must exist) and writes their headers.
     pub fn create(dir: &Path, config: &OutputConfig) -> Result<Self, ExportError> {
         let path = |name: &str| dir.join(name);
+        if config.frame_step == 0 {
+            return Err(ExportError::InvalidSetting {
+                file: dir.display().to_string(),
+                field: "frame_step",
+                value: "0".into(),
+                requirement: "must be at least 1",
+            });
+        }
+        // The rate of the files without frame numbers.
+        let rate = config.fps / config.frame_step as f64;
         Ok(Self {
             dir: dir.to_path_buf(),
-            fps: config.fps,
+            fps: rate,
             json: match config.json {
                 true => {
                     Some(TrackJsonWriter::create(&path(TRACK_JSON), config.fps, config.source.as_deref())?)
@@ -103,11 +117,11 @@ impl MotionOutputs {
                 false => None,
             },
             trc: match config.trc {
-                true => Some(TrcWriter::create(&path(TRACK_TRC), config.fps)?),
+                true => Some(TrcWriter::create(&path(TRACK_TRC), rate)?),
                 false => None,
             },
             c3d: match config.c3d {
-                true => Some(C3dWriter::create(&path(TRACK_C3D), config.fps)?),
+                true => Some(C3dWriter::create(&path(TRACK_C3D), rate)?),
                 false => None,
             },
             bvh: if config.bvh { BvhState::Pending { leading: 0 } } else { BvhState::Off },

@@ -510,3 +510,32 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn every_kth_frame_plays_at_the_reduced_rate() {
+    let (dims, skeleton) = model(1.75);
+    let dir = tempfile::tempdir().unwrap();
+    let config = OutputConfig { frame_step: 3, ..OutputConfig::all(30.0) };
+    let mut outputs = MotionOutputs::create(dir.path(), &config).unwrap();
+    for index in (0..9).step_by(3) {
+        let q = pose(&skeleton, &dims, index as f64 / 30.0);
+        let frame = ExportFrame {
+            index,
+            time_s: index as f64 / 30.0,
+            lost: false,
+            joints: Some(joints_of(&skeleton, &q)),
+        };
+        outputs.write_frame(&frame, Some((&skeleton, q.as_slice()))).unwrap();
+    }
+    let bvh = Motion::from_bvh_file_with(dir.path().join("track.bvh"), &MotionOptions::default()).unwrap();
+    assert!((bvh.fps() - 10.0).abs() < 1e-6);
+    let c3d = read_c3d(&std::fs::read(dir.path().join("track.c3d")).unwrap(), "c3d").unwrap();
+    assert_eq!(c3d.rate_hz, 10.0);
+    let trc = std::fs::read_to_string(dir.path().join("track.trc")).unwrap();
+    assert!(trc.lines().nth(2).unwrap().starts_with("10.000000\t10.000000\t000000003"));
+    // track.json keeps the sequence's rate and frame numbers (what eval matches on).
+    let track = Track::read(dir.path().join("track.json")).unwrap();
+    assert_eq!(track.fps, 30.0);
+    assert_eq!(track.frames.iter().map(|f| f.index).collect::<Vec<_>>(), [0, 3, 6]);
+    assert!(MotionOutputs::create(dir.path(), &OutputConfig { frame_step: 0, ..config }).is_err());
+}
