@@ -321,6 +321,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let has = |f: Format| args.formats.contains(&f);
     let output_config = OutputConfig {
         fps: dataset.fps(),
+        frame_step: args.every,
         source: Some(args.dataset.display().to_string()),
         json: true,
         csv: has(Format::Csv),
