@@ -15,7 +15,8 @@ fn hartley_normalization(points: &[Point2<f64>]) -> Option<Matrix3<f64>> {
     let n = points.len() as f64;
     let centroid = points.iter().fold(Vector3::zeros(), |acc, p| acc + Vector3::new(p.x, p.y, 0.0)) / n;
     let mean_dist =
-        points.iter().map(|p| ((p.x - centroid.x).powi(2) + (p.y - centroid.y).powi(2)).sqrt()).sum::<f64>() / n;
+        points.iter().map(|p| ((p.x - centroid.x).powi(2) + (p.y - centroid.y).powi(2)).sqrt()).sum::<f64>()
+            / n;
     if !(mean_dist.is_finite() && mean_dist > 0.0) {
         return None;
     }
@@ -74,8 +75,7 @@ pub fn homography_dlt(from: &[Point2<f64>], to: &[Point2<f64>]) -> Result<Matrix
 pub fn smallest_right_singular_vector(a: DMatrix<f64>) -> Option<nalgebra::DVector<f64>> {
     let ata = a.transpose() * a;
     let eigen = nalgebra::SymmetricEigen::try_new(ata, f64::EPSILON, 1000)?;
-    let (index, _) =
-        eigen.eigenvalues.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
+    let (index, _) = eigen.eigenvalues.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))?;
     Some(eigen.eigenvectors.column(index).into_owned())
 }
 
@@ -100,7 +100,17 @@ pub fn zhang_intrinsics(
             reason: format!("needs at least 3 views, got {}", homographies.len()),
         });
     }
-    let n = Matrix3::new(1.0 / scale_px, 0.0, -centre_px.x / scale_px, 0.0, 1.0 / scale_px, -centre_px.y / scale_px, 0.0, 0.0, 1.0);
+    let n = Matrix3::new(
+        1.0 / scale_px,
+        0.0,
+        -centre_px.x / scale_px,
+        0.0,
+        1.0 / scale_px,
+        -centre_px.y / scale_px,
+        0.0,
+        0.0,
+        1.0,
+    );
     let v_row = |h: &Matrix3<f64>, i: usize, j: usize| -> [f64; 6] {
         let hi = h.column(i);
         let hj = h.column(j);
@@ -125,15 +135,18 @@ pub fn zhang_intrinsics(
             v[(2 * k + 1, c)] = v11[c] - v22[c];
         }
     }
-    let b = smallest_right_singular_vector(v)
-        .ok_or_else(|| CalibError::Degenerate { stage: "zhang", reason: "eigen decomposition failed".into() })?;
+    let b = smallest_right_singular_vector(v).ok_or_else(|| CalibError::Degenerate {
+        stage: "zhang",
+        reason: "eigen decomposition failed".into(),
+    })?;
     // B = K⁻ᵀK⁻¹ up to scale; its sign is free: make B11 positive.
     let b = if b[0] < 0.0 { -b } else { b };
     let (b11, b12, b22, b13, b23, b33) = (b[0], b[1], b[2], b[3], b[4], b[5]);
     let den = b11 * b22 - b12 * b12;
     let not_pd = || CalibError::Degenerate {
         stage: "zhang",
-        reason: "the views do not constrain the focal length (boards nearly parallel, or too few views)".into(),
+        reason: "the views do not constrain the focal length (boards nearly parallel, or too few views)"
+            .into(),
     };
     if den <= 0.0 || b11 <= 0.0 {
         return Err(not_pd());
@@ -150,11 +163,7 @@ pub fn zhang_intrinsics(
     let k_n = Matrix3::new(alpha, 0.0, u0, 0.0, beta, v0, 0.0, 0.0, 1.0);
     let n_inv = n.try_inverse().ok_or_else(not_pd)?;
     let k = n_inv * k_n;
-    if k.iter().all(|x| x.is_finite()) && k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0 {
-        Ok(k)
-    } else {
-        Err(not_pd())
-    }
+    if k.iter().all(|x| x.is_finite()) && k[(0, 0)] > 0.0 && k[(1, 1)] > 0.0 { Ok(k) } else { Err(not_pd()) }
 }
 
 /// OpenCV's fallback initialization (`initIntrinsicParams2D`): principal point at `centre_px`,

@@ -183,7 +183,8 @@ impl Problem for IntrinsicsProblem<'_> {
         self.views.len()
     }
     fn group_parameters(&self, group: usize) -> Vec<usize> {
-        let mut idx: Vec<usize> = (0..INTRINSIC_PARAMS).filter(|&i| !(self.fix_k3 && i == K3_INDEX)).collect();
+        let mut idx: Vec<usize> =
+            (0..INTRINSIC_PARAMS).filter(|&i| !(self.fix_k3 && i == K3_INDEX)).collect();
         let base = INTRINSIC_PARAMS + 6 * group;
         idx.extend(base..base + 6);
         idx
@@ -191,7 +192,13 @@ impl Problem for IntrinsicsProblem<'_> {
     fn group_residuals(&self, group: usize, params: &[f64], out: &mut Vec<f64>) {
         out.clear();
         let base = INTRINSIC_PARAMS + 6 * group;
-        push_residuals(&params[..INTRINSIC_PARAMS], &params[base..base + 6], self.object, self.views[group], out);
+        push_residuals(
+            &params[..INTRINSIC_PARAMS],
+            &params[base..base + 6],
+            self.object,
+            self.views[group],
+            out,
+        );
     }
 }
 
@@ -235,7 +242,11 @@ pub(crate) fn check_views(board: &Board, views: &[BoardView]) -> Result<(), Cali
 
 /// Pose of the board in one view by the planar homography with camera `k` (distortion ignored),
 /// as 6 parameters.
-fn initial_pose(board_xy: &[Point2<f64>], corners: &[Point2<f64>], k: &Matrix3<f64>) -> Result<[f64; 6], CalibError> {
+fn initial_pose(
+    board_xy: &[Point2<f64>],
+    corners: &[Point2<f64>],
+    k: &Matrix3<f64>,
+) -> Result<[f64; 6], CalibError> {
     let h = homography_dlt(board_xy, corners)?;
     let pose = pose_from_homography(&h, k)?;
     let v = pose_to_vector(&pose);
@@ -313,7 +324,8 @@ pub fn calibrate_intrinsics(
         if round == config.reject_rounds {
             break;
         }
-        let rms: Vec<f64> = active.iter().map(|&i| view_rms(&k, &poses[i], &object, &views[i].corners_px)).collect();
+        let rms: Vec<f64> =
+            active.iter().map(|&i| view_rms(&k, &poses[i], &object, &views[i].corners_px)).collect();
         let median = median_of(&rms);
         let limit = (config.reject_factor * median).max(config.reject_min_rms_px);
         let mut changed = false;

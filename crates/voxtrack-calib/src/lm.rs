@@ -35,6 +35,7 @@ impl Default for LmSettings {
 
 /// What [`minimize`] did.
 #[derive(Debug, Clone)]
+#[allow(dead_code)] // read by tests and when debugging convergence
 pub(crate) struct LmReport {
     /// Sum of squared residuals at the end.
     pub cost: f64,

@@ -47,3 +47,152 @@ fn a_single_view_is_a_clear_error() {
     assert!(matches!(err, CalibError::TooFewViews { found: 1, .. }), "{err}");
     assert!(err.to_string().contains("one view"), "{err}");
 }
+
+/// Four cameras around a floor board (world: board corner 0, z up), 3–4 m away and 2.5 m up.
+fn rig() -> Vec<voxtrack_camera::Camera> {
+    let board = common::board();
+    let centre = nalgebra::Point3::new(0.4, 0.3, 0.0);
+    let base = common::camera();
+    [(3.0, 0.5), (-2.5, 2.0), (-2.0, -2.5), (2.5, -2.8)]
+        .iter()
+        .enumerate()
+        .map(|(i, (x, y))| {
+            let eye = nalgebra::Point3::new(*x, *y, 2.5);
+            let mut c = voxtrack_camera::Camera::look_at(
+                format!("cam{}", i + 1),
+                644,
+                486,
+                base.intrinsics,
+                &eye,
+                &centre,
+                &nalgebra::Vector3::z(),
+            )
+            .unwrap();
+            c.distortion = base.distortion;
+            let _ = board;
+            c
+        })
+        .collect()
+}
+
+fn observe(
+    camera: &voxtrack_camera::Camera,
+    world_from_board: &nalgebra::Isometry3<f64>,
+    seed: u64,
+) -> voxtrack_calib::BoardView {
+    let board = common::board();
+    let pose = camera.camera_from_world * world_from_board;
+    let mut v = common::views(camera, &board, &[pose], 0.1, seed).remove(0);
+    v.name = format!("{}#{seed}", camera.name);
+    v
+}
+
+#[test]
+fn extrinsics_of_a_static_floor_board() {
+    use voxtrack_calib::{CameraObservations, ExtrinsicsConfig, calibrate_extrinsics};
+    let board = common::board();
+    let cameras = rig();
+    let inputs: Vec<CameraObservations> = cameras
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| CameraObservations {
+            camera: voxtrack_camera::Camera {
+                camera_from_world: nalgebra::Isometry3::identity(),
+                ..cam.clone()
+            },
+            // Ten frames of the same static board, each with its own noise.
+            views: (0..10)
+                .map(|f| (0, observe(cam, &nalgebra::Isometry3::identity(), (100 * c + f) as u64)))
+                .collect(),
+            turn_board: false,
+        })
+        .collect();
+    let result = calibrate_extrinsics(&board, &inputs, &ExtrinsicsConfig::default()).unwrap();
+    for (fit, truth) in result.cameras.iter().zip(&cameras) {
+        let c = nalgebra::Point3::from(nalgebra::Vector3::from(fit.centre_m));
+        let err = (c - truth.centre()).norm();
+        println!("{} centre error {:.4} m rms {:.3} px", fit.name, err, fit.rms_px);
+        assert!(err < 0.01, "{}: {err} m", fit.name);
+    }
+    assert!(result.rms_px < 0.15);
+}
+
+#[test]
+fn extrinsics_of_a_moving_board_with_a_turned_camera() {
+    use nalgebra::{Isometry3, Vector3};
+    use voxtrack_calib::{CameraObservations, ExtrinsicsConfig, calibrate_extrinsics};
+    let board = common::board();
+    let cameras = rig();
+    let boards = [
+        Isometry3::identity(),
+        Isometry3::new(Vector3::new(0.3, -0.2, 0.0), Vector3::new(0.0, 0.0, 0.4)),
+        Isometry3::new(Vector3::new(-0.3, 0.3, 0.1), Vector3::new(0.1, -0.1, -0.5)),
+    ];
+    let inputs: Vec<CameraObservations> = cameras
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| {
+            let views = boards
+                .iter()
+                .enumerate()
+                .map(|(b, wfb)| {
+                    let mut v = observe(cam, wfb, (10 * c + b) as u64);
+                    // Camera 3's detector picked the opposite corner as the origin.
+                    if c == 2 {
+                        v.corners_px.reverse();
+                    }
+                    (b, v)
+                })
+                .collect();
+            CameraObservations {
+                camera: voxtrack_camera::Camera { camera_from_world: Isometry3::identity(), ..cam.clone() },
+                views,
+                turn_board: c == 2,
+            }
+        })
+        .collect();
+    let result = calibrate_extrinsics(&board, &inputs, &ExtrinsicsConfig::default()).unwrap();
+    for (fit, truth) in result.cameras.iter().zip(&cameras) {
+        let c = nalgebra::Point3::from(Vector3::from(fit.centre_m));
+        let err = (c - truth.centre()).norm();
+        println!("{} centre error {:.4} m rms {:.3} px", fit.name, err, fit.rms_px);
+        assert!(err < 0.01, "{}: {err} m", fit.name);
+    }
+}
+
+#[test]
+fn a_reference_rig_resolves_the_board_symmetry() {
+    use voxtrack_calib::{CameraObservations, ExtrinsicsConfig, calibrate_extrinsics};
+    let board = common::board();
+    let cameras = rig();
+    let inputs: Vec<CameraObservations> = cameras
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| {
+            let mut v = observe(cam, &nalgebra::Isometry3::identity(), c as u64);
+            if c % 2 == 1 {
+                v.corners_px.reverse();
+            }
+            CameraObservations {
+                camera: voxtrack_camera::Camera {
+                    camera_from_world: nalgebra::Isometry3::identity(),
+                    ..cam.clone()
+                },
+                views: vec![(0, v)],
+                turn_board: false,
+            }
+        })
+        .collect();
+    // A reference 20 cm off is enough to pick the right corner.
+    let mut reference = voxtrack_camera::CameraRig::new(cameras.clone());
+    for cam in &mut reference.cameras {
+        cam.camera_from_world *= nalgebra::Isometry3::translation(0.2, 0.0, 0.0);
+    }
+    let config = ExtrinsicsConfig { reference: Some(reference) };
+    let result = calibrate_extrinsics(&board, &inputs, &config).unwrap();
+    for (fit, truth) in result.cameras.iter().zip(&cameras) {
+        let c = nalgebra::Point3::from(nalgebra::Vector3::from(fit.centre_m));
+        assert!((c - truth.centre()).norm() < 0.02, "{}", fit.name);
+    }
+    assert_eq!(result.cameras.iter().map(|f| f.turned).collect::<Vec<_>>(), [false, true, false, true]);
+}
