@@ -76,30 +76,34 @@ impl Backend {
     }
 
     pub(crate) fn to_file(path: &Path, options: RecorderOptions) -> Result<Self, VizError> {
-        let stream = RecordingStreamBuilder::new(options.application_id.as_str())
-            .save(path)
-            .map_err(|e| VizError::File { path: path.to_path_buf(), message: e.to_string() })?;
+        let stream =
+            RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(options.application_id.clone()))
+                .save(path)
+                .map_err(|e| VizError::File { path: path.to_path_buf(), message: e.to_string() })?;
         Self::new(stream, options)
     }
 
     pub(crate) fn viewer(options: RecorderOptions) -> Result<Self, VizError> {
         let stream =
-            RecordingStreamBuilder::new(options.application_id.as_str()).spawn().map_err(|e| match e {
-                RecordingStreamError::SpawnViewer(inner) => {
-                    VizError::ViewerNotFound { message: inner.to_string(), hint: VIEWER_INSTALL_HINT }
-                }
-                other => VizError::Connect {
-                    url: rerun::DEFAULT_CONNECT_URL.to_owned(),
-                    message: other.to_string(),
-                },
-            })?;
+            RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(options.application_id.clone()))
+                .spawn()
+                .map_err(|e| match e {
+                    RecordingStreamError::SpawnViewer(inner) => {
+                        VizError::ViewerNotFound { message: inner.to_string(), hint: VIEWER_INSTALL_HINT }
+                    }
+                    other => VizError::Connect {
+                        url: rerun::DEFAULT_CONNECT_URL.to_owned(),
+                        message: other.to_string(),
+                    },
+                })?;
         Self::new(stream, options)
     }
 
     pub(crate) fn connect(url: &str, options: RecorderOptions) -> Result<Self, VizError> {
-        let stream = RecordingStreamBuilder::new(options.application_id.as_str())
-            .connect_grpc_opts(url)
-            .map_err(|e| VizError::Connect { url: url.to_owned(), message: e.to_string() })?;
+        let stream =
+            RecordingStreamBuilder::new(rerun::ApplicationId::new_or_unknown(options.application_id.clone()))
+                .connect_grpc_opts(url)
+                .map_err(|e| VizError::Connect { url: url.to_owned(), message: e.to_string() })?;
         Self::new(stream, options)
     }
 
@@ -115,12 +119,12 @@ impl Backend {
     fn log_static_setup(&mut self) -> Result<(), VizError> {
         let world = EntityPath::from_single_string("world");
         self.stream
-            .log_static(&world, &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+            .log_static(world.clone(), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
             .map_err(log_error(&world, None))?;
         let [r, g, b, a] = MASK_PERSON_RGBA;
         self.stream
             .log_static(
-                &world,
+                world.clone(),
                 &rerun::AnnotationContext::new([
                     (0, "background", rerun::Rgba32::from_unmultiplied_rgba(0, 0, 0, 0)),
                     (PERSON_CLASS, "person", rerun::Rgba32::from_unmultiplied_rgba(r, g, b, a)),
@@ -135,7 +139,7 @@ impl Backend {
             let (translation, xyzw) = world_from_camera_parts(camera);
             self.stream
                 .log_static(
-                    &path,
+                    path.clone(),
                     &rerun::Transform3D::from_translation_rotation(
                         translation,
                         rerun::Quaternion::from_xyzw(xyzw),
@@ -145,7 +149,7 @@ impl Backend {
             let image = child(&path, "image");
             self.stream
                 .log_static(
-                    &image,
+                    image.clone(),
                     &rerun::Pinhole::new(image_from_camera_columns(camera))
                         .with_resolution([camera.width as f32, camera.height as f32])
                         .with_camera_xyz(rerun::components::ViewCoordinates::RDF)
@@ -163,7 +167,7 @@ impl Backend {
         let sizes = [0, 1, 2].map(|a| (max_m[a] - min_m[a]) as f32);
         self.stream
             .log_static(
-                &path,
+                path.clone(),
                 &rerun::Boxes3D::from_mins_and_sizes([mins], [sizes]).with_colors([[128, 128, 128]]),
             )
             .map_err(log_error(&path, None))
@@ -200,7 +204,7 @@ impl Backend {
                 );
                 let image =
                     rerun::SegmentationImage::new(self.classes.clone(), format).with_opacity(MASK_OPACITY);
-                self.stream.log(&path, &image).map_err(log_error(&path, at))?;
+                self.stream.log(path.clone(), &image).map_err(log_error(&path, at))?;
             }
         }
 
@@ -211,12 +215,15 @@ impl Backend {
             VoxelStyle::Off => {}
             VoxelStyle::Points => self
                 .stream
-                .log(&voxels, &rerun::Points3D::new(positions).with_radii([half]).with_colors([VOXEL_RGB]))
+                .log(
+                    voxels.clone(),
+                    &rerun::Points3D::new(positions).with_radii([half]).with_colors([VOXEL_RGB]),
+                )
                 .map_err(log_error(&voxels, at))?,
             VoxelStyle::Boxes => self
                 .stream
                 .log(
-                    &voxels,
+                    voxels.clone(),
                     &rerun::Boxes3D::from_centers_and_half_sizes(positions, [[half; 3]])
                         .with_colors([VOXEL_RGB])
                         .with_fill_mode(rerun::FillMode::Solid),
@@ -233,25 +240,27 @@ impl Backend {
         {
             let path = EntityPath::from_single_string("movement");
             self.stream
-                .log(&path, &rerun::TextLog::new(label).with_level(rerun::TextLogLevel::INFO))
+                .log(path.clone(), &rerun::TextLog::new(label).with_level(rerun::TextLogLevel::INFO))
                 .map_err(log_error(&path, at))?;
             self.last_label = Some(label.to_owned());
         }
         for event in frame.events {
             let path = EntityPath::from_single_string("tracker");
             let text = format!("frame {index}: {event}");
-            self.stream.log(&path, &rerun::TextLog::new(text)).map_err(log_error(&path, at))?;
+            self.stream.log(path.clone(), &rerun::TextLog::new(text)).map_err(log_error(&path, at))?;
         }
         for (stage, ms) in frame.timings_ms {
             let path = EntityPath::new(vec![
                 EntityPathPart::new("timings"),
                 EntityPathPart::new(format!("{stage}_ms")),
             ]);
-            self.stream.log(&path, &rerun::Scalars::single(*ms)).map_err(log_error(&path, at))?;
+            self.stream.log(path.clone(), &rerun::Scalars::single(*ms)).map_err(log_error(&path, at))?;
         }
         if let Some(count) = frame.voxel_count {
             let path = EntityPath::from_single_string("stats/voxels");
-            self.stream.log(&path, &rerun::Scalars::single(count as f64)).map_err(log_error(&path, at))?;
+            self.stream
+                .log(path.clone(), &rerun::Scalars::single(count as f64))
+                .map_err(log_error(&path, at))?;
         }
         Ok(())
     }
@@ -282,11 +291,11 @@ impl Backend {
                 })?;
                 let encoded =
                     rerun::EncodedImage::from_file_contents(bytes).with_media_type(rerun::MediaType::JPEG);
-                self.stream.log(path, &encoded).map_err(log_error(path, Some(index)))
+                self.stream.log(path.clone(), &encoded).map_err(log_error(path, Some(index)))
             }
             None => self
                 .stream
-                .log(path, &rerun::Image::from_rgb24(image.as_raw().to_vec(), [width, height]))
+                .log(path.clone(), &rerun::Image::from_rgb24(image.as_raw().to_vec(), [width, height]))
                 .map_err(log_error(path, Some(index))),
         }
     }
@@ -300,14 +309,14 @@ impl Backend {
     ) -> Result<(), VizError> {
         let root = EntityPath::from_single_string(root);
         let Some(joints) = joints else {
-            return self.stream.log(&root, &rerun::Clear::recursive()).map_err(log_error(&root, at));
+            return self.stream.log(root.clone(), &rerun::Clear::recursive()).map_err(log_error(&root, at));
         };
         let path = child(&root, "joints");
         let positions = joints.positions.iter().map(point_f32);
         let labels = CanonicalJoint::ALL.iter().map(|j| j.name());
         self.stream
             .log(
-                &path,
+                path.clone(),
                 &rerun::Points3D::new(positions)
                     .with_radii([JOINT_RADIUS_M])
                     .with_colors([rgb])
@@ -318,7 +327,7 @@ impl Backend {
         let path = child(&root, "bones");
         self.stream
             .log(
-                &path,
+                path.clone(),
                 &rerun::LineStrips3D::new(bone_segments(joints))
                     .with_radii([BONE_RADIUS_M])
                     .with_colors([rgb]),
@@ -330,7 +339,7 @@ impl Backend {
         let path = EntityPath::from_single_string("world/blobs");
         self.stream
             .log(
-                &path,
+                path.clone(),
                 &rerun::Points3D::new(frame.blobs.iter().map(|b| point_f32(&b.position_m)))
                     .with_radii([BLOB_RADIUS_M])
                     .with_colors([BLOB_RGB])
@@ -350,7 +359,7 @@ impl Backend {
             let path = child(&child(&camera_path(&camera.name), "image"), "blobs");
             self.stream
                 .log(
-                    &path,
+                    path.clone(),
                     &rerun::Points2D::new(points)
                         .with_radii([BLOB_RADIUS_PX])
                         .with_colors([BLOB_RGB])

@@ -120,6 +120,14 @@ impl<'a> FrameLog<'a> {
     }
 }
 
+/// The canonical joints of a pose `q` of the tracker's current model (e.g. a filter's
+/// predicted pose, for [`FrameLog::predicted_joints`]); `None` before the model exists or when
+/// `q` does not have one value per degree of freedom.
+pub fn joints_from_pose(tracker: &Tracker, q: &[f64]) -> Option<JointPositions> {
+    let skeleton = tracker.skeleton()?;
+    (q.len() == skeleton.dof_count()).then(|| skeleton.canonical_positions(&skeleton.forward(q)))
+}
+
 /// Names of the tracker's events.
 const EVENT_INITIALIZED: &str = "initialized";
 const EVENT_LOST: &str = "lost";

@@ -51,6 +51,7 @@ pub use convert::{
 pub use error::VizError;
 pub use frame::{
     Blob, DEFAULT_JPEG_QUALITY, DEFAULT_MAX_VOXELS, FrameLog, RecorderOptions, StepData, VoxelStyle,
+    joints_from_pose,
 };
 
 use std::path::Path;

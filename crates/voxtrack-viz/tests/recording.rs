@@ -25,6 +25,23 @@ fn scene(frames: usize) -> (SceneRenderer, Tracker) {
     (renderer, tracker)
 }
 
+/// The joints of the tracker's own pose are the state's joints.
+#[test]
+fn joints_from_pose_reproduces_the_fit() {
+    let (mut renderer, mut tracker) = scene(3);
+    assert!(voxtrack_viz::joints_from_pose(&tracker, &[0.0; 3]).is_none(), "no model yet");
+    for index in 0..3 {
+        let frame = renderer.render(index).unwrap();
+        let state = tracker.step(&frame.frame_set).unwrap();
+        let (Some(joints), Some(q)) = (&state.joints, tracker.pose()) else { continue };
+        let again = voxtrack_viz::joints_from_pose(&tracker, q).unwrap();
+        assert_eq!(&again, joints);
+        assert!(voxtrack_viz::joints_from_pose(&tracker, &q[1..]).is_none(), "short pose");
+        return;
+    }
+    panic!("never tracked in 3 frames");
+}
+
 #[cfg(not(feature = "rerun"))]
 #[test]
 fn without_the_feature_constructors_say_so() {
