@@ -26,7 +26,7 @@ use std::time::Instant;
 use voxtrack::core::{FrameSet, Mask};
 use voxtrack::hull::{Mesh, VoxelGrid};
 use voxtrack::{TrackState, Tracker, TrackerConfig};
-use voxtrack_capture::{Dataset, WorkspaceOrigin};
+use voxtrack_capture::{Dataset, PlatesOrigin, WorkspaceOrigin};
 use voxtrack_export::{ExportFrame, MotionOutputs, OutputConfig, TRACK_JSON};
 
 /// Exit status after Ctrl-C (128 + SIGINT), as shells report an interrupted command.
@@ -69,7 +69,8 @@ pub struct TrackArgs {
     /// Track at most this many frame sets.
     #[arg(long)]
     frames: Option<usize>,
-    /// Use the dataset's given silhouettes instead of background subtraction.
+    /// Use the dataset's given silhouettes instead of background subtraction (the default for
+    /// a manifest with `masks` and no `background`).
     #[arg(long)]
     given_masks: bool,
     /// Frame rate (default: the dataset's; synthetic: truth.json's, else 30).
@@ -305,7 +306,14 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let config = tracker_config(args, dataset.as_ref())?;
     let grid = config.grid.clone();
     let mut tracker = Tracker::new(&rig, config)?;
-    if args.given_masks {
+    // A manifest that gives silhouettes and no background (dancer-8view) is tracked from its
+    // silhouettes; a synthetic directory's masks/ are ground truth and used only on request.
+    let given_masks = args.given_masks
+        || (dataset.has_masks() && dataset.plates_origin() == PlatesOrigin::None && dataset.path().is_file());
+    if given_masks && !args.given_masks {
+        eprintln!("the manifest gives silhouettes and no background: tracking from its silhouettes");
+    }
+    if given_masks {
         anyhow::ensure!(
             dataset.has_masks(),
             "{}: --given-masks, but no masks for every camera",
@@ -366,7 +374,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let started = Instant::now();
     for &index in &indices {
         let t = Instant::now();
-        let state = if args.given_masks {
+        let state = if given_masks {
             let masks =
                 dataset.masks(index)?.with_context(|| format!("frame {index}: no masks for every camera"))?;
             frames.index = index;
