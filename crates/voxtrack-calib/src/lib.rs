@@ -8,6 +8,7 @@ pub mod cv;
 pub mod detect;
 mod error;
 mod extrinsics;
+pub mod frames;
 pub mod geometry;
 mod intrinsics;
 mod lm;
@@ -18,6 +19,7 @@ pub use error::CalibError;
 pub use extrinsics::{
     CameraFit, CameraObservations, ExtrinsicCalibration, ExtrinsicsConfig, board_pose, calibrate_extrinsics,
 };
+pub use frames::{Detections, Detector, NamedFrame, detect_all, read_inputs};
 pub use intrinsics::{
     BoardView, DEFAULT_MAX_ITERATIONS, DEFAULT_MIN_VIEWS, DEFAULT_REJECT_FACTOR, DEFAULT_REJECT_MIN_RMS_PX,
     DEFAULT_REJECT_ROUNDS, IntrinsicCalibration, IntrinsicsConfig, ViewFit, calibrate_intrinsics,
