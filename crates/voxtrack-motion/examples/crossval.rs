@@ -52,14 +52,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--symbols" => symbols = args.next().ok_or("--symbols M")?.parse()?,
             "--kind" => kind = args.next().ok_or("--kind K")?,
             "--min-variance" => config.min_variance = args.next().ok_or("--min-variance V")?.parse()?,
-            "--augment" => {
-                config.augment_amplitudes = args
-                    .next()
-                    .ok_or("--augment A,B")?
-                    .split(',')
-                    .map(str::parse)
-                    .collect::<Result<_, _>>()?
+            "--pose-smoothing" => {
+                config.features.pose_smoothing_secs = args.next().ok_or("--pose-smoothing S")?.parse()?
             }
+            "--tempi" => {
+                config.augment_tempi =
+                    args.next().ok_or("--tempi A,B")?.split(',').map(str::parse).collect::<Result<_, _>>()?
+            }
+            "--turn-window" => {
+                config.features.turn_window_secs = args.next().ok_or("--turn-window S")?.parse()?
+            }
+            "--arm-positions" => config.features.arms = voxtrack_motion::features::ArmFeatures::Positions,
             "--lda" => config.discriminant_dims = args.next().ok_or("--lda P")?.parse()?,
             "--ridge" => config.discriminant_ridge = args.next().ok_or("--ridge R")?.parse()?,
             "--smoothing" => {

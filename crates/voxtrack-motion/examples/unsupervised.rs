@@ -2,7 +2,7 @@
 //! the labels are withheld while learning and used only to score the clusters.
 //!
 //! `cargo run --release -p voxtrack-motion --example unsupervised [-- DIR] [--k K]
-//! [--init hmm|summary] [--states N] [--init-states N]`
+//! [--init hmm|summary] [--summary spread|log-spread] [--rounds N] [--states N] [--init-states N]`
 //!
 //! Prints the cluster purity after the initial partition and after refinement, and the
 //! cluster × class table.
@@ -26,6 +26,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--states" => config.learn.states = args.next().ok_or("--states N")?.parse()?,
             "--init-states" => config.init_states = args.next().ok_or("--init-states N")?.parse()?,
             "--min-variance" => config.learn.min_variance = args.next().ok_or("--min-variance V")?.parse()?,
+            "--summary" => {
+                config.summary = match args.next().ok_or("--summary spread|log-spread")?.as_str() {
+                    "spread" => voxtrack_motion::SequenceSummary::SpreadAndMeans,
+                    "log-spread" => voxtrack_motion::SequenceSummary::LogSpreadAndMeans,
+                    "means" => voxtrack_motion::SequenceSummary::Means,
+                    "arms-and-root" => voxtrack_motion::SequenceSummary::ArmsAndRoot,
+                    other => return Err(format!("unknown summary {other}").into()),
+                }
+            }
+            "--rounds" => config.max_rounds = args.next().ok_or("--rounds N")?.parse()?,
             "--init" => {
                 config.init = match args.next().ok_or("--init hmm|summary")?.as_str() {
                     "hmm" => ClusterInit::HmmDistance,
@@ -44,9 +54,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sequences: Vec<_> = clips.iter().map(|c| (c.poses.clone(), c.fps)).collect();
     let labels: Vec<&str> = clips.iter().map(|c| c.label.as_str()).collect();
     println!(
-        "{} clips, K = {k}, init {:?}, {} states per cluster HMM",
+        "{} clips, K = {k}, init {:?}, summary {:?}, {} states per cluster HMM",
         clips.len(),
         config.init,
+        config.summary,
         config.learn.states
     );
     let t = Instant::now();

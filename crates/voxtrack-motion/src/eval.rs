@@ -1,7 +1,7 @@
 //! Cross-validation of supervised recognition: folds, confusion matrix, online latency.
 
 use crate::features::Normalizer;
-use crate::model::{LearnConfig, clips_features, learn_codebook, learn_from_raw};
+use crate::model::{LearnConfig, clips_features, learn_codebook, learn_from_raw, tempo_variants};
 use crate::online::{latency_frames, recognize};
 use crate::vlmm::{Vlmm, VlmmConfig};
 use crate::{LabelledClip, MotionError};
@@ -152,6 +152,7 @@ pub fn cross_validate(
     config: &LearnConfig,
 ) -> Result<CrossValReport, MotionError> {
     let raw = clips_features(clips, &config.features)?;
+    let variants = tempo_variants(clips, config)?;
     let labels: Vec<String> = {
         let mut l: Vec<String> = clips.iter().map(|c| c.label.clone()).collect();
         l.sort();
@@ -161,9 +162,11 @@ pub fn cross_validate(
     let mut confusion = vec![vec![0; labels.len()]; labels.len()];
     let mut outcomes = Vec::new();
     for fold in folds {
-        let train: Vec<(&str, &[Option<Vec<f64>>])> = (0..clips.len())
+        let train: Vec<(&str, &crate::features::FeatureSequence)> = (0..clips.len())
             .filter(|i| !fold.contains(i))
-            .map(|i| (clips[i].label.as_str(), raw[i].as_slice()))
+            .flat_map(|i| {
+                std::iter::once(&raw[i]).chain(&variants[i]).map(move |s| (clips[i].label.as_str(), s))
+            })
             .collect();
         let model = learn_from_raw(&train, config)?;
         for i in fold {
@@ -196,7 +199,8 @@ pub fn cross_validate_vlmm(
     config: &LearnConfig,
     vlmm: &VlmmConfig,
 ) -> Result<CrossValReport, MotionError> {
-    let raw = clips_features(clips, &config.features)?;
+    let raw: Vec<Vec<Option<Vec<f64>>>> =
+        clips_features(clips, &config.features)?.into_iter().map(|s| s.values).collect();
     let labels: Vec<String> = {
         let mut l: Vec<String> = clips.iter().map(|c| c.label.clone()).collect();
         l.sort();

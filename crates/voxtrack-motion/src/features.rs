@@ -12,15 +12,42 @@
 //! ([`BodyFrame::world_from_body`]).
 //!
 //! # Layout of a feature vector ([`feature_names`])
+//! With [`ArmFeatures::Positions`]:
 //! 1. `0..15`: positions of `l_wrist, r_wrist, head, l_ankle, r_ankle` in the body frame
 //!    (x, y, z each), in body-scale units.
 //! 2. `15..30`: their velocities (body-scale units per second): the causal difference of the
 //!    body-frame positions over [`FeatureConfig::velocity_window_secs`], smoothed by an
 //!    exponential moving average with time constant [`FeatureConfig::velocity_smoothing_secs`].
+//!
+//! With [`ArmFeatures::Invariant`] (default) the wrists' positions and velocities are
+//! replaced by features that vary little with the performer's style (a small feminine wave
+//! and a large masculine one look alike):
+//! 1. `0..9`: positions of `head, l_ankle, r_ankle` in the body frame; `9..18` their
+//!    smoothed velocities (as above).
+//! 2. `18..28`: per wrist (left, then right) `lift, oscillation, vx, vy, vz`:
+//!    - `lift = tanh(max(0, z − LIFT_START) / LIFT_SCALE)`, `z` the wrist's body-frame
+//!      height ([`LIFT_START`], [`LIFT_SCALE`]): 0 with the arm down, ≈ 1 as soon as the hand is
+//!      at chest height or higher, however high it goes;
+//!    - `oscillation`: reversals of the wrist's body-frame velocity per second over the last
+//!      [`OSCILLATION_WINDOW_SECS`] (a reversal: the velocity, faster than
+//!      [`OSCILLATION_MIN_SPEED`], points more than 90° away from the last such velocity):
+//!      a rate, so independent of the wave's amplitude (≈ 4 /s waving, ≤ 1 /s raising);
+//!    - `vx, vy, vz`: the unsmoothed windowed velocity, compressed as
+//!      `sign(v) · ln(1 + |v| / VELOCITY_LOG_SCALE)` so that small movements count.
+//!
+//! Then, in both layouts:
 //! 3. if [`FeatureConfig::root_motion`]: pelvis velocity in the current body frame
-//!    (3, body-scale units per second) and the yaw rate (rad/s, positive = turning left).
+//!    (3, body-scale units per second) and the turn rate `turn_rate` (rad/s, positive =
+//!    turning left): the heading's change over the last [`FeatureConfig::turn_window_secs`]
+//!    (about one gait cycle, so that the hips' and shoulders' swing with every step cancels),
+//!    the two headings compared as axes (modulo π) so that a front/back flip of a tracked
+//!    pose does not count as a turn.
 //! 4. if [`FeatureConfig::joint_angles`]: flexion angles (rad, 0 = straight) of the left and
 //!    right elbow and knee.
+//!
+//! Every frame also gives the *pose vector* ([`FrameFeatures::pose_values`]): body-frame
+//! positions of all five joints and their unsmoothed windowed velocities, whatever the
+//! layout; the prediction ([`crate::predict_ahead`]) works in it.
 //!
 //! Everything is causal (a frame's features use only it and earlier frames) so that the batch
 //! [`sequence_features`] and the online [`FeatureExtractor`] give the same numbers.
@@ -43,8 +70,47 @@ pub const FEATURE_JOINTS: [CanonicalJoint; 5] = [
     CanonicalJoint::RAnkle,
 ];
 
-/// Number of position coordinates (and of velocity coordinates) in a feature vector.
+/// Number of position coordinates (and of velocity coordinates) in a pose vector.
 pub const POSITION_DIMS: usize = 3 * FEATURE_JOINTS.len();
+
+/// Length of a pose vector ([`FrameFeatures::pose_values`]): positions, then velocities.
+pub const POSE_DIMS: usize = 2 * POSITION_DIMS;
+
+/// Index of the wrists in [`FEATURE_JOINTS`].
+const WRIST_SLOTS: [usize; 2] = [0, 1];
+
+/// Index of the joints kept as positions with [`ArmFeatures::Invariant`].
+const NON_WRIST_SLOTS: [usize; 3] = [2, 3, 4];
+
+/// Features per wrist with [`ArmFeatures::Invariant`].
+const INVARIANT_WRIST_DIMS: usize = 5;
+
+/// Body-frame wrist height (body-scale units above the pelvis) where `lift` starts to grow:
+/// above the hanging hand of every style (≈ 0 to 0.25), below a hand held at the chest.
+pub const LIFT_START: f64 = 0.4;
+
+/// Height (body-scale units) over which `lift` saturates (`tanh`).
+pub const LIFT_SCALE: f64 = 0.2;
+
+/// A wrist velocity counts for reversals only when faster than this (body-scale units per
+/// second, ≈ 6 cm/s): slower movement is a hand at rest.
+pub const OSCILLATION_MIN_SPEED: f64 = 0.12;
+
+/// Window over which wrist reversals are counted (s).
+pub const OSCILLATION_WINDOW_SECS: f64 = 1.0;
+
+/// Scale of the log compression of the invariant wrist velocities (body-scale units per s).
+pub const VELOCITY_LOG_SCALE: f64 = 0.2;
+
+/// How the wrists enter the feature vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ArmFeatures {
+    /// Body-frame positions and smoothed velocities, like the other joints.
+    Positions,
+    /// Lift, oscillation rate and log-compressed velocity (see the module docs).
+    Invariant,
+}
 
 /// A trunk (pelvis→neck) shorter than this is a degenerate pose: its features are missing.
 pub const MIN_TRUNK_M: f64 = 0.05;
@@ -66,6 +132,14 @@ pub struct FeatureConfig {
     pub root_motion: bool,
     /// Append elbow and knee flexion angles. Default false.
     pub joint_angles: bool,
+    /// How the wrists are described. Default [`ArmFeatures::Invariant`].
+    pub arms: ArmFeatures,
+    /// Window of the turn-rate feature (s). Default 1 s.
+    pub turn_window_secs: f64,
+    /// Time constant (s) of an exponential smoothing of the joint positions before anything
+    /// else (tracked poses jitter); 0 = none. Restarts after a gap longer than
+    /// [`FeatureConfig::max_gap_secs`]. Default 0.
+    pub pose_smoothing_secs: f64,
 }
 
 impl Default for FeatureConfig {
@@ -76,6 +150,9 @@ impl Default for FeatureConfig {
             max_gap_secs: 0.5,
             root_motion: true,
             joint_angles: false,
+            arms: ArmFeatures::Invariant,
+            turn_window_secs: 1.0,
+            pose_smoothing_secs: 0.0,
         }
     }
 }
@@ -83,7 +160,20 @@ impl Default for FeatureConfig {
 impl FeatureConfig {
     /// Length of a feature vector under this configuration.
     pub fn dimension(&self) -> usize {
-        2 * POSITION_DIMS + if self.root_motion { 4 } else { 0 } + if self.joint_angles { 4 } else { 0 }
+        let body = match self.arms {
+            ArmFeatures::Positions => POSE_DIMS,
+            ArmFeatures::Invariant => 6 * NON_WRIST_SLOTS.len() + INVARIANT_WRIST_DIMS * WRIST_SLOTS.len(),
+        };
+        body + if self.root_motion { 4 } else { 0 } + if self.joint_angles { 4 } else { 0 }
+    }
+
+    /// Number of leading body-frame position coordinates in a feature vector (15 with
+    /// [`ArmFeatures::Positions`], 9 with [`ArmFeatures::Invariant`]): the posture part.
+    pub fn position_dimensions(&self) -> usize {
+        match self.arms {
+            ArmFeatures::Positions => POSITION_DIMS,
+            ArmFeatures::Invariant => 3 * NON_WRIST_SLOTS.len(),
+        }
     }
 
     /// Checks that the durations are finite and non-negative.
@@ -92,6 +182,8 @@ impl FeatureConfig {
             ("velocity_window_secs", self.velocity_window_secs),
             ("velocity_smoothing_secs", self.velocity_smoothing_secs),
             ("max_gap_secs", self.max_gap_secs),
+            ("turn_window_secs", self.turn_window_secs),
+            ("pose_smoothing_secs", self.pose_smoothing_secs),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(MotionError::InvalidParameter {
@@ -106,18 +198,29 @@ impl FeatureConfig {
 }
 
 /// Names of the feature vector's components, in order (`l_wrist.x`, `l_wrist.vx`, `root.vx`,
-/// `yaw_rate`, `l_elbow.flexion`).
+/// `turn_rate`, `l_elbow.flexion`).
 pub fn feature_names(config: &FeatureConfig) -> Vec<String> {
     let mut names = Vec::with_capacity(config.dimension());
+    let slots: &[usize] = match config.arms {
+        ArmFeatures::Positions => &[0, 1, 2, 3, 4],
+        ArmFeatures::Invariant => &NON_WRIST_SLOTS,
+    };
     for suffix in [["x", "y", "z"], ["vx", "vy", "vz"]] {
-        for joint in FEATURE_JOINTS {
+        for slot in slots {
             for s in suffix {
-                names.push(format!("{}.{s}", joint.name()));
+                names.push(format!("{}.{s}", FEATURE_JOINTS[*slot].name()));
+            }
+        }
+    }
+    if config.arms == ArmFeatures::Invariant {
+        for slot in WRIST_SLOTS {
+            for s in ["lift", "oscillation", "vx", "vy", "vz"] {
+                names.push(format!("{}.{s}", FEATURE_JOINTS[slot].name()));
             }
         }
     }
     if config.root_motion {
-        names.extend(["root.vx", "root.vy", "root.vz", "yaw_rate"].map(String::from));
+        names.extend(["root.vx", "root.vy", "root.vz", "turn_rate"].map(String::from));
     }
     if config.joint_angles {
         names.extend(
@@ -167,6 +270,10 @@ impl BodyFrame {
 pub struct FrameFeatures {
     /// The feature vector (layout in the module docs).
     pub values: Vec<f64>,
+    /// The pose vector: body-frame positions of [`FEATURE_JOINTS`], then their unsmoothed
+    /// velocities (the windowed difference, before the exponential smoothing) ([`POSE_DIMS`]
+    /// values, body-scale units and per second).
+    pub pose_values: Vec<f64>,
     /// The body frame of this pose.
     pub frame: BodyFrame,
     /// Pelvis velocity in the world (m/s), smoothed as the other velocities.
@@ -228,6 +335,41 @@ pub struct FeatureExtractor {
     scale_sum_m: f64,
     scale_count: usize,
     smoothed: Option<SmoothedVelocity>,
+    oscillation_window_frames: usize,
+    oscillation: [Oscillation; 2],
+    turn_window_frames: usize,
+    /// `(frame, heading)` of the valid frames within the turn window.
+    headings: VecDeque<(usize, f64)>,
+    pose_alpha: f64,
+    /// Last smoothed pose and its frame.
+    smoothed_pose: Option<(usize, JointPositions)>,
+}
+
+/// Reversal counting of one wrist.
+#[derive(Debug, Clone, Default)]
+struct Oscillation {
+    /// Last velocity faster than [`OSCILLATION_MIN_SPEED`].
+    last_fast: Option<Vector3<f64>>,
+    /// Frames of the reversals within the window.
+    reversals: VecDeque<usize>,
+}
+
+impl Oscillation {
+    fn push(&mut self, index: usize, velocity: Option<Vector3<f64>>, window_frames: usize) {
+        if let Some(v) = velocity.filter(|v| v.norm() > OSCILLATION_MIN_SPEED) {
+            if self.last_fast.is_some_and(|last| last.dot(&v) < 0.0) {
+                self.reversals.push_back(index);
+            }
+            self.last_fast = Some(v);
+        }
+        while self.reversals.front().is_some_and(|r| index - r >= window_frames) {
+            self.reversals.pop_front();
+        }
+    }
+}
+
+fn signed_log(v: f64) -> f64 {
+    v.signum() * (v.abs() / VELOCITY_LOG_SCALE).ln_1p()
 }
 
 #[derive(Debug, Clone)]
@@ -267,6 +409,16 @@ impl FeatureExtractor {
             scale_sum_m: 0.0,
             scale_count: 0,
             smoothed: None,
+            oscillation_window_frames: ((OSCILLATION_WINDOW_SECS * fps).round() as usize).max(1),
+            oscillation: Default::default(),
+            turn_window_frames: ((config.turn_window_secs * fps).round() as usize).max(1),
+            headings: VecDeque::new(),
+            pose_alpha: if config.pose_smoothing_secs > 0.0 {
+                1.0 - (-dt_secs / config.pose_smoothing_secs).exp()
+            } else {
+                1.0
+            },
+            smoothed_pose: None,
         })
     }
 
@@ -285,12 +437,26 @@ impl FeatureExtractor {
         self.frame_index
     }
 
+    fn smooth_pose(&mut self, index: usize, pose: &JointPositions) -> JointPositions {
+        let mut out = *pose;
+        if let Some((last, previous)) = &self.smoothed_pose
+            && index - last <= self.max_gap_frames
+        {
+            for (o, p) in out.positions.iter_mut().zip(&previous.positions) {
+                *o = p + (*o - p) * self.pose_alpha;
+            }
+        }
+        self.smoothed_pose = Some((index, out));
+        out
+    }
+
     /// Takes the next frame's pose (`None` when the tracker lost it) and returns its features,
     /// `None` when the pose is missing or degenerate.
     pub fn push(&mut self, pose: Option<&JointPositions>) -> Option<FrameFeatures> {
         let index = self.frame_index;
         self.frame_index += 1;
         let pose = pose.filter(|p| p.is_finite())?;
+        let pose = &self.smooth_pose(index, pose);
         let pelvis = pose.get(CanonicalJoint::Pelvis);
         let trunk_m = (pose.get(CanonicalJoint::Neck) - pelvis).norm();
         if trunk_m.is_nan() || trunk_m < MIN_TRUNK_M {
@@ -329,6 +495,14 @@ impl FeatureExtractor {
             let yaw_rate = wrap_angle(heading - r.heading_rad) / span_secs;
             SmoothedVelocity { joints, root_world, yaw_rate }
         });
+        let raw_joints = raw.as_ref().map_or([0.0; POSITION_DIMS], |r| r.joints);
+        let raw_wrists: [Option<Vector3<f64>>; 2] = WRIST_SLOTS.map(|slot| {
+            raw.as_ref()
+                .map(|r| Vector3::new(r.joints[3 * slot], r.joints[3 * slot + 1], r.joints[3 * slot + 2]))
+        });
+        for (osc, v) in self.oscillation.iter_mut().zip(raw_wrists) {
+            osc.push(index, v, self.oscillation_window_frames);
+        }
         let alpha = self.smoothing_alpha;
         self.smoothed = match (raw, self.smoothed.take()) {
             (Some(raw), Some(mut s)) => {
@@ -348,6 +522,16 @@ impl FeatureExtractor {
             }),
         };
         let velocity = self.smoothed.clone()?;
+        while self.headings.front().is_some_and(|(i, _)| index - i > self.turn_window_frames) {
+            self.headings.pop_front();
+        }
+        // Headings compared as axes (mod π): a pose seen turned round for a few frames (a
+        // tracker's front/back confusion) does not read as a half turn. Real turns of less
+        // than 90° per window are unchanged.
+        let turn_rate = self.headings.front().map_or(0.0, |(i, h)| {
+            0.5 * wrap_angle(2.0 * (heading - h)) / ((index - i) as f64 * self.dt_secs)
+        });
+        self.headings.push_back((index, heading));
 
         // Keep at most what the window and gap need.
         self.history.push_back(ValidFrame { index, body_positions, pelvis, heading_rad: heading });
@@ -355,13 +539,32 @@ impl FeatureExtractor {
             self.history.pop_front();
         }
 
+        let mut pose_values = Vec::with_capacity(POSE_DIMS);
+        pose_values.extend_from_slice(&body_positions);
+        pose_values.extend_from_slice(&raw_joints);
         let mut values = Vec::with_capacity(self.config.dimension());
-        values.extend_from_slice(&body_positions);
-        values.extend_from_slice(&velocity.joints);
+        match self.config.arms {
+            ArmFeatures::Positions => values.extend_from_slice(&pose_values),
+            ArmFeatures::Invariant => {
+                for block in [&body_positions, &velocity.joints] {
+                    for slot in NON_WRIST_SLOTS {
+                        values.extend_from_slice(&block[3 * slot..3 * slot + 3]);
+                    }
+                }
+                let window_secs = self.oscillation_window_frames as f64 * self.dt_secs;
+                for ((osc, slot), v) in self.oscillation.iter().zip(WRIST_SLOTS).zip(raw_wrists) {
+                    let z = body_positions[3 * slot + 2];
+                    values.push(((z - LIFT_START).max(0.0) / LIFT_SCALE).tanh());
+                    values.push(osc.reversals.len() as f64 / window_secs);
+                    let v = v.unwrap_or_else(Vector3::zeros);
+                    values.extend(v.iter().map(|c| signed_log(*c)));
+                }
+            }
+        }
         if self.config.root_motion {
             let root_body = frame.world_from_body_rotation().inverse() * velocity.root_world / scale_m;
             values.extend_from_slice(root_body.as_slice());
-            values.push(velocity.yaw_rate);
+            values.push(turn_rate);
         }
         if self.config.joint_angles {
             use CanonicalJoint as J;
@@ -376,6 +579,7 @@ impl FeatureExtractor {
         }
         Some(FrameFeatures {
             values,
+            pose_values,
             frame,
             root_velocity_world_mps: velocity.root_world,
             yaw_rate_rad_per_s: velocity.yaw_rate,
@@ -394,6 +598,31 @@ pub fn sequence_features(
     Ok(poses.iter().map(|p| extractor.push(p.as_ref()).map(|f| f.values)).collect())
 }
 
+/// Feature vectors and pose vectors of a sequence, frame by frame (`None`: missing).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FeatureSequence {
+    /// Feature vectors ([`FrameFeatures::values`]).
+    pub values: Vec<Option<Vec<f64>>>,
+    /// Pose vectors ([`FrameFeatures::pose_values`]).
+    pub poses: Vec<Option<Vec<f64>>>,
+}
+
+/// Feature and pose vectors of a complete sequence (as [`clip_features`]).
+pub fn clip_feature_sequence(
+    poses: &[JointPositions],
+    fps: f64,
+    config: &FeatureConfig,
+) -> Result<FeatureSequence, MotionError> {
+    let mut extractor = FeatureExtractor::new(config, fps)?;
+    let mut out = FeatureSequence::default();
+    for p in poses {
+        let f = extractor.push(Some(p));
+        out.poses.push(f.as_ref().map(|f| f.pose_values.clone()));
+        out.values.push(f.map(|f| f.values));
+    }
+    Ok(out)
+}
+
 /// Features of a complete sequence (no missing poses; degenerate poses still give `None`).
 pub fn clip_features(
     poses: &[JointPositions],
@@ -402,32 +631,6 @@ pub fn clip_features(
 ) -> Result<Vec<Option<Vec<f64>>>, MotionError> {
     let mut extractor = FeatureExtractor::new(config, fps)?;
     Ok(poses.iter().map(|p| extractor.push(Some(p)).map(|f| f.values)).collect())
-}
-
-/// A copy of a raw feature sequence whose hands, head and feet move `factor` times as far:
-/// body-frame positions become `first + factor · (x − first)` (`first`: the first present
-/// frame) and their velocities `factor · v`; root motion and joint angles are kept. Used to
-/// make training data cover smaller and larger versions of a movement (styles differ mostly
-/// in amplitude).
-pub fn augment_amplitude(sequence: &[Option<Vec<f64>>], factor: f64) -> Vec<Option<Vec<f64>>> {
-    let Some(first) = sequence.iter().flatten().next().cloned() else {
-        return sequence.to_vec();
-    };
-    sequence
-        .iter()
-        .map(|x| {
-            x.as_ref().map(|x| {
-                let mut y = x.clone();
-                for d in 0..POSITION_DIMS.min(y.len()) {
-                    y[d] = first[d] + factor * (x[d] - first[d]);
-                }
-                for v in y.iter_mut().take((2 * POSITION_DIMS).min(x.len())).skip(POSITION_DIMS) {
-                    *v *= factor;
-                }
-                y
-            })
-        })
-        .collect()
 }
 
 /// Per-dimension standardisation `(x − mean) / std` learned from training features.
@@ -550,41 +753,51 @@ mod tests {
 
     #[test]
     fn features_are_invariant_to_heading_position_and_size() {
-        let config =
-            FeatureConfig { joint_angles: true, velocity_smoothing_secs: 0.1, ..FeatureConfig::default() };
-        let base: Vec<JointPositions> = (0..20)
-            .map(|t| {
-                let mut p = standing(Vector3::new(0.03 * t as f64, 0.0, 0.0), 0.02 * t as f64);
-                let w = p.get(CanonicalJoint::RWrist);
-                p.set(CanonicalJoint::RWrist, w + Vector3::new(0.0, 0.0, 0.02 * t as f64));
-                p
-            })
-            .collect();
-        let moved: Vec<JointPositions> = base
-            .iter()
-            .map(|p| {
-                let r = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.3);
-                let mut q = *p;
-                for x in q.positions.iter_mut() {
-                    *x = Point3::from(r * (x.coords * 1.2) + Vector3::new(5.0, -3.0, 0.0));
+        for arms in [ArmFeatures::Positions, ArmFeatures::Invariant] {
+            let config = FeatureConfig {
+                joint_angles: true,
+                velocity_smoothing_secs: 0.1,
+                arms,
+                ..FeatureConfig::default()
+            };
+            let base: Vec<JointPositions> = (0..20)
+                .map(|t| {
+                    let mut p = standing(Vector3::new(0.03 * t as f64, 0.0, 0.0), 0.02 * t as f64);
+                    let w = p.get(CanonicalJoint::RWrist);
+                    p.set(CanonicalJoint::RWrist, w + Vector3::new(0.0, 0.0, 0.02 * t as f64));
+                    p
+                })
+                .collect();
+            let moved: Vec<JointPositions> = base
+                .iter()
+                .map(|p| {
+                    let r = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.3);
+                    let mut q = *p;
+                    for x in q.positions.iter_mut() {
+                        *x = Point3::from(r * (x.coords * 1.2) + Vector3::new(5.0, -3.0, 0.0));
+                    }
+                    q
+                })
+                .collect();
+            let a = clip_features(&base, 30.0, &config).unwrap();
+            let b = clip_features(&moved, 30.0, &config).unwrap();
+            assert_eq!(a[0].as_ref().unwrap().len(), config.dimension());
+            assert_eq!(feature_names(&config).len(), config.dimension());
+            for (x, y) in a.iter().zip(&b) {
+                for (u, v) in x.as_ref().unwrap().iter().zip(y.as_ref().unwrap()) {
+                    assert!((u - v).abs() < 1e-9, "{u} vs {v}");
                 }
-                q
-            })
-            .collect();
-        let a = clip_features(&base, 30.0, &config).unwrap();
-        let b = clip_features(&moved, 30.0, &config).unwrap();
-        assert_eq!(a[0].as_ref().unwrap().len(), config.dimension());
-        assert_eq!(feature_names(&config).len(), config.dimension());
-        for (x, y) in a.iter().zip(&b) {
-            for (u, v) in x.as_ref().unwrap().iter().zip(y.as_ref().unwrap()) {
-                assert!((u - v).abs() < 1e-9, "{u} vs {v}");
             }
+            let last = a[19].as_ref().unwrap();
+            let names = feature_names(&config);
+            if arms == ArmFeatures::Positions {
+                // Raising the right wrist at 0.6 m/s shows as an upward velocity (0.6 / 0.5 units/s).
+                assert!((last[15 + 3 + 2] - 1.2).abs() < 0.05, "{}", last[15 + 5]);
+            }
+            // Turning left at 0.6 rad/s.
+            let yaw = names.iter().position(|n| n == "turn_rate").unwrap();
+            assert!((last[yaw] - 0.6).abs() < 0.05);
         }
-        // Raising the right wrist at 0.6 m/s shows as an upward velocity (0.6 / 0.5 units/s).
-        let last = a[19].as_ref().unwrap();
-        assert!((last[15 + 3 + 2] - 1.2).abs() < 0.05, "{}", last[15 + 5]);
-        // Turning left at 0.6 rad/s.
-        assert!((last[2 * POSITION_DIMS + 3] - 0.6).abs() < 0.05);
     }
 
     #[test]
@@ -598,6 +811,85 @@ mod tests {
         assert!(f[0].is_some() && f[1].is_none() && f[2].is_none() && f[3].is_none() && f[4].is_some());
         assert!(FeatureExtractor::new(&config, 0.0).is_err());
         assert!(FeatureExtractor::new(&config, f64::NAN).is_err());
+    }
+
+    /// Reference for [`Oscillation`]: reversals counted over the whole velocity history, then
+    /// those within the window kept.
+    fn reference_reversals(velocities: &[Option<Vector3<f64>>], window: usize) -> usize {
+        let now = velocities.len() - 1;
+        let mut last: Option<Vector3<f64>> = None;
+        let mut count = 0;
+        for (t, v) in velocities.iter().enumerate() {
+            let Some(v) = v else { continue };
+            if v.norm() <= OSCILLATION_MIN_SPEED {
+                continue;
+            }
+            if last.is_some_and(|l| l.dot(v) < 0.0) && now - t < window {
+                count += 1;
+            }
+            last = Some(*v);
+        }
+        count
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn oscillation_count_matches_reference(
+            raw in proptest::collection::vec(proptest::option::weighted(0.9, (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0)), 1..80),
+            window in 1usize..40,
+        ) {
+            let velocities: Vec<Option<Vector3<f64>>> =
+                raw.iter().map(|v| v.map(|(x, y, z)| Vector3::new(x, y, z) * 0.3)).collect();
+            let mut osc = Oscillation::default();
+            for (t, v) in velocities.iter().enumerate() {
+                osc.push(t, *v, window);
+                proptest::prop_assert_eq!(osc.reversals.len(), reference_reversals(&velocities[..=t], window));
+            }
+        }
+    }
+
+    #[test]
+    fn invariant_arm_features_see_waving_not_its_size() {
+        let config = FeatureConfig::default();
+        assert_eq!(config.arms, ArmFeatures::Invariant);
+        assert_eq!(feature_names(&config).len(), config.dimension());
+        let names = feature_names(&config);
+        let lift = names.iter().position(|n| n == "r_wrist.lift").unwrap();
+        let osc = names.iter().position(|n| n == "r_wrist.oscillation").unwrap();
+        // The right hand at head height waving side to side at 2 Hz, with a small and a large
+        // amplitude; and the same hand raised slowly without waving.
+        let take = |amplitude_m: f64, waving: bool| -> Vec<Vec<f64>> {
+            let poses: Vec<JointPositions> = (0..90)
+                .map(|t| {
+                    let mut p = standing(Vector3::zeros(), 0.0);
+                    let time = t as f64 / 30.0;
+                    let (dy, z) = if waving {
+                        (amplitude_m * (std::f64::consts::TAU * 2.0 * time).sin(), 1.6)
+                    } else {
+                        (0.0, 0.95 + 0.7 * time / 3.0)
+                    };
+                    p.set(CanonicalJoint::RWrist, Point3::new(0.1, -0.3 + dy, z));
+                    p
+                })
+                .collect();
+            clip_features(&poses, 30.0, &config).unwrap().into_iter().map(Option::unwrap).collect()
+        };
+        let small = take(0.03, true);
+        let large = take(0.25, true);
+        let raise = take(0.0, false);
+        // 2 Hz = 4 reversals a second, whatever the amplitude.
+        assert!((small[80][osc] - 4.0).abs() <= 1.0, "{}", small[80][osc]);
+        assert!((large[80][osc] - 4.0).abs() <= 1.0, "{}", large[80][osc]);
+        assert_eq!(raise[80][osc], 0.0);
+        // A hand at head height is fully lifted, the hanging left hand is not.
+        assert!(small[80][lift] > 0.99 && large[80][lift] > 0.99);
+        let l_lift = names.iter().position(|n| n == "l_wrist.lift").unwrap();
+        assert_eq!(small[80][l_lift], 0.0);
+        // The pose vector keeps the wrists' positions in every layout.
+        let mut extractor = FeatureExtractor::new(&config, 30.0).unwrap();
+        let f = extractor.push(Some(&standing(Vector3::zeros(), 0.0))).unwrap();
+        assert_eq!(f.pose_values.len(), POSE_DIMS);
+        assert!((f.pose_values[3 + 2] * f.frame.scale_m - (0.95 - 1.0)).abs() < 1e-9);
     }
 
     #[test]

@@ -2,52 +2,61 @@
 //! (thesis §2.6 and §5.3).
 //!
 //! A pose sequence (16 canonical joints per frame) becomes a sequence of feature vectors
-//! ([`features`]: hands, head and feet in a heading-normalised body frame, their velocities,
-//! root motion). One HMM per movement class (Gaussian or discrete over a k-means alphabet)
-//! is learned with Baum–Welch; the forward algorithm gives online class posteriors, and the
-//! predicted state distribution gives the expected next positions of hands and head, the
-//! high-level prediction the Kalman filter takes as its control input (§5.1).
+//! ([`features`]: head and feet in a heading-normalised body frame and their velocities;
+//! for each wrist a style-invariant lift, oscillation rate and compressed velocity; root
+//! motion and turn rate). One HMM per movement class (Gaussian or discrete over a k-means
+//! alphabet) is learned with Baum–Welch; the forward algorithm gives online class posteriors,
+//! and the predicted state distribution gives the expected next pose, the high-level
+//! prediction the Kalman filter takes as its control input (§5.1).
 //!
 //! # Entry points
 //! - [`load_labelled_dir`]: BVH clips with their class (Bandai Namco JSON label or file name);
 //!   [`load_motion_file`] / [`load_motion_dir`]: clips without labels.
 //! - [`learn_supervised`] → [`MotionModelSet`] ([`MotionModelSet::save`] / [`MotionModelSet::load`],
-//!   versioned JSON).
+//!   versioned JSON, [`MODEL_FORMAT_VERSION`]; another version is refused with
+//!   [`MotionError::ModelVersion`]).
 //! - [`recognize`] / [`recognize_with_gaps`] → [`Recognition`] (label, per-class
-//!   log-likelihoods, online label per frame, latency).
+//!   log-likelihoods, online label per frame, latency); [`Recognition::for_clip`] gives the
+//!   `voxtrack recognize --json` object.
 //! - [`OnlineRecognizer`]: `push_pose(Option<&JointPositions>) -> posteriors`, one frame at a
-//!   time; [`predict_next`] / [`predict_ahead`] → [`PredictedFeatures`].
+//!   time; [`OnlineRecognizer::predict_pose`] → [`PredictedPose`] (every joint, world metres,
+//!   `h` frames ahead); [`predict_next`] / [`predict_ahead`] → [`PredictedFeatures`] (the
+//!   details: expected pose vector, predicted body frame, per-joint variants).
 //! - [`learn_unsupervised`]: discovers `K` classes from unlabelled sequences.
 //! - [`eval`]: cross-validation folds, confusion matrix, latency.
 //! - Building blocks: [`hmm::Hmm`] (forward log-space and scaled, backward, Viterbi,
 //!   Baum–Welch), [`emission`] (Gaussian diagonal/full, discrete), [`kmeans`].
 //!
 //! # Choices (measured with the examples, Bandai Namco dataset 2, truth poses)
-//! - Default model ([`LearnConfig::default`]): Gaussian HMMs with full covariance (ridge
-//!   0.3 in standardised units), 12 ergodic states per class, velocities smoothed over
-//!   0.3 s. Measured alternatives that did worse on whole-clip hold-out: diagonal
-//!   covariance, a tighter variance floor (fits held-out clips about as well, generalises much
-//!   worse to a held-out style), left-to-right and cyclic topologies, joint angles,
-//!   amplitude augmentation, a discriminant projection ([`lda`]), discrete HMMs over a
-//!   k-means alphabet, and the variable-length Markov model ([`vlmm`], evaluated by
-//!   [`eval::cross_validate_vlmm`], not wired into the recognizer since it does not win).
+//! - Features ([`features::FeatureConfig::default`]): wrists described by
+//!   [`features::ArmFeatures::Invariant`] (a small feminine wave and a large masculine one
+//!   look alike; with the wrists' body-frame positions instead, `--arm-positions`, whole
+//!   styles held out fell to 81.4 %), turn rate over 1 s (the hips' swing with every step
+//!   cancels: 95.0 → 95.7 % ergodic).
+//! - Model ([`LearnConfig::default`]): Gaussian HMMs with full covariance (ridge 0.3 in
+//!   standardised units), 12 states per class, left-to-right with jumps of at most 2 (97.1 %
+//!   styles held out against 95.7 % ergodic; 8 or 16 states, tempo augmentation
+//!   [`LearnConfig::augment_tempi`] `0.7,1.4`: no better). Measured alternatives with the
+//!   earlier features that did worse: diagonal covariance, a tighter variance floor, joint
+//!   angles, a discriminant projection ([`lda`]), discrete HMMs over a k-means alphabet, the
+//!   variable-length Markov model ([`vlmm`], evaluated by [`eval::cross_validate_vlmm`], not
+//!   wired into the recognizer since it does not win).
 //!
 //! # Measured (Bandai Namco dataset 2: 140 clips, 10 classes, styles normal ×8 / masculine
-//! ×3 / feminine ×3 per class; truth poses; 2-core machine)
+//! ×3 / feminine ×3 per class; truth poses; 2-core shared machine)
 //! - `cargo run --release -p voxtrack-motion --example crossval`: whole clips held out
-//!   (stratified 7-fold) 99.3 % (139/140), mean online latency 0.67 s; whole styles held
-//!   out (train on two, test on the third) 81.4 % (114/140; feminine 17/30, masculine 27/30,
-//!   normal 70/80), latency 1.93 s. Diagonal covariance (`--kind diagonal`): 97.9 % / 72.9 %;
-//!   leave-one-clip-out with it (`--kind diagonal --folds 0 --clips-only`): 99.3 %.
-//! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.679 with K = 10
-//!   (styles and wave/raise of the same hand are not separated).
-//! - `cargo run --release -p voxtrack-motion --example prediction [-- --horizon 4]`: from
-//!   truth poses constant-velocity extrapolation beats every HMM prediction of wrists and
-//!   head (mean error 1 frame ahead: 5.2 mm against 14.8 mm for the anchored HMM prediction;
-//!   4 frames ahead: 46.7 mm against 53.8 mm), except for running 4 frames ahead (182.8 against
-//!   144.0 mm).
-//! - Learning on all 140 clips: 13.8 s; recognition ≈ 0.1 ms per frame; model file 5.7 MB.
-//!
+//!   (stratified 7-fold) 99.3 % (139/140), mean online latency 0.74 s from the clip start;
+//!   whole styles held out (train on two, test on the third) 97.1 % (136/140; feminine 27/30,
+//!   masculine 30/30, normal 79/80; the three feminine raises of the right hand taken for
+//!   waves), latency 1.01 s.
+//! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.879 with
+//!   K = 10 (initial partition 0.871; walk and walk-turn-right share a cluster, run is split
+//!   in two).
+//! - `cargo run --release -p voxtrack-motion --example tracked`: recognition from tracked
+//!   poses (see the example).
+//! - `cargo run --release -p voxtrack-motion --example prediction [-- --horizon 4 --filter wave]`:
+//!   HMM prediction against constant velocity, from truth poses.
+
 //! # Conventions
 //! - Input poses: world metres, right-handed, z up ([`voxtrack_core::JointPositions`]).
 //! - Body frame: origin at the pelvis, x forward, y left, z up, lengths in units of the
@@ -109,10 +118,13 @@ pub use error::MotionError;
 pub use features::{BodyFrame, FeatureConfig, FeatureExtractor, FrameFeatures, Normalizer};
 pub use model::{
     ClassModel, ClassModels, LearnConfig, MODEL_FORMAT_VERSION, ModelKind, MotionModelSet, Topology,
-    initial_chain, learn_codebook, learn_supervised, train_discrete_hmm, train_gaussian_hmm,
+    initial_chain, learn_codebook, learn_supervised, resample_tempo, train_discrete_hmm, train_gaussian_hmm,
 };
 pub use online::{
-    OnlineConfig, OnlineRecognizer, PredictedFeatures, PredictedJoint, Recognition, last_observation,
-    latency_frames, predict_ahead, predict_next, recognize, recognize_with_gaps,
+    ClipRecognition, OnlineConfig, OnlineRecognizer, PredictedFeatures, PredictedJoint, PredictedPose,
+    Recognition, last_observation, latency_frames, predict_ahead, predict_next, recognize,
+    recognize_with_gaps,
 };
-pub use unsupervised::{ClusterInit, UnsupervisedConfig, UnsupervisedResult, learn_unsupervised, purity};
+pub use unsupervised::{
+    ClusterInit, SequenceSummary, UnsupervisedConfig, UnsupervisedResult, learn_unsupervised, purity,
+};

@@ -2,7 +2,7 @@
 //! and the high-level prediction of the next pose (thesis §5.1, §5.3).
 
 use crate::MotionError;
-use crate::features::{BodyFrame, FEATURE_JOINTS, FeatureExtractor, FrameFeatures, POSITION_DIMS};
+use crate::features::{BodyFrame, FEATURE_JOINTS, FeatureExtractor, FrameFeatures, POSE_DIMS, POSITION_DIMS};
 use crate::hmm::log_sum_exp;
 use crate::model::{ChainTables, MotionModelSet};
 use nalgebra::{Point3, Vector3};
@@ -45,6 +45,7 @@ pub struct OnlineRecognizer {
     frames: usize,
     observed_frames: usize,
     last_features: Option<FrameFeatures>,
+    last_pose: Option<JointPositions>,
     frames_since_features: usize,
 }
 
@@ -77,6 +78,7 @@ impl OnlineRecognizer {
             frames: 0,
             observed_frames: 0,
             last_features: None,
+            last_pose: None,
             frames_since_features: 0,
         })
     }
@@ -99,6 +101,7 @@ impl OnlineRecognizer {
         match features {
             Some(f) => {
                 self.last_features = Some(f);
+                self.last_pose = pose.copied();
                 self.frames_since_features = 0;
             }
             None => self.frames_since_features += 1,
@@ -113,6 +116,7 @@ impl OnlineRecognizer {
     pub fn push_features(&mut self, features: Option<&[f64]>) -> Result<Vec<f64>, MotionError> {
         let z = features.map(|x| self.model.observation(x)).transpose()?;
         self.last_features = None;
+        self.last_pose = None;
         self.step(z.as_ref());
         Ok(self.posteriors())
     }
@@ -206,6 +210,51 @@ impl OnlineRecognizer {
     pub fn frames(&self) -> (usize, usize) {
         (self.frames, self.observed_frames)
     }
+
+    /// The expected whole pose `horizon_frames` after the last pushed frame (1 = the next
+    /// frame; with a tracker that steps every K-th frame, pass K and push only the tracked
+    /// frames with `fps / K`): the high-level prediction for the tracking filter's control
+    /// input (thesis §5.1). `None` before the first usable pose or after
+    /// [`OnlineRecognizer::push_features`].
+    ///
+    /// Every joint of the last usable pose is carried with the predicted body frame (pelvis
+    /// moved on with its smoothed velocity, heading turned on with the yaw rate); wrists, head
+    /// and ankles then take the HMM's anchored prediction
+    /// ([`PredictedJoint::anchored_position_world_m`]).
+    pub fn predict_pose(&self, horizon_frames: usize) -> Option<PredictedPose> {
+        let last = self.last_features.as_ref()?;
+        let pose = self.last_pose.as_ref()?;
+        let predicted = predict_ahead(self, horizon_frames)?;
+        let mut joints = JointPositions::zeros();
+        for joint in CanonicalJoint::ALL {
+            let in_body = last.frame.body_from_world(&pose.get(joint));
+            joints.set(joint, predicted.body_frame.world_from_body(&in_body));
+        }
+        for j in &predicted.joints {
+            joints.set(j.joint, j.anchored_position_world_m);
+        }
+        let best = self.best_class();
+        let labels = self.labels();
+        Some(PredictedPose {
+            horizon_frames: predicted.horizon_frames,
+            joints,
+            label: best.map(|k| labels[k].to_owned()),
+            confidence: best.map_or(0.0, |k| predicted.class_posteriors[k]),
+        })
+    }
+}
+
+/// What [`OnlineRecognizer::predict_pose`] returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PredictedPose {
+    /// Frames ahead of the last pushed frame.
+    pub horizon_frames: usize,
+    /// The expected pose, every canonical joint (world metres, z up).
+    pub joints: JointPositions,
+    /// The most probable movement class now (the online label).
+    pub label: Option<String>,
+    /// Its posterior probability.
+    pub confidence: f64,
 }
 
 /// The result of recognizing one clip (the `voxtrack recognize --json` object, less `clip`).
@@ -219,6 +268,35 @@ pub struct Recognition {
     pub frames: Vec<Option<String>>,
     /// Frames from the clip start until the online label equals `label` and stays so.
     pub latency_frames: usize,
+}
+
+/// A [`Recognition`] with the clip it is of: the `voxtrack recognize --json` object, fields
+/// in the order `clip, label, scores, frames, latency_frames`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClipRecognition {
+    /// The clip's file name.
+    pub clip: String,
+    /// Most likely class over the whole clip.
+    pub label: String,
+    /// `log p(clip | class)` per class (natural log).
+    pub scores: BTreeMap<String, f64>,
+    /// Online label after each frame (`null` before the first frame with a pose).
+    pub frames: Vec<Option<String>>,
+    /// Frames from the clip start until the online label equals `label` and stays so.
+    pub latency_frames: usize,
+}
+
+impl Recognition {
+    /// The result named after its clip.
+    pub fn for_clip(self, clip: impl Into<String>) -> ClipRecognition {
+        ClipRecognition {
+            clip: clip.into(),
+            label: self.label,
+            scores: self.scores,
+            frames: self.frames,
+            latency_frames: self.latency_frames,
+        }
+    }
 }
 
 /// Frames from the start until `frames[t..]` all equal `label`; `None` if the last frame
@@ -273,9 +351,11 @@ pub struct PredictedJoint {
     /// Expected world position (m, z up) at the predicted frame: the state means' body-frame
     /// position mapped with the predicted body frame (coarse: a state covers a range of poses).
     pub position_world_m: Point3<f64>,
-    /// The last observed body-frame position plus the change the HMM expects
-    /// (`E[x_{t+h}] − E[x_t]`, both from the state means), mapped with the predicted body
-    /// frame: the prediction anchored on the measurement.
+    /// The last observed body-frame position plus the displacement the HMM expects,
+    /// `dt · Σ_{s=1..h} E[v_{t+s}]` (the state means' body-frame velocities under the
+    /// propagated state distribution), mapped with the predicted body frame: the prediction
+    /// anchored on the measurement. A wave's turn-round is in it when the state distribution
+    /// moves on to the states of the opposite stroke.
     pub anchored_position_world_m: Point3<f64>,
     /// Expected world velocity (m/s) at the predicted frame.
     pub velocity_world_mps: Vector3<f64>,
@@ -283,10 +363,11 @@ pub struct PredictedJoint {
 
 /// What [`predict_next`] / [`predict_ahead`] return.
 ///
-/// The expected feature vector is `E[x_{t+h} | o_1..t] = Σ_c p(c | o_1..t) Σ_j p(s_{t+h} = j |
+/// The expected pose vector is `E[x_{t+h} | o_1..t] = Σ_c p(c | o_1..t) Σ_j p(s_{t+h} = j |
 /// o_1..t, c) μ_{c,j}`, with the state distribution propagated `h` steps through each class's
-/// transition matrix, de-standardised. The body part of it (positions and velocities in the
-/// body frame, body-scale units) is mapped to the world with the *predicted* body frame: the
+/// transition matrix (`μ_{c,j}`: [`crate::ClassModel::state_pose_means`]). It (positions and
+/// velocities in the body frame, body-scale units) is mapped to the world with the
+/// *predicted* body frame: the
 /// current pelvis moved by `h · dt` times the current smoothed pelvis velocity, the current
 /// heading turned by `h · dt` times the current yaw rate, the current body scale.
 #[derive(Debug, Clone, PartialEq)]
@@ -295,7 +376,7 @@ pub struct PredictedFeatures {
     pub horizon_frames: usize,
     /// Frames since the last frame with a pose (0 when the last frame had one).
     pub frames_since_observation: usize,
-    /// Expected feature vector (layout of [`crate::features`], not standardised).
+    /// Expected pose vector ([`crate::features::FrameFeatures::pose_values`] layout).
     pub features: Vec<f64>,
     /// The predicted body frame used to map it to the world.
     pub body_frame: BodyFrame,
@@ -320,12 +401,13 @@ pub fn predict_next(recognizer: &OnlineRecognizer) -> Option<PredictedFeatures> 
 /// Prediction `horizon_frames` ahead of the last pushed frame (≥ 1).
 pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Option<PredictedFeatures> {
     let last = recognizer.last_features.as_ref()?;
-    let model = &recognizer.model;
-    let dim = model.normalizer.dimension();
+    let dim = POSE_DIMS;
     let posteriors = recognizer.posteriors();
     let h = horizon_frames.max(1);
+    let dt_secs = recognizer.extractor.dt_secs();
     let mut z = vec![0.0; dim];
-    let mut z_now = vec![0.0; dim];
+    // Σ_{s=1..h} E[v_{t+s}] of the joints (body frame, body-scale units per second).
+    let mut summed_velocity = [0.0; POSITION_DIMS];
     for (k, (tab, means)) in recognizer.tables.iter().zip(&recognizer.state_means).enumerate() {
         let n = tab.log_initial.len();
         let mut p: Vec<f64> = if recognizer.log_filter[k].is_empty() {
@@ -333,24 +415,24 @@ pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Op
         } else {
             recognizer.log_filter[k].iter().map(|l| l.exp()).collect()
         };
-        for (pj, mean) in p.iter().zip(means) {
-            let w = posteriors[k] * pj;
-            for (v, m) in z_now.iter_mut().zip(mean) {
-                *v += w * m;
-            }
-        }
-        for _ in 0..h {
+        // Frames already missed count as steps too.
+        for step in 0..h + recognizer.frames_since_features {
             p = (0..n).map(|j| (0..n).map(|i| p[i] * tab.transition[i * n + j]).sum()).collect();
-        }
-        for (pj, mean) in p.iter().zip(means) {
-            let w = posteriors[k] * pj;
-            for (v, m) in z.iter_mut().zip(mean) {
-                *v += w * m;
+            let last_step = step + 1 == h + recognizer.frames_since_features;
+            for (pj, mean) in p.iter().zip(means) {
+                let w = posteriors[k] * pj;
+                for (sv, m) in summed_velocity.iter_mut().zip(&mean[POSITION_DIMS..]) {
+                    *sv += w * m;
+                }
+                if last_step {
+                    for (v, m) in z.iter_mut().zip(mean) {
+                        *v += w * m;
+                    }
+                }
             }
         }
     }
-    let features = model.normalizer.denormalize(&z);
-    let features_now = model.normalizer.denormalize(&z_now);
+    let features = z;
     let ahead_secs = (h + recognizer.frames_since_features) as f64 * recognizer.extractor.dt_secs();
     let body_frame = BodyFrame {
         origin: last.frame.origin + last.root_velocity_world_mps * ahead_secs,
@@ -367,12 +449,14 @@ pub fn predict_ahead(recognizer: &OnlineRecognizer, horizon_frames: usize) -> Op
             let v = POSITION_DIMS + 3 * j;
             let vel = Vector3::new(features[v], features[v + 1], features[v + 2]);
             let position_world_m = body_frame.world_from_body(&p);
-            let change = Vector3::new(
-                features[3 * j] - features_now[3 * j],
-                features[3 * j + 1] - features_now[3 * j + 1],
-                features[3 * j + 2] - features_now[3 * j + 2],
+            let change =
+                Vector3::new(summed_velocity[3 * j], summed_velocity[3 * j + 1], summed_velocity[3 * j + 2])
+                    * dt_secs;
+            let observed = Point3::new(
+                last.pose_values[3 * j],
+                last.pose_values[3 * j + 1],
+                last.pose_values[3 * j + 2],
             );
-            let observed = Point3::new(last.values[3 * j], last.values[3 * j + 1], last.values[3 * j + 2]);
             let anchored_position_world_m = body_frame.world_from_body(&(observed + change));
             // World velocity = root velocity + yaw rate × lever arm + body-relative velocity.
             let omega = Vector3::new(0.0, 0.0, last.yaw_rate_rad_per_s);

@@ -16,7 +16,7 @@
 
 use crate::MotionError;
 use crate::emission::CovarianceKind;
-use crate::features::{Normalizer, POSITION_DIMS, clip_features};
+use crate::features::{FeatureConfig, FeatureSequence, Normalizer, clip_feature_sequence};
 use crate::kmeans::{KMeansConfig, kmeans};
 use crate::model::{
     LearnConfig, ModelKind, MotionModelSet, Topology, learn_from_features, train_gaussian_hmm,
@@ -29,9 +29,28 @@ use voxtrack_core::JointPositions;
 /// k-means++ seedings tried by [`ClusterInit::FeatureSummary`].
 pub const KMEANS_RESTARTS: u64 = 20;
 
-/// [`sequence_summary`] keeps the means of the features from this index on (velocities
-/// and root motion).
-const SUMMARY_MEAN_FROM: usize = POSITION_DIMS;
+/// Floor added to a standard deviation before its log in [`SequenceSummary::LogSpreadAndMeans`]
+/// (standardised units).
+pub const SUMMARY_LOG_FLOOR: f64 = 0.05;
+
+/// What [`sequence_summary`] keeps of a sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SequenceSummary {
+    /// Standard deviation over time of every feature, and the means of the non-posture ones.
+    SpreadAndMeans,
+    /// As `SpreadAndMeans` with `ln(sd + SUMMARY_LOG_FLOOR)` for the spreads: a performer
+    /// moving twice as far shifts every spread by the same `ln 2`, while a feature that only
+    /// one movement moves (a waving hand's oscillation) stands out by orders of magnitude.
+    LogSpreadAndMeans,
+    /// The means of the non-posture features only (velocities, the wrists' lift and
+    /// oscillation, root motion): what the performer does, not how much.
+    Means,
+    /// Spread and mean of the features after the head's and feet's positions and velocities
+    /// only: with [`crate::features::ArmFeatures::Invariant`], the wrists' lift, oscillation
+    /// and compressed velocity, and the root motion, the features that vary least with style.
+    ArmsAndRoot,
+}
 
 /// How the initial partition is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,11 +66,17 @@ pub enum ClusterInit {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct UnsupervisedConfig {
     /// Settings of the cluster HMMs (and the features). Default: [`LearnConfig::default`] with
-    /// diagonal covariances (purity 0.68 against 0.64 with full ones, K = 10).
+    /// diagonal covariances and ergodic chains (the settings the purity below was measured
+    /// with; with the earlier features diagonal beat full covariance, 0.68 against 0.64).
     pub learn: LearnConfig,
-    /// Initial partition. Default [`ClusterInit::FeatureSummary`] (purity 0.68 against 0.42
-    /// for [`ClusterInit::HmmDistance`] on Bandai Namco dataset 2 with K = 10).
+    /// Initial partition. Default [`ClusterInit::FeatureSummary`] (with the earlier features
+    /// purity 0.68 against 0.42 for [`ClusterInit::HmmDistance`], K = 10).
     pub init: ClusterInit,
+    /// Summary of [`ClusterInit::FeatureSummary`]. Default [`SequenceSummary::ArmsAndRoot`]
+    /// (Bandai Namco dataset 2, K = 10: purity 0.879 after refinement, against 0.679 for
+    /// `SpreadAndMeans`, 0.657 `LogSpreadAndMeans`, 0.557 `Means`; the others split the
+    /// run clips by style and merge a hand's raise with its wave).
+    pub summary: SequenceSummary,
     /// States of the per-sequence HMMs of [`ClusterInit::HmmDistance`]. Default 4.
     pub init_states: usize,
     /// Most refinement rounds. Default 10.
@@ -63,9 +88,11 @@ impl Default for UnsupervisedConfig {
         Self {
             learn: LearnConfig {
                 kind: ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
+                topology: Topology::Ergodic,
                 ..LearnConfig::default()
             },
             init: ClusterInit::FeatureSummary,
+            summary: SequenceSummary::ArmsAndRoot,
             init_states: 4,
             max_rounds: 10,
         }
@@ -140,7 +167,12 @@ pub fn agglomerative_average(distance: &[Vec<f64>], k: usize) -> Vec<usize> {
 /// move, and how fast) and the mean of the velocity and root-motion features (direction of
 /// travel and turning). Mean positions are left out: they carry the performer's posture,
 /// which varies with style more than with the movement.
-pub fn sequence_summary(sequence: &[Option<Vec<f64>>], dimension: usize) -> Vec<f64> {
+pub fn sequence_summary(
+    sequence: &[Option<Vec<f64>>],
+    config: &FeatureConfig,
+    summary: SequenceSummary,
+) -> Vec<f64> {
+    let dimension = config.dimension();
     let frames: Vec<&Vec<f64>> = sequence.iter().flatten().collect();
     let n = frames.len().max(1) as f64;
     let mut mean = vec![0.0; dimension];
@@ -155,8 +187,20 @@ pub fn sequence_summary(sequence: &[Option<Vec<f64>>], dimension: usize) -> Vec<
             *s += (v - m) * (v - m) / n;
         }
     }
-    let mut out: Vec<f64> = sd.into_iter().map(f64::sqrt).collect();
-    out.extend_from_slice(&mean[SUMMARY_MEAN_FROM.min(dimension)..]);
+    if summary == SequenceSummary::ArmsAndRoot {
+        let from = (2 * config.position_dimensions()).min(dimension);
+        let mut out: Vec<f64> = sd[from..].iter().map(|v| v.sqrt()).collect();
+        out.extend_from_slice(&mean[from..]);
+        return out;
+    }
+    let mut out: Vec<f64> = match summary {
+        SequenceSummary::SpreadAndMeans => sd.into_iter().map(f64::sqrt).collect(),
+        SequenceSummary::LogSpreadAndMeans => {
+            sd.into_iter().map(|v| (v.sqrt() + SUMMARY_LOG_FLOOR).ln()).collect()
+        }
+        SequenceSummary::Means | SequenceSummary::ArmsAndRoot => Vec::new(),
+    };
+    out.extend_from_slice(&mean[config.position_dimensions().min(dimension)..]);
     out
 }
 
@@ -185,8 +229,9 @@ pub fn learn_unsupervised(
         });
     }
     let fc = &config.learn.features;
-    let raw: Vec<Vec<Option<Vec<f64>>>> =
-        sequences.par_iter().map(|(p, fps)| clip_features(p, *fps, fc)).collect::<Result<_, _>>()?;
+    let both: Vec<FeatureSequence> =
+        sequences.par_iter().map(|(p, fps)| clip_feature_sequence(p, *fps, fc)).collect::<Result<_, _>>()?;
+    let (raw, poses): (Vec<_>, Vec<_>) = both.into_iter().map(|s| (s.values, s.poses)).unzip();
     let normalizer = Normalizer::fit(raw.iter().map(|s| s.as_slice()), fc.dimension())?;
     let z: Vec<Vec<Option<Vec<f64>>>> =
         raw.iter().map(|s| normalizer.normalize_sequence(s)).collect::<Result<_, _>>()?;
@@ -226,7 +271,8 @@ pub fn learn_unsupervised(
             agglomerative_average(&d, k)
         }
         ClusterInit::FeatureSummary => {
-            let summaries: Vec<Vec<f64>> = z.iter().map(|s| sequence_summary(s, fc.dimension())).collect();
+            let summaries: Vec<Vec<f64>> =
+                z.iter().map(|s| sequence_summary(s, fc, config.summary)).collect();
             // Standardise the summary components across sequences.
             let refs_seq: Vec<Option<Vec<f64>>> = summaries.iter().cloned().map(Some).collect();
             let sn = Normalizer::fit([refs_seq.as_slice()], summaries[0].len())?;
@@ -249,7 +295,7 @@ pub fn learn_unsupervised(
     let mut assignments = initial.clone();
     let mut rounds = 0;
     let mut model =
-        learn_from_features(&groups_of(&assignments, k), &z, &z, normalizer.clone(), None, &config.learn);
+        learn_from_features(&groups_of(&assignments, k), &z, &poses, normalizer.clone(), None, &config.learn);
     while rounds < config.max_rounds {
         let current = model?;
         rounds += 1;
@@ -279,8 +325,14 @@ pub fn learn_unsupervised(
             break;
         }
         assignments = next;
-        model =
-            learn_from_features(&groups_of(&assignments, k), &z, &z, normalizer.clone(), None, &config.learn);
+        model = learn_from_features(
+            &groups_of(&assignments, k),
+            &z,
+            &poses,
+            normalizer.clone(),
+            None,
+            &config.learn,
+        );
     }
     Ok(UnsupervisedResult { model: model?, assignments, initial_assignments: initial, rounds })
 }

@@ -196,6 +196,36 @@ fn prediction_follows_the_recognized_movement() {
 }
 
 #[test]
+fn predicted_pose_is_whole_and_follows_the_body() {
+    let train: Vec<LabelledClip> = (0..4).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
+    let model = learn_supervised(&train, &small_config()).unwrap();
+    let mut rec = OnlineRecognizer::new(&model, FPS).unwrap();
+    assert!(rec.predict_pose(1).is_none());
+    let test = clip(1, 6);
+    let (mut err_pose, mut err_hold, mut n) = (0.0, 0.0, 0.0);
+    for t in 0..test.poses.len() - 4 {
+        rec.push_pose(Some(&test.poses[t]));
+        let pose = rec.predict_pose(4).unwrap();
+        assert_eq!(pose.horizon_frames, 4);
+        assert!(pose.joints.is_finite());
+        if t > 30 {
+            assert_eq!(pose.label.as_deref(), Some("walk"));
+            assert!(pose.confidence > 0.5 && pose.confidence <= 1.0);
+            // The walker's trunk is carried forward with the pelvis velocity.
+            for j in [J::Pelvis, J::Neck, J::LShoulder] {
+                err_pose += (pose.joints.get(j) - test.poses[t + 4].get(j)).norm();
+                err_hold += (test.poses[t].get(j) - test.poses[t + 4].get(j)).norm();
+                n += 1.0;
+            }
+        }
+    }
+    assert!(err_pose < 0.3 * err_hold, "predicted {} m, held {} m", err_pose / n, err_hold / n);
+    // After a lost frame the prediction still comes, from the last usable pose.
+    rec.push_pose(None);
+    assert!(rec.predict_pose(1).is_some());
+}
+
+#[test]
 fn model_file_round_trip() {
     let train: Vec<LabelledClip> = (0..3).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
     let dir = std::env::temp_dir().join(format!("voxtrack-motion-test-{}", std::process::id()));
@@ -219,7 +249,9 @@ fn model_file_round_trip() {
     // Wrong version, broken JSON, and an invalid model are errors naming the file.
     let model = learn_supervised(&train, &small_config()).unwrap();
     let text = model.to_json_string().unwrap();
-    let bumped = text.replacen("\"format_version\": 1", "\"format_version\": 99", 1);
+    let current = format!("\"format_version\": {}", voxtrack_motion::MODEL_FORMAT_VERSION);
+    assert!(text.contains(&current));
+    let bumped = text.replacen(&current, "\"format_version\": 99", 1);
     let err = MotionModelSet::from_json_str(&bumped, &dir.join("x.json")).unwrap_err().to_string();
     assert!(err.contains("x.json") && err.contains("99"), "{err}");
     assert!(MotionModelSet::from_json_str(&text[..text.len() / 2], &dir.join("y.json")).is_err());
@@ -291,4 +323,25 @@ fn real_clips_when_available() {
         let r = recognize(&model, &t.poses, t.fps).unwrap();
         assert_eq!(r.label, t.label);
     }
+}
+
+#[test]
+fn tempo_resampling() {
+    let poses = clip(1, 2).poses;
+    assert_eq!(voxtrack_motion::resample_tempo(&poses, 1.0), poses);
+    let fast = voxtrack_motion::resample_tempo(&poses, 2.0);
+    assert_eq!(fast.len(), (poses.len() - 1) / 2 + 1);
+    assert_eq!(fast[3], poses[6]);
+    let slow = voxtrack_motion::resample_tempo(&poses, 0.5);
+    assert_eq!(slow.len(), 2 * (poses.len() - 1) + 1);
+    let mid = slow[5].get(J::RWrist);
+    let expected = nalgebra::center(&poses[2].get(J::RWrist), &poses[3].get(J::RWrist));
+    assert!((mid - expected).norm() < 1e-12);
+    // Learning with tempo variants works and counts them as training sequences.
+    let train: Vec<LabelledClip> = (0..3).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
+    let config = LearnConfig { augment_tempi: vec![0.8, 1.25], ..small_config() };
+    let model = learn_supervised(&train, &config).unwrap();
+    let test = clip(0, 9);
+    assert_eq!(recognize(&model, &test.poses, FPS).unwrap().label, test.label);
+    assert!(learn_supervised(&train, &LearnConfig { augment_tempi: vec![0.0], ..small_config() }).is_err());
 }

@@ -1,0 +1,130 @@
+//! Recognition from *tracked* poses, against the truth of the same frames.
+//!
+//! `cargo run --release -p voxtrack-motion --example tracked -- --train DIR --tracks DIR --clips DIR
+//! [--pose-smoothing S] [--states N] [--ergodic] [--min-variance V] [--kind-diagonal]`
+//!
+//! Learns from the truth of the clips in `--train`, then recognizes every track in `--tracks`
+//! (`<clip stem>.json`, written by `voxtrack recognize --through-tracker --save-track`) and,
+//! for comparison, the truth of the same frames (`--clips DIR/<stem>.bvh`). Prints the
+//! accuracy and confusion matrix of both, the online latency, and the mean absolute value
+//! of every feature from truth and from tracking (which features tracking disturbs).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use voxtrack_core::JointPositions;
+use voxtrack_motion::features::{feature_names, sequence_features};
+use voxtrack_motion::{
+    LearnConfig, label_from_file_name, latency_frames, learn_supervised, load_labelled_dir, load_motion_file,
+    recognize_with_gaps,
+};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let (mut train, mut tracks, mut clips) = (None, None, None);
+    let mut config = LearnConfig::default();
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--train" => train = args.next().map(PathBuf::from),
+            "--tracks" => tracks = args.next().map(PathBuf::from),
+            "--clips" => clips = args.next().map(PathBuf::from),
+            "--states" => config.states = args.next().ok_or("--states N")?.parse()?,
+            "--ergodic" => config.topology = voxtrack_motion::Topology::Ergodic,
+            "--min-variance" => config.min_variance = args.next().ok_or("--min-variance V")?.parse()?,
+            "--kind-diagonal" => {
+                config.kind = voxtrack_motion::ModelKind::Gaussian {
+                    covariance: voxtrack_motion::emission::CovarianceKind::Diagonal,
+                }
+            }
+            "--pose-smoothing" => {
+                config.features.pose_smoothing_secs = args.next().ok_or("--pose-smoothing S")?.parse()?
+            }
+            other => return Err(format!("unknown argument {other}").into()),
+        }
+    }
+    let (Some(train), Some(tracks), Some(clips)) = (train, tracks, clips) else {
+        return Err("--train DIR --tracks DIR --clips DIR".into());
+    };
+    let model = learn_supervised(&load_labelled_dir(&train)?, &config)?;
+    let labels: Vec<String> = model.labels().into_iter().map(String::from).collect();
+    let names = feature_names(&config.features);
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&tracks)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    paths.sort();
+    let mut confusion =
+        [vec![vec![0usize; labels.len()]; labels.len()], vec![vec![0; labels.len()]; labels.len()]];
+    let mut latency_secs = [0.0, 0.0];
+    let mut feature_abs = [vec![0.0; names.len()], vec![0.0; names.len()]];
+    let mut feature_n = [0.0f64, 0.0];
+    let mut by_style: BTreeMap<String, [usize; 3]> = BTreeMap::new();
+    for path in &paths {
+        let stem = path.file_stem().and_then(|s| s.to_str()).ok_or("name")?.to_string();
+        let (truth_label, style) = label_from_file_name(&stem).ok_or("label from name")?;
+        let track = voxtrack_mocap::Track::read(path)?;
+        let tracked: Vec<Option<JointPositions>> =
+            track.frames.iter().map(|f| if f.lost { None } else { f.positions }).collect();
+        let (mut truth, fps) = load_motion_file(clips.join(format!("{stem}.bvh")))?;
+        truth.truncate(tracked.len());
+        let truth: Vec<Option<JointPositions>> = truth.into_iter().map(Some).collect();
+        let mut line = format!("{stem:<45}");
+        for (k, poses) in [&truth, &tracked].into_iter().enumerate() {
+            let r = recognize_with_gaps(&model, poses, fps)?;
+            let t = labels.binary_search(&truth_label).map_err(|_| "unknown class")?;
+            let p = labels.binary_search(&r.label).map_err(|_| "unknown class")?;
+            confusion[k][t][p] += 1;
+            let lat = latency_frames(&r.frames, &truth_label).unwrap_or(r.frames.len());
+            latency_secs[k] += lat as f64 / fps;
+            let e = by_style.entry(style.clone()).or_default();
+            e[k] += usize::from(t == p);
+            if k == 0 {
+                e[2] += 1;
+            }
+            line.push_str(&format!(" {:>22}", r.label));
+            for x in sequence_features(poses, fps, &config.features)?.iter().flatten() {
+                for (a, v) in feature_abs[k].iter_mut().zip(x) {
+                    *a += v.abs();
+                }
+                feature_n[k] += 1.0;
+            }
+        }
+        println!("{line}");
+    }
+    let n = paths.len().max(1);
+    for (k, name) in ["truth (same frames)", "tracked"].iter().enumerate() {
+        let correct: usize = (0..labels.len()).map(|i| confusion[k][i][i]).sum();
+        println!(
+            "== {name}: {:.1} % ({correct}/{}), online latency {:.2} s from clip start",
+            100.0 * correct as f64 / n as f64,
+            paths.len(),
+            latency_secs[k] / n as f64
+        );
+        for (i, l) in labels.iter().enumerate() {
+            println!("  {i:>2} {l}");
+        }
+        print!("truth\\pred");
+        for i in 0..labels.len() {
+            print!("{i:>4}");
+        }
+        println!();
+        for (i, row) in confusion[k].iter().enumerate() {
+            print!("{i:>10}");
+            for v in row {
+                print!("{v:>4}");
+            }
+            println!();
+        }
+    }
+    for (style, [t, k, n]) in by_style {
+        println!("  style {style}: truth {t}/{n}, tracked {k}/{n}");
+    }
+    println!("mean |feature|: truth vs tracked");
+    for (i, name) in names.iter().enumerate() {
+        println!(
+            "  {name:<20} {:>8.3} {:>8.3}",
+            feature_abs[0][i] / feature_n[0].max(1.0),
+            feature_abs[1][i] / feature_n[1].max(1.0)
+        );
+    }
+    Ok(())
+}
