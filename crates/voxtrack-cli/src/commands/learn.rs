@@ -1,15 +1,140 @@
 //! `voxtrack learn --motions DIR --out MODEL [--unsupervised --classes K]`.
+//!
+//! Supervised: one HMM per movement class, the class read from each clip's Bandai Namco JSON
+//! label (else its file name) without the dataset prefix (`wave-left-hand`). Unsupervised:
+//! `K` classes discovered from the clips alone (labels, when the clips have them, are read
+//! only afterwards, to print the purity of the clusters).
 
+use anyhow::Context;
 use clap::Args;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use voxtrack_motion::emission::CovarianceKind;
+use voxtrack_motion::{
+    LearnConfig, ModelKind, MotionError, UnsupervisedConfig, learn_supervised, learn_unsupervised,
+    load_labelled_dir, load_motion_dir, purity,
+};
 
 /// Arguments of `voxtrack learn`.
 #[derive(Debug, Args)]
 pub struct LearnArgs {
-    /// Arguments (the command is not built yet).
-    rest: Vec<String>,
+    /// Directory of .bvh clips (with Bandai Namco .json labels, or named
+    /// `<dataset>_<class>_<style>_<NNN>.bvh`).
+    #[arg(long)]
+    motions: PathBuf,
+    /// Model file to write (versioned JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// Discover the classes without labels.
+    #[arg(long, requires = "classes")]
+    unsupervised: bool,
+    /// Number of classes to discover (with --unsupervised).
+    #[arg(long, requires = "unsupervised")]
+    classes: Option<usize>,
+    /// States per class HMM (default: the library's, 12 supervised).
+    #[arg(long)]
+    states: Option<usize>,
+    /// Emission model of the class HMMs: full, diagonal (Gaussian) or discrete (k-means
+    /// alphabet of --symbols symbols).
+    #[arg(long, default_value = "full")]
+    kind: String,
+    /// Alphabet size with --kind discrete.
+    #[arg(long, default_value_t = 64)]
+    symbols: usize,
+    /// Seed of the random choices.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+fn model_kind(args: &LearnArgs) -> anyhow::Result<ModelKind> {
+    Ok(match args.kind.as_str() {
+        "full" => ModelKind::Gaussian { covariance: CovarianceKind::Full },
+        "diagonal" => ModelKind::Gaussian { covariance: CovarianceKind::Diagonal },
+        "discrete" => ModelKind::Discrete { symbols: args.symbols },
+        other => anyhow::bail!("--kind must be full, diagonal or discrete, got {other:?}"),
+    })
 }
 
 /// Runs `voxtrack learn`.
 pub fn run(args: &LearnArgs) -> anyhow::Result<()> {
-    anyhow::bail!("learn is not implemented yet (issue #9); got {:?}", args.rest)
+    if args.unsupervised {
+        return run_unsupervised(args);
+    }
+    let mut config = LearnConfig { kind: model_kind(args)?, seed: args.seed, ..LearnConfig::default() };
+    if let Some(states) = args.states {
+        config.states = states;
+    }
+    let clips = load_labelled_dir(&args.motions)?;
+    anyhow::ensure!(!clips.is_empty(), "no .bvh clip in {}", args.motions.display());
+    let start = std::time::Instant::now();
+    let model = learn_supervised(&clips, &config)?;
+    model.save(&args.out)?;
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for c in &clips {
+        *counts.entry(c.label.as_str()).or_default() += 1;
+    }
+    println!(
+        "learned {} classes from {} clips in {:.1} s -> {}",
+        model.class_count(),
+        clips.len(),
+        start.elapsed().as_secs_f64(),
+        args.out.display()
+    );
+    for (label, n) in counts {
+        println!("  {label:<24} {n:>3} clips");
+    }
+    Ok(())
+}
+
+fn run_unsupervised(args: &LearnArgs) -> anyhow::Result<()> {
+    let k = args.classes.context("--unsupervised needs --classes K")?;
+    let mut config = UnsupervisedConfig::default();
+    config.learn.seed = args.seed;
+    if args.kind != "full" || args.states.is_some() {
+        config.learn.kind = model_kind(args)?;
+    }
+    if let Some(states) = args.states {
+        config.learn.states = states;
+    }
+    // Labels, when there are any, are withheld from learning and only score the result.
+    let (paths, sequences, labels) = match load_labelled_dir(&args.motions) {
+        Ok(clips) => {
+            let labels = Some(clips.iter().map(|c| c.label.clone()).collect::<Vec<_>>());
+            let paths: Vec<PathBuf> = clips.iter().map(|c| c.path.clone().unwrap_or_default()).collect();
+            let sequences: Vec<_> = clips.into_iter().map(|c| (c.poses, c.fps)).collect();
+            (paths, sequences, labels)
+        }
+        Err(MotionError::NoLabel { .. }) => {
+            let clips = load_motion_dir(&args.motions)?;
+            let paths = clips.iter().map(|c| c.0.clone()).collect();
+            (paths, clips.into_iter().map(|(_, p, fps)| (p, fps)).collect(), None)
+        }
+        Err(e) => return Err(e.into()),
+    };
+    anyhow::ensure!(!sequences.is_empty(), "no .bvh clip in {}", args.motions.display());
+    let start = std::time::Instant::now();
+    let result = learn_unsupervised(&sequences, k, &config)?;
+    result.model.save(&args.out)?;
+    println!(
+        "discovered {k} classes from {} clips in {:.1} s ({} refinement rounds) -> {}",
+        sequences.len(),
+        start.elapsed().as_secs_f64(),
+        result.rounds,
+        args.out.display()
+    );
+    let names = result.model.labels();
+    for (cluster, name) in names.iter().enumerate() {
+        let members: Vec<String> = paths
+            .iter()
+            .zip(&result.assignments)
+            .filter(|(_, a)| **a == cluster)
+            .map(|(p, _)| p.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned()))
+            .collect();
+        println!("  {name} ({} clips): {}", members.len(), members.join(" "));
+    }
+    if let Some(labels) = labels {
+        let refs: Vec<&str> = labels.iter().map(String::as_str).collect();
+        println!("purity against the withheld labels: {:.3}", purity(&result.assignments, &refs));
+    }
+    Ok(())
 }
