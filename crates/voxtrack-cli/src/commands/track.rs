@@ -304,7 +304,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         .with_context(|| format!("opening {}", args.dataset.display()))?;
     let rig = dataset.rig().clone();
     let config = tracker_config(args, dataset.as_ref())?;
-    let grid = config.grid.clone();
+    let grid = config.grid;
     let mut tracker = Tracker::new(&rig, config)?;
     // A manifest that gives silhouettes and no background (dancer-8view) is tracked from its
     // silhouettes; a synthetic directory's masks/ are ground truth and used only on request.
@@ -404,7 +404,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         lost += usize::from(state.lost);
         bar.inc(1);
         bar.set_message(format!("lost {lost}"));
-        if plain_progress && (done % plain_step == 0 || done == indices.len()) {
+        if plain_progress && (done.is_multiple_of(plain_step) || done == indices.len()) {
             eprintln!("tracked {done}/{} frames ({lost} lost)", indices.len());
         }
         if interrupted.load(Ordering::SeqCst) {
