@@ -17,6 +17,8 @@ pub const MAX_CAMERAS: usize = 32;
 pub const TOP_EDGE: usize = 16;
 /// Nodes with no edge longer than this are decided voxel by voxel.
 pub const LEAF_EDGE: usize = 4;
+/// Voxels in a full leaf (one bit each in the leaf's `u64` masks).
+const LEAF_VOXELS: usize = LEAF_EDGE * LEAF_EDGE * LEAF_EDGE;
 
 /// Nodes reaching closer than this to the camera plane (metres of depth) are not classified
 /// by the fast footprint bound: it needs a positive minimum depth.
@@ -71,6 +73,9 @@ pub struct OctreeCarver {
 struct GridAffine {
     origin: [f64; 3],
     step: [[f64; 3]; 3],
+    /// Offset of voxel `v = dx + 4 (dy + 4 dz)` of a leaf from the leaf's first voxel:
+    /// `dx · step[0] + dy · step[1] + dz · step[2]`.
+    offsets: [[f64; 3]; LEAF_VOXELS],
 }
 
 impl GridAffine {
@@ -83,7 +88,12 @@ impl GridAffine {
             d[axis] = s[axis];
             p.work_from_camera(p.rotate(d))
         });
-        Self { origin, step }
+        let offsets = std::array::from_fn(|v| {
+            let d = [v % LEAF_EDGE, v / LEAF_EDGE % LEAF_EDGE, v / (LEAF_EDGE * LEAF_EDGE)];
+            let [fx, fy, fz] = d.map(|d| d as i64 as f64);
+            std::array::from_fn(|c| fx * step[0][c] + fy * step[1][c] + fz * step[2][c])
+        });
+        Self { origin, step, offsets }
     }
 
     #[inline(always)]
@@ -389,7 +399,7 @@ impl Ctx<'_> {
         let allowed_misses = policy.max_misses - st.misses;
         let needed_hits = policy.min_views.saturating_sub(st.hits);
         let (mut hits, mut misses) = (BitCounter::default(), BitCounter::default());
-        for &cam in &st.ids[..st.n] {
+        for (&cam, &set) in st.ids[..st.n].iter().zip(&st.sets[..st.n]) {
             let cam = cam as usize;
             let p = &self.carver.projectors[cam];
             let g = &self.carver.affine[cam];
@@ -397,23 +407,43 @@ impl Ctx<'_> {
             let (bits, bits_per_row) = (mask.words(), mask.words_per_row() * 64);
             let base = g.at(a[0], a[1], a[2]);
             let (mut hit, mut seen) = (0u64, 0u64);
-            for dz in 0..size[2] {
-                for dy in 0..size[1] {
-                    let (fy, fz) = (dy as i64 as f64, dz as i64 as f64);
-                    let mut q: [f64; 3] =
-                        std::array::from_fn(|c| base[c] + fy * g.step[1][c] + fz * g.step[2][c]);
-                    let row0 = LEAF_EDGE * (dy + LEAF_EDGE * dz);
-                    for dx in 0..size[0] {
-                        let v = row0 + dx;
-                        if alive >> v & 1 == 1
-                            && let Some((px, py)) = p.pixel_from_work(q)
-                            && let (Some(x), Some(y)) = (pixel_of(px, p.width_f), pixel_of(py, p.height_f))
-                        {
-                            let e = y as usize * bits_per_row + x as usize;
-                            seen |= 1 << v;
-                            hit |= ((bits[e >> 6] >> (e & 63)) & 1) << v;
+            if !p.is_distorted() && set & UNSEEN == 0 {
+                // Every centre of the node projects into the image (its footprint did, unclipped,
+                // in front of the camera): no visibility test. Work space is K·p, so a pixel is
+                // two divisions away; only live voxels are projected.
+                let off = &g.offsets;
+                let mut live = alive;
+                while live != 0 {
+                    let v = live.trailing_zeros() as usize;
+                    live &= live - 1;
+                    let o = &off[v];
+                    let q = [base[0] + o[0], base[1] + o[1], base[2] + o[2]];
+                    let inv = 1.0 / q[2];
+                    let (x, y) = ((q[0] * inv + 0.5) as u32 as usize, (q[1] * inv + 0.5) as u32 as usize);
+                    let e = y * bits_per_row + x;
+                    hit |= bits.get(e >> 6).map_or(0, |w| (w >> (e & 63)) & 1) << v;
+                }
+                seen = alive;
+            } else {
+                for dz in 0..size[2] {
+                    for dy in 0..size[1] {
+                        let (fy, fz) = (dy as i64 as f64, dz as i64 as f64);
+                        let mut q: [f64; 3] =
+                            std::array::from_fn(|c| base[c] + fy * g.step[1][c] + fz * g.step[2][c]);
+                        let row0 = LEAF_EDGE * (dy + LEAF_EDGE * dz);
+                        for dx in 0..size[0] {
+                            let v = row0 + dx;
+                            if alive >> v & 1 == 1
+                                && let Some((px, py)) = p.pixel_from_work(q)
+                                && let (Some(x), Some(y)) =
+                                    (pixel_of(px, p.width_f), pixel_of(py, p.height_f))
+                            {
+                                let e = y as usize * bits_per_row + x as usize;
+                                seen |= 1 << v;
+                                hit |= ((bits[e >> 6] >> (e & 63)) & 1) << v;
+                            }
+                            q = [q[0] + g.step[0][0], q[1] + g.step[0][1], q[2] + g.step[0][2]];
                         }
-                        q = [q[0] + g.step[0][0], q[1] + g.step[0][1], q[2] + g.step[0][2]];
                     }
                 }
             }

@@ -4,6 +4,33 @@ use voxtrack_core::Mask;
 
 use crate::project::PixelRect;
 
+/// `BYTE_PREFIX[b][i]`: set bits among bits `0..=i` of the byte `b`.
+const BYTE_PREFIX: [[u32; 8]; 256] = {
+    let mut table = [[0u32; 8]; 256];
+    let mut b = 0;
+    while b < 256 {
+        let mut i = 0;
+        let mut count = 0;
+        while i < 8 {
+            count += (b >> i) & 1;
+            table[b][i] = count as u32;
+            i += 1;
+        }
+        b += 1;
+    }
+    table
+};
+
+/// `n ≤ 8` bits of a bit-packed row starting at bit `start` (low bit first; bits past the
+/// row's last word read as 0).
+#[inline(always)]
+fn bits_at(row: &[u64], start: usize, n: usize) -> u8 {
+    let (word, shift) = (start / 64, start % 64);
+    let lo = row.get(word).map_or(0, |w| w >> shift);
+    let hi = if shift > 64 - n { row.get(word + 1).map_or(0, |w| w << (64 - shift)) } else { 0 };
+    ((lo | hi) & ((1u64 << n) - 1)) as u8
+}
+
 /// A summed-area table over the bounding box of a mask's set pixels (everything outside it is
 /// known to be zero, so the table costs the silhouette's box, not the image).
 #[derive(Debug, Clone, Default)]
@@ -74,18 +101,26 @@ impl IntegralImage {
         for y in 0..h {
             let row = mask.row(ymin + y);
             // Prefix counts of the row, a word at a time, then one vectorizable add per pixel.
+            // Eight pixels at a time: the byte's prefix counts from a table, plus the count so
+            // far (one vectorizable add of eight lanes).
             let mut running = 0u32;
-            let (mut x, mut px) = (0, xmin);
-            while x < w {
-                let n = (64 - px % 64).min(w - x);
-                let mut bits = row[px / 64] >> (px % 64);
-                for s in &mut self.row_sum[x..x + n] {
-                    running += (bits & 1) as u32;
-                    bits >>= 1;
-                    *s = running;
+            let mut chunks = self.row_sum.chunks_exact_mut(8);
+            let mut px = xmin;
+            for out in &mut chunks {
+                let byte = bits_at(row, px, 8);
+                let prefix = &BYTE_PREFIX[byte as usize];
+                for (o, p) in out.iter_mut().zip(prefix) {
+                    *o = running + p;
                 }
-                x += n;
-                px += n;
+                running += byte.count_ones();
+                px += 8;
+            }
+            let tail = chunks.into_remainder();
+            if !tail.is_empty() {
+                let byte = bits_at(row, px, tail.len());
+                for (o, p) in tail.iter_mut().zip(&BYTE_PREFIX[byte as usize]) {
+                    *o = running + p;
+                }
             }
             let (prev, cur) = self.data.split_at_mut((y + 1) * stride);
             let prev = &prev[y * stride + 1..y * stride + stride];
