@@ -5,7 +5,9 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use voxtrack_core::Mask;
-use voxtrack_silhouette::bench::{ABS_DIFF_THRESHOLD, BENCH_FRAMES, abs_diff_threshold, vga_frames};
+use voxtrack_silhouette::bench::{
+    ABS_DIFF_THRESHOLD, BENCH_FRAMES, abs_diff_threshold, bench_frame, vga_frames,
+};
 use voxtrack_silhouette::{
     BackgroundModel, Cleaner, CleanupConfig, Mixture, MixtureConfig, RunningAverage, RunningAverageConfig,
 };
@@ -18,33 +20,33 @@ fn bench_models(c: &mut Criterion) {
     group.bench_function("baseline_abs_diff", |b| {
         let mut i = 0;
         b.iter(|| {
-            abs_diff_threshold(black_box(&images[i % BENCH_FRAMES]), &plate, ABS_DIFF_THRESHOLD, &mut mask);
+            abs_diff_threshold(black_box(&images[bench_frame(i)]), &plate, ABS_DIFF_THRESHOLD, &mut mask);
             i += 1;
         })
     });
 
     let mut average = RunningAverage::new(RunningAverageConfig::default()).unwrap();
     average.learn(&plate).unwrap();
-    for image in &images {
-        average.apply(image, &mut mask).unwrap();
+    for i in 0..2 * BENCH_FRAMES {
+        average.apply(&images[bench_frame(i)], &mut mask).unwrap();
     }
     group.bench_function("running_average", |b| {
         let mut i = 0;
         b.iter(|| {
-            average.apply(black_box(&images[i % BENCH_FRAMES]), &mut mask).unwrap();
+            average.apply(black_box(&images[bench_frame(i)]), &mut mask).unwrap();
             i += 1;
         })
     });
 
     let mut mixture = Mixture::new(MixtureConfig::default()).unwrap();
     mixture.learn(&plate).unwrap();
-    for image in &images {
-        mixture.apply(image, &mut mask).unwrap();
+    for i in 0..2 * BENCH_FRAMES {
+        mixture.apply(&images[bench_frame(i)], &mut mask).unwrap();
     }
     group.bench_function("mixture", |b| {
         let mut i = 0;
         b.iter(|| {
-            mixture.apply(black_box(&images[i % BENCH_FRAMES]), &mut mask).unwrap();
+            mixture.apply(black_box(&images[bench_frame(i)]), &mut mask).unwrap();
             i += 1;
         })
     });

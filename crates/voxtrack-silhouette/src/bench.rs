@@ -14,8 +14,20 @@ use voxtrack_core::{Mask, RgbImage};
 
 /// Seed of the benchmark scene.
 pub const BENCH_SEED: u64 = 42;
-/// Consecutive frames of the benchmark sequence (timed calls cycle through them).
+/// Consecutive frames of the benchmark sequence (timed calls go back and forth through
+/// them, see [`bench_frame`]).
 pub const BENCH_FRAMES: usize = 32;
+
+/// The frame of the `i`-th timed call: forwards through the sequence, then backwards
+/// (0, 1, …, 31, 30, …, 1, 0, 1, …), so the light drift and the figure's motion stay
+/// continuous. (Wrapping from the last frame to the first made the light jump by 12.7 %
+/// every 32 frames, which spawned spurious modes in a fifth of the pixels: a step, not
+/// the drift the scene stands for.)
+pub fn bench_frame(i: usize) -> usize {
+    let period = 2 * BENCH_FRAMES.max(2) - 2;
+    let k = i % period;
+    if k < BENCH_FRAMES { k } else { period - k }
+}
 /// Frames applied before timing starts.
 pub const WARMUP_FRAMES: usize = BENCH_FRAMES;
 /// Sensor noise of the benchmark scene, levels.
@@ -73,11 +85,11 @@ fn time_model<M: BackgroundModel>(model: &mut M, iterations: usize) -> Result<f6
     model.learn(&plate)?;
     let mut mask = Mask::new(plate.width(), plate.height());
     for i in 0..WARMUP_FRAMES {
-        model.apply(&images[i % images.len()], &mut mask)?;
+        model.apply(&images[bench_frame(i)], &mut mask)?;
     }
     let clock = ThreadClock::start();
-    for i in 0..iterations.max(1) {
-        model.apply(&images[i % images.len()], &mut mask)?;
+    for i in WARMUP_FRAMES..WARMUP_FRAMES + iterations.max(1) {
+        model.apply(&images[bench_frame(i)], &mut mask)?;
     }
     Ok(clock.elapsed_secs() * 1e3 / iterations.max(1) as f64)
 }
@@ -98,7 +110,7 @@ pub fn time_abs_diff_baseline_vga_ms(iterations: usize) -> f64 {
     let mut mask = Mask::new(plate.width(), plate.height());
     let clock = ThreadClock::start();
     for i in 0..iterations.max(1) {
-        abs_diff_threshold(&images[i % images.len()], &plate, ABS_DIFF_THRESHOLD, &mut mask);
+        abs_diff_threshold(&images[bench_frame(i)], &plate, ABS_DIFF_THRESHOLD, &mut mask);
     }
     clock.elapsed_secs() * 1e3 / iterations.max(1) as f64
 }

@@ -51,6 +51,7 @@ mod error;
 mod extractor;
 pub mod mixture;
 mod model;
+pub mod planes;
 pub mod quality;
 pub mod running_average;
 pub mod synthetic;

@@ -53,8 +53,9 @@
 use crate::SilhouetteError;
 use crate::absorb::{CandidateAccess, StaticAbsorber};
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
+use crate::planes::{Planes, deinterleave as deinterleave_planes};
 use voxtrack_core::{Mask, RgbImage};
-use wide::{f32x8, i16x8, i32x8, u8x16, u16x8};
+use wide::{f32x8, i16x8, i32x8, u16x8};
 
 /// Modes per pixel.
 pub const MAX_MODES: usize = 3;
@@ -1012,29 +1013,24 @@ impl BackgroundModel for Mixture {
         self.plain_pixels = 0;
         self.int_pixels = 0;
         let mut px: [Lanes; 3] = [[f32x8::ZERO; VECS]; 3];
-        let mut planes = [[0u8; LANES]; 3];
+        let mut planes: Planes = [[i16x8::splat(0); VECS]; 3];
         let int_step = IntStep::new(&step, gain);
         for y in 0..image.height() {
             for j in 0..self.words_per_row {
                 let x0 = j * LANES;
                 let n = LANES.min(width - x0);
                 let i0 = y * width + x0;
-                let rgb = &raw[3 * i0..3 * (i0 + n)];
                 let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
                 let b = y * self.words_per_row + j;
                 let (hot, cold) = (&mut self.hot[b], &mut self.cold[b]);
-                let done = if int_step.enabled {
-                    deinterleave_u8(rgb, &mut planes);
-                    int_pass(&planes, hot, &int_step) & valid
-                } else {
-                    0
-                };
+                deinterleave_planes(&raw[3 * i0..], n, &mut planes);
+                let done = if int_step.enabled { int_pass(&planes, hot, &int_step) & valid } else { 0 };
                 self.int_pixels += done.count_ones() as usize;
                 if done == valid {
                     mask.row_mut(y)[j] = 0;
                     continue;
                 }
-                deinterleave(rgb, &gain, &mut px);
+                planes_to_f32(&planes, &gain, &mut px);
                 let slow = fast_pass(&px, hot, &step, done) & valid;
                 let mut foreground = 0u64;
                 if slow != 0 {
@@ -1106,20 +1102,13 @@ impl BackgroundModel for Mixture {
     }
 }
 
-/// Up to 64 RGB pixels into three lane arrays, scaled by the gain (lanes past the end keep
-/// their old values).
+/// Channel planes as f32 lanes scaled by the gain (exactly `f32::from(level) · gain`).
 #[inline(always)]
-fn deinterleave(rgb: &[u8], gain: &[f32; 3], px: &mut [Lanes; 3]) {
-    let gain = [f32x8::splat(gain[0]), f32x8::splat(gain[1]), f32x8::splat(gain[2])];
-    for (v, chunk) in rgb.chunks(24).enumerate().take(VECS) {
-        let mut planes = [[0f32; 8]; 3];
-        for (l, p) in chunk.chunks_exact(3).enumerate() {
-            planes[0][l] = f32::from(p[0]);
-            planes[1][l] = f32::from(p[1]);
-            planes[2][l] = f32::from(p[2]);
-        }
-        for c in 0..3 {
-            px[c][v] = f32x8::new(planes[c]) * gain[c];
+fn planes_to_f32(planes: &Planes, gain: &[f32; 3], px: &mut [Lanes; 3]) {
+    for c in 0..3 {
+        let g = f32x8::splat(gain[c]);
+        for v in 0..VECS {
+            px[c][v] = f32x8::from_i32x8(i32x8::from_i16x8(planes[c][v])) * g;
         }
     }
 }
@@ -1132,16 +1121,6 @@ fn clip_weights(w: f32x8) -> f32x8 {
 #[inline(always)]
 fn clamp_vars(v: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
     v.simd_lt(lo).bitselect(lo, v.simd_gt(hi).bitselect(hi, v))
-}
-
-/// Up to 64 RGB pixels into three byte planes (lanes past the end keep their old values).
-#[inline(always)]
-fn deinterleave_u8(rgb: &[u8], planes: &mut [[u8; LANES]; 3]) {
-    for (l, p) in rgb.chunks_exact(3).enumerate().take(LANES) {
-        planes[0][l] = p[0];
-        planes[1][l] = p[1];
-        planes[2][l] = p[2];
-    }
 }
 
 #[inline(always)]
@@ -1157,7 +1136,7 @@ const LANE_BITS: [i16; 8] = [1, 2, 4, 8, 16, 32, 64, 128];
 /// of [`IntStep`] with the same integer operations as `PixelMixture::single_mode_step`;
 /// updates the lanes it applies to and returns their bits.
 #[inline(always)]
-fn int_pass(planes: &[[u8; LANES]; 3], block: &mut Hot, s: &IntStep) -> u64 {
+fn int_pass(planes: &Planes, block: &mut Hot, s: &IntStep) -> u64 {
     let gain = s.gain_q14.map(u16x8::splat);
     let alpha = i16x8::splat(s.alpha_q16);
     let (floor, vmin, vmax) =
@@ -1166,21 +1145,8 @@ fn int_pass(planes: &[[u8; LANES]; 3], block: &mut Hot, s: &IntStep) -> u64 {
     let (limit, tg) = (i16x8::splat(INT_D2_LIMIT), f32x8::splat(s.tg_quarter));
     let lane_bits = i16x8::new(LANE_BITS);
     let mut done = 0u64;
-    for half in 0..VECS / 2 {
-        let mut px = [[zero; 2]; 3];
-        for c in 0..3 {
-            let mut bytes = [0u8; 16];
-            bytes.copy_from_slice(&planes[c][16 * half..16 * half + 16]);
-            let bytes = u8x16::new(bytes);
-            for (h, wide) in
-                [u16x8::from_u8x16_low(bytes), u16x8::from_u8x16_high(bytes)].into_iter().enumerate()
-            {
-                let high: u16x8 = wide << 8;
-                px[c][h] = high.mul_keep_high(gain[c]).cast_signed();
-            }
-        }
-        for h in 0..2 {
-            let v = 2 * half + h;
+    for v in 0..VECS {
+        {
             let one_mode = block.weight[0][v].simd_eq(single)
                 & block.weight[1][v].simd_eq(zero)
                 & block.weight[2][v].simd_eq(zero);
@@ -1192,7 +1158,8 @@ fn int_pass(planes: &[[u8; LANES]; 3], block: &mut Hot, s: &IntStep) -> u64 {
             let mut d = [zero; 3];
             let mut d2 = zero;
             for c in 0..3 {
-                d[c] = px[c][h] - mean[c];
+                let high: u16x8 = planes[c][v].cast_unsigned() << 8;
+                d[c] = high.mul_keep_high(gain[c]).cast_signed() - mean[c];
                 let mut e = d[c].saturating_add(d[c]);
                 e = e.saturating_add(e);
                 e = e.saturating_add(e);

@@ -23,8 +23,9 @@
 
 use crate::SilhouetteError;
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
+use crate::planes::{LANES, Planes, VECS, deinterleave};
 use voxtrack_core::{Mask, RgbImage};
-use wide::{i16x8, u8x16, u16x8};
+use wide::{i16x8, u16x8};
 
 /// Settings of the [`RunningAverage`] model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -197,11 +198,6 @@ impl PixelAverage {
     }
 }
 
-/// Pixels per block: one mask word.
-const LANES: usize = 64;
-/// SIMD vectors per block.
-const VECS: usize = LANES / 8;
-
 /// The state of 64 pixels, each field contiguous (i16 fixed point, 8 bytes a pixel).
 #[derive(Debug, Clone)]
 struct Block {
@@ -283,13 +279,13 @@ impl RunningAverage {
     fn run(&mut self, image: &RgbImage, step: &AverageStep, mut mask: Option<&mut Mask>) {
         let width = image.width();
         let raw = image.as_raw();
-        let mut px = [[0u8; LANES]; 3];
+        let mut px: Planes = [[i16x8::splat(0); VECS]; 3];
         for y in 0..image.height() {
             for j in 0..self.words_per_row {
                 let x0 = j * LANES;
                 let n = LANES.min(width - x0);
                 let i0 = y * width + x0;
-                deinterleave(&raw[3 * i0..3 * (i0 + n)], &mut px);
+                deinterleave(&raw[3 * i0..], n, &mut px);
                 let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
                 let word = average_block(&px, &mut self.blocks[y * self.words_per_row + j], step) & valid;
                 if let Some(mask) = mask.as_deref_mut() {
@@ -297,16 +293,6 @@ impl RunningAverage {
                 }
             }
         }
-    }
-}
-
-/// Up to 64 RGB pixels into three planes (lanes past the end keep their old values).
-#[inline(always)]
-fn deinterleave(rgb: &[u8], px: &mut [[u8; LANES]; 3]) {
-    for (l, p) in rgb.chunks_exact(3).enumerate().take(LANES) {
-        px[0][l] = p[0];
-        px[1][l] = p[1];
-        px[2][l] = p[2];
     }
 }
 
@@ -363,41 +349,28 @@ fn mul_round_v(a: i16x8, b: i16x8) -> i16x8 {
 /// 64 lanes (8 × i16x8, SSE2), branch-free: the same integer operations as
 /// [`PixelAverage::step`]; returns the foreground bits (padding lanes included: mask them).
 #[inline(always)]
-fn average_block(px: &[[u8; LANES]; 3], block: &mut Block, s: &AverageStep) -> u64 {
+fn average_block(px: &Planes, block: &mut Block, s: &AverageStep) -> u64 {
     let floor = i16x8::splat(s.variance_floor);
     let inv_k2 = u16x8::splat(s.inv_threshold2_q16);
     let (alpha, foreground_alpha) = (i16x8::splat(s.alpha_q16), i16x8::splat(s.foreground_alpha_q16));
     let mut bits = 0u64;
-    for half in 0..VECS / 2 {
-        let mut planes = [[i16x8::splat(0); 2]; 3];
-        for c in 0..3 {
-            let bytes = u8x16::new(px[c][16 * half..16 * half + 16].try_into().unwrap_or([0; 16]));
-            planes[c] = [
-                i16x8::from_u8x16_low(bytes) << MEAN_FRAC_BITS,
-                i16x8::from_u8x16_high(bytes) << MEAN_FRAC_BITS,
-            ];
-        }
-        for h in 0..2 {
-            let v = 2 * half + h;
-            let (mr, mg, mb) = (block.mean[0][v], block.mean[1][v], block.mean[2][v]);
-            let var = block.variance[v];
-            let dr = planes[0][h] - mr;
-            let dg = planes[1][h] - mg;
-            let db = planes[2][h] - mb;
-            let (er, eg, eb) = (dr.saturating_add(dr), dg.saturating_add(dg), db.saturating_add(db));
-            let d2 = er
-                .mul_keep_high(er)
-                .saturating_add(eg.mul_keep_high(eg))
-                .saturating_add(eb.mul_keep_high(eb));
-            let scaled = d2.cast_unsigned().mul_keep_high(inv_k2).cast_signed();
-            let foreground = scaled.simd_gt(var.max(floor));
-            let a = foreground.bitselect(foreground_alpha, alpha);
-            block.mean[0][v] = mr + mul_round_v(a, dr);
-            block.mean[1][v] = mg + mul_round_v(a, dg);
-            block.mean[2][v] = mb + mul_round_v(a, db);
-            block.variance[v] = var + mul_round_v(a, d2 - var);
-            bits |= u64::from(foreground.to_bitmask() & 0xFF) << (8 * v);
-        }
+    for v in 0..VECS {
+        let (mr, mg, mb) = (block.mean[0][v], block.mean[1][v], block.mean[2][v]);
+        let var = block.variance[v];
+        let dr = (px[0][v] << MEAN_FRAC_BITS) - mr;
+        let dg = (px[1][v] << MEAN_FRAC_BITS) - mg;
+        let db = (px[2][v] << MEAN_FRAC_BITS) - mb;
+        let (er, eg, eb) = (dr.saturating_add(dr), dg.saturating_add(dg), db.saturating_add(db));
+        let d2 =
+            er.mul_keep_high(er).saturating_add(eg.mul_keep_high(eg)).saturating_add(eb.mul_keep_high(eb));
+        let scaled = d2.cast_unsigned().mul_keep_high(inv_k2).cast_signed();
+        let foreground = scaled.simd_gt(var.max(floor));
+        let a = foreground.bitselect(foreground_alpha, alpha);
+        block.mean[0][v] = mr + mul_round_v(a, dr);
+        block.mean[1][v] = mg + mul_round_v(a, dg);
+        block.mean[2][v] = mb + mul_round_v(a, db);
+        block.variance[v] = var + mul_round_v(a, d2 - var);
+        bits |= u64::from(foreground.to_bitmask() & 0xFF) << (8 * v);
     }
     bits
 }

@@ -102,7 +102,7 @@ fn bits(p: &voxtrack_silhouette::mixture::PixelMixture) -> Vec<u32> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(ProptestConfig::with_cases(std::env::var("AGREEMENT_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(48)))]
 
     #[test]
     fn mixture_fast_matches_plain(
@@ -168,6 +168,23 @@ proptest! {
     }
 }
 
+proptest! {
+    #[test]
+    fn deinterleave_fast_matches_plain(bytes in proptest::collection::vec(any::<u8>(), 0..260), n in 0usize..=64) {
+        use voxtrack_silhouette::planes::{Planes, deinterleave, deinterleave_plain};
+        let n = n.min(bytes.len() / 3);
+        let zero = wide::i16x8::splat(0);
+        let (mut fast, mut plain): (Planes, Planes) = ([[zero; 8]; 3], [[zero; 8]; 3]);
+        deinterleave(&bytes, n, &mut fast);
+        deinterleave_plain(&bytes, n, &mut plain);
+        for c in 0..3 {
+            for v in 0..8 {
+                prop_assert_eq!(fast[c][v].to_array(), plain[c][v].to_array());
+            }
+        }
+    }
+}
+
 /// The fast path really is taken on a static scene, and the slow passes on a moving one.
 #[test]
 fn fast_path_covers_static_background() {
@@ -179,5 +196,6 @@ fn fast_path_covers_static_background() {
         model.apply(plate, &mut mask).unwrap();
     }
     assert_eq!(model.slow_pixels(), 0, "static frames should all take the fast path");
+    assert_eq!(model.int_pixels(), 130 * 4, "a static single-mode background takes the integer path");
     assert_eq!(mask.count_ones(), 0);
 }
