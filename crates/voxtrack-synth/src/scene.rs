@@ -910,7 +910,8 @@ impl SceneRenderer {
                 .zip(self.colours.iter_mut().zip(&self.posed.normals))
             {
                 let to_head = (p - head).norm_squared();
-                if *albedo == SKIN_RGB && (p - left).norm_squared().min((p - right).norm_squared()) < to_head {
+                if *albedo == SKIN_RGB && (p - left).norm_squared().min((p - right).norm_squared()) < to_head
+                {
                     *colour = shade(&SHIRT_RGB, n, &l32, &light);
                 }
             }

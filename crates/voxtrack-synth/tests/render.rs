@@ -207,3 +207,32 @@ fn dataset_directory_has_the_design_layout() {
     let p = rig.cameras[0].project(&f0.get(voxtrack_core::CanonicalJoint::Spine)).unwrap();
     assert_eq!(mask.get_pixel(p.x.round() as u32, p.y.round() as u32).0[0], 255);
 }
+
+/// The hidden-hands test option changes only the colour of pixels inside the person's mask
+/// (the silhouettes stay the same), and only in the frames asked for.
+#[test]
+fn hiding_the_hands_skin_keeps_the_silhouettes() {
+    let base =
+        SynthConfig { rig: small_rig(), avatar: avatar(), noise_sigma_levels: 0.0, ..SynthConfig::default() };
+    let hidden = SynthConfig { hide_hand_skin_frames: Some((100, 110)), ..base.clone() };
+    let (mut plain, mut gloved) = (demo_renderer(base), demo_renderer(hidden));
+    for (k, inside_window) in [(99, false), (105, true)] {
+        let (a, b) = (plain.render(k).unwrap(), gloved.render(k).unwrap());
+        assert_eq!(a.masks, b.masks, "frame {k}: silhouettes changed");
+        let mut changed = 0;
+        for ((ia, ib), mask) in a.frame_set.images.iter().zip(&b.frame_set.images).zip(&a.masks) {
+            let w = ia.width();
+            for (p, (ca, cb)) in ia.as_raw().chunks(3).zip(ib.as_raw().chunks(3)).enumerate() {
+                if ca != cb {
+                    assert!(mask.get(p % w, p / w), "frame {k}: a pixel outside the person changed");
+                    changed += 1;
+                }
+            }
+        }
+        if !inside_window {
+            assert_eq!(changed, 0, "frame {k} is outside the window");
+        } else if shared_data().is_some() {
+            assert!(changed > 0, "frame {k}: the mesh's hands were not recoloured");
+        }
+    }
+}

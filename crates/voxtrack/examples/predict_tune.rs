@@ -5,14 +5,16 @@
 //! `VT_GOALS=1 cargo run --release -p voxtrack --example predict_tune -- SECONDS CLIP.bvh|demo...`
 //!
 //! Options (unset: the defaults of `PredictionConfig`): VT_ACC (angle acceleration density),
-//! VT_ROOTACC, VT_FITSIG (rad), VT_FLOOR (m), VT_GOALS (0/1), VT_GOALW, VT_GOALNIS,
+//! VT_ROOTACC, VT_FITSIG (rad), VT_FLOOR (m), VT_GOALS (0/1), VT_HEADGOAL (0/1), VT_GOALW, VT_GOALNIS,
 //! VT_FILTERED (0/1), VT_FEATURES (0/1), VT_GATE (probability, 0: none), VT_ADAPT (0/1),
 //! VT_EVERY (track every K-th frame), VT_HIDE (hide the hands' skin for 0.5 s from this
 //! second), VT_ONLY (1: prediction only, skip the `--no-predict` run).
 
 use voxtrack::mocap::Motion;
 use voxtrack::prediction::PredictionConfig;
-use voxtrack::suite::{ClipResult, FeatureErrors, MaskSource, SuiteConfig, overall, recovery_frames, run_motion};
+use voxtrack::suite::{
+    ClipResult, FeatureErrors, MaskSource, SuiteConfig, overall, recovery_frames, run_motion,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
@@ -33,6 +35,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(v) = env("VT_GOALS") {
         p.feature_goals = v > 0.0;
+    }
+    if let Some(v) = env("VT_HEADGOAL") {
+        p.head_goal = v > 0.0;
     }
     if let Some(v) = env("VT_GOALW") {
         p.feature_goal_weight = v;
@@ -83,7 +88,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 result.initializations,
                 result.fps,
                 match (result.hidden_frames, recovery) {
-                    (Some(_), Some((k, usual))) => format!(" recovered after {k} frames (usual {usual:.1} mm)"),
+                    (Some(_), Some((k, usual))) =>
+                        format!(" recovered after {k} frames (usual {usual:.1} mm)"),
                     (Some(_), None) => " never recovered".to_string(),
                     _ => String::new(),
                 }

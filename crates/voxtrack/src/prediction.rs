@@ -49,8 +49,10 @@ pub struct PredictionConfig {
     pub initial_rate_sigma_rad_s: f64,
     /// Update the filter with the hands and head found by skin colour (frames only).
     pub features: bool,
-    /// Pass features the filter accepted as goals to the fit.
+    /// Pass the hands the filter accepted as goals to the fit.
     pub feature_goals: bool,
+    /// Pass the head, when the filter accepted it, as a goal to the fit too.
+    pub head_goal: bool,
     /// Weight of a feature goal in the fit, relative to one voxel residual.
     pub feature_goal_weight: f64,
     /// A feature is a fit goal only when its squared Mahalanobis distance to the filter's
@@ -77,7 +79,10 @@ impl Default for PredictionConfig {
             feature_floor_sigma_m: 0.02,
             initial_rate_sigma_rad_s: 1.0,
             features: true,
-            feature_goals: false,
+            // Measured on demo --quick + 3 clips (3 s each, `examples/predict_tune.rs`):
+            // 69.4 mm with, 81.1 mm without (no prediction: 86.6 mm).
+            feature_goals: true,
+            head_goal: false,
             feature_goal_weight: 150.0,
             feature_goal_max_nis: 7.8,
             output_filtered: false,
@@ -151,8 +156,11 @@ impl MeasurementModel for HandsHeadMeasurement<'_> {
     fn linearize(&self, x: &DVector<f64>) -> MeasurementLinearization {
         let n = self.skeleton.dof_count();
         let (frames, predicted) = self.positions(self.pose(x));
-        let goals: Vec<Goal> =
-            self.markers.iter().map(|&marker| Goal { marker, target: Point3::origin(), weight: 1.0 }).collect();
+        let goals: Vec<Goal> = self
+            .markers
+            .iter()
+            .map(|&marker| Goal { marker, target: Point3::origin(), weight: 1.0 })
+            .collect();
         let mut jacobian = DMatrix::zeros(9, 2 * n);
         jacobian.columns_mut(0, n).copy_from(&goal_jacobian(self.skeleton, &frames, &goals));
         MeasurementLinearization { predicted, jacobian }
@@ -212,8 +220,8 @@ impl Predictor {
             .collect();
         let indices: Vec<usize> = (0..n).collect();
         let angle_rows: Vec<usize> = skeleton.dof_index("root_yaw").into_iter().collect();
-        let fit_measurement =
-            LinearMeasurement::selecting(2 * n, &indices, &fit_variances, vec![1; n])?.with_angle_rows(angle_rows)?;
+        let fit_measurement = LinearMeasurement::selecting(2 * n, &indices, &fit_variances, vec![1; n])?
+            .with_angle_rows(angle_rows)?;
         let trust = AdaptiveTrustConfig::default();
         Ok(Self {
             config,
@@ -260,7 +268,11 @@ impl Predictor {
     }
 
     /// Predicts to `time_s` with control `u`; returns the predicted pose (not clamped).
-    pub(crate) fn predict(&mut self, time_s: f64, u: Option<&[f64]>) -> Result<Option<Vec<f64>>, FilterError> {
+    pub(crate) fn predict(
+        &mut self,
+        time_s: f64,
+        u: Option<&[f64]>,
+    ) -> Result<Option<Vec<f64>>, FilterError> {
         let Some(ekf) = self.ekf.as_mut() else { return Ok(None) };
         let dt = self.last_time_s.map_or(0.0, |t| (time_s - t).max(0.0));
         self.last_time_s = Some(time_s);

@@ -170,7 +170,7 @@ pub fn median(values: &[f64]) -> Option<f64> {
     }
     v.sort_by(f64::total_cmp);
     let m = v.len() / 2;
-    Some(if v.len() % 2 == 0 { 0.5 * (v[m - 1] + v[m]) } else { v[m] })
+    Some(if v.len().is_multiple_of(2) { 0.5 * (v[m - 1] + v[m]) } else { v[m] })
 }
 
 impl FeatureErrors {
@@ -224,8 +224,12 @@ impl FeatureErrors {
 pub fn recovery_frames(result: &ClipResult, fps: f64, tolerance: f64) -> Option<(usize, f64)> {
     let (start, end) = result.hidden_frames?;
     let warm = fps.round() as usize;
-    let before: Vec<f64> =
-        result.frame_errors_mm.iter().filter(|(i, _)| *i >= warm && *i < start).filter_map(|(_, e)| *e).collect();
+    let before: Vec<f64> = result
+        .frame_errors_mm
+        .iter()
+        .filter(|(i, _)| *i >= warm && *i < start)
+        .filter_map(|(_, e)| *e)
+        .collect();
     let usual = median(&before)?;
     let threshold = tolerance * usual + 10.0;
     result
@@ -301,7 +305,8 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
             features.add(found, &rendered.truth);
         }
         let error_mm = state.joints.as_ref().map(|j| {
-            let sum: f64 = j.positions.iter().zip(&rendered.truth.positions).map(|(a, b)| (a - b).norm()).sum();
+            let sum: f64 =
+                j.positions.iter().zip(&rendered.truth.positions).map(|(a, b)| (a - b).norm()).sum();
             1e3 * sum / j.positions.len().max(1) as f64
         });
         frame_errors_mm.push((index, error_mm));

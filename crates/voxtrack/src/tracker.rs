@@ -339,7 +339,12 @@ impl Tracker {
 
     /// Predicts the pose at `timestamp` (the filter's time update) and, with frames, measures
     /// the hands and head and updates the filter with them.
-    fn prepare(&mut self, index: usize, timestamp: Timestamp, frames: Option<(&FrameSet, &[Mask])>) -> Result<(), TrackerError> {
+    fn prepare(
+        &mut self,
+        index: usize,
+        timestamp: Timestamp,
+        frames: Option<(&FrameSet, &[Mask])>,
+    ) -> Result<(), TrackerError> {
         let started = Instant::now();
         let mut prepared = Prepared { index, ..Prepared::default() };
         let filter_err = |source| TrackerError::Filter { index, source };
@@ -348,20 +353,20 @@ impl Tracker {
             && let Some(subject) = &self.subject
         {
             if self.predictor.is_none() {
-                self.predictor = Some(Predictor::new(&subject.skeleton, self.config.prediction).map_err(filter_err)?);
+                self.predictor =
+                    Some(Predictor::new(&subject.skeleton, self.config.prediction).map_err(filter_err)?);
             }
             if let Some(predictor) = self.predictor.as_mut() {
                 if !predictor.is_running() {
                     predictor.reset(&subject.q, timestamp.secs).map_err(filter_err)?;
                 }
-                prepared.predicted = predictor.predict(timestamp.secs, control.as_deref()).map_err(filter_err)?;
+                prepared.predicted =
+                    predictor.predict(timestamp.secs, control.as_deref()).map_err(filter_err)?;
             }
         }
         let want_features = self.config.hands || (self.config.predict && self.config.prediction.features);
         self.last_features = None;
-        if want_features
-            && let Some((frames, masks)) = frames
-        {
+        if want_features && let Some((frames, masks)) = frames {
             self.measure_hands(frames, masks, prepared.predicted.as_deref());
             if let (Some(subject), Some(predictor), Some(features)) =
                 (&self.subject, self.predictor.as_mut(), &self.last_features)
@@ -496,9 +501,12 @@ impl Tracker {
         let Ok(mut found) = self.features.process(frames, masks, Some(&predicted)) else { return };
         // Left and right hands clearly on the wrong sides of the body: swap them.
         let markers = subject.skeleton.markers();
-        let shoulder = |j: voxtrack_core::CanonicalJoint| subject.skeleton.marker_position(&world, &markers[j.index()]);
-        let left_axis = shoulder(voxtrack_core::CanonicalJoint::LShoulder) - shoulder(voxtrack_core::CanonicalJoint::RShoulder);
-        if let (Some(l), Some(r), Some(axis)) = (found.left_hand, found.right_hand, left_axis.try_normalize(1e-9))
+        let shoulder =
+            |j: voxtrack_core::CanonicalJoint| subject.skeleton.marker_position(&world, &markers[j.index()]);
+        let left_axis = shoulder(voxtrack_core::CanonicalJoint::LShoulder)
+            - shoulder(voxtrack_core::CanonicalJoint::RShoulder);
+        if let (Some(l), Some(r), Some(axis)) =
+            (found.left_hand, found.right_hand, left_axis.try_normalize(1e-9))
             && (l.position - r.position).dot(&axis) < -HAND_SWAP_MARGIN_M
         {
             std::mem::swap(&mut found.left_hand, &mut found.right_hand);
@@ -645,7 +653,8 @@ impl Tracker {
         };
         let filter_err = |source| TrackerError::Filter { index, source };
         if !initialized {
-            let predicting = self.config.predict && self.predictor.as_ref().is_some_and(Predictor::is_running);
+            let predicting =
+                self.config.predict && self.predictor.as_ref().is_some_and(Predictor::is_running);
             if predicting && let Some(start) = self.predictor.as_ref().and_then(Predictor::pose) {
                 subject.q = start;
                 subject.skeleton.clamp(&mut subject.q);
@@ -659,7 +668,8 @@ impl Tracker {
                 }
                 let found = features.as_array();
                 // Without the filter's verdicts (hands without prediction) every hand is a goal.
-                for f in 1..3 {
+                let first = if predicting && self.config.prediction.head_goal { 0 } else { 1 };
+                for f in first..3 {
                     let verdict = prepared.verdicts[f];
                     let trusted = !predicting
                         || (verdict.accepted
