@@ -34,7 +34,9 @@
 //! C3D header and `POINT:FRAMES`); the JSON file's closing brackets are rewritten after
 //! each frame with the frame, in one write. The one window: between a BVH or TRC motion
 //! line and its count update (two writes, microseconds apart) the file holds one line
-//! more than it declares (see [`bvh`]).
+//! more than it declares (see [`bvh`]). Not covered: Linux may cut a `write` short when a
+//! SIGKILL arrives while it copies across a page boundary (one frame's write is about
+//! 1 KB), and nothing here survives a power cut (no `fsync`).
 
 //! # Example
 //! ```
