@@ -27,7 +27,7 @@ enum Command {
     Silhouettes(commands::silhouettes::SilhouettesArgs),
     /// Silhouettes → voxel hull: one PLY mesh and PNG preview per frame.
     Hull(commands::hull::HullArgs),
-    /// Track a dataset directory: writes track.json.
+    /// Track a dataset directory or dataset.toml: writes track.json, CSV, TRC, C3D and BVH as it goes.
     Track(commands::track::TrackArgs),
     /// Render every clip under a directory in memory, track and evaluate it.
     Suite(commands::suite::SuiteArgs),
