@@ -52,6 +52,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--symbols" => symbols = args.next().ok_or("--symbols M")?.parse()?,
             "--kind" => kind = args.next().ok_or("--kind K")?,
             "--min-variance" => config.min_variance = args.next().ok_or("--min-variance V")?.parse()?,
+            "--noise" => {
+                config.augment_noise_m =
+                    args.next().ok_or("--noise A,B")?.split(',').map(str::parse).collect::<Result<_, _>>()?
+            }
             "--pose-smoothing" => {
                 config.features.pose_smoothing_secs = args.next().ok_or("--pose-smoothing S")?.parse()?
             }

@@ -35,6 +35,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     covariance: voxtrack_motion::emission::CovarianceKind::Diagonal,
                 }
             }
+            "--noise" => {
+                config.augment_noise_m =
+                    args.next().ok_or("--noise A,B")?.split(',').map(str::parse).collect::<Result<_, _>>()?
+            }
             "--pose-smoothing" => {
                 config.features.pose_smoothing_secs = args.next().ok_or("--pose-smoothing S")?.parse()?
             }

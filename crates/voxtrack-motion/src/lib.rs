@@ -118,7 +118,8 @@ pub use error::MotionError;
 pub use features::{BodyFrame, FeatureConfig, FeatureExtractor, FrameFeatures, Normalizer};
 pub use model::{
     ClassModel, ClassModels, LearnConfig, MODEL_FORMAT_VERSION, ModelKind, MotionModelSet, Topology,
-    initial_chain, learn_codebook, learn_supervised, resample_tempo, train_discrete_hmm, train_gaussian_hmm,
+    add_tracking_noise, initial_chain, learn_codebook, learn_supervised, resample_tempo, train_discrete_hmm,
+    train_gaussian_hmm,
 };
 pub use online::{
     ClipRecognition, OnlineConfig, OnlineRecognizer, PredictedFeatures, PredictedJoint, PredictedPose,

@@ -92,6 +92,11 @@ pub struct LearnConfig {
     /// Tempo augmentation: for each factor `a`, every training clip is added again played
     /// `a` times as fast ([`resample_tempo`]; styles differ in tempo). Default empty.
     pub augment_tempi: Vec<f64>,
+    /// Tracking-noise augmentation: for each `σ` (m), every training clip is added again with
+    /// every joint coordinate displaced by a temporally correlated Gaussian noise of standard
+    /// deviation `σ` ([`add_tracking_noise`]), so that the models also cover tracked poses.
+    /// Default empty.
+    pub augment_noise_m: Vec<f64>,
 }
 
 impl Default for LearnConfig {
@@ -109,6 +114,7 @@ impl Default for LearnConfig {
             discriminant_dims: 0,
             discriminant_ridge: 0.01,
             augment_tempi: Vec::new(),
+            augment_noise_m: Vec::new(),
         }
     }
 }
@@ -129,6 +135,9 @@ impl LearnConfig {
         }
         if !(self.min_variance.is_finite() && self.min_variance > 0.0) {
             return bad("min_variance", self.min_variance.to_string(), "must be > 0");
+        }
+        if let Some(a) = self.augment_noise_m.iter().find(|a| !(a.is_finite() && **a >= 0.0)) {
+            return bad("augment_noise_m", a.to_string(), "must be >= 0");
         }
         if let Some(a) = self.augment_tempi.iter().find(|a| !(a.is_finite() && **a > 0.0)) {
             return bad("augment_tempi", a.to_string(), "factors must be > 0");
@@ -710,20 +719,62 @@ pub fn resample_tempo(poses: &[JointPositions], factor: f64) -> Vec<JointPositio
         .collect()
 }
 
-/// Feature sequences of every clip's tempo variants ([`LearnConfig::augment_tempi`]), one
-/// list per clip.
+/// Correlation time of [`add_tracking_noise`] (s): a tracker's error drifts rather than
+/// jumps from frame to frame.
+pub const TRACKING_NOISE_CORRELATION_SECS: f64 = 0.1;
+
+/// A copy of `poses` with every joint coordinate displaced by a first-order autoregressive
+/// Gaussian noise of standard deviation `sigma_m` and correlation time
+/// [`TRACKING_NOISE_CORRELATION_SECS`] (seeded, so deterministic).
+pub fn add_tracking_noise(
+    poses: &[JointPositions],
+    fps: f64,
+    sigma_m: f64,
+    seed: u64,
+) -> Vec<JointPositions> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let rho = if fps > 0.0 { (-1.0 / (fps * TRACKING_NOISE_CORRELATION_SECS)).exp() } else { 0.0 };
+    let innovation = sigma_m * (1.0 - rho * rho).sqrt();
+    let mut gaussian = move || {
+        // Box–Muller from two uniforms in (0, 1].
+        let u: f64 = 1.0 - rng.random::<f64>();
+        let v: f64 = rng.random::<f64>();
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    let mut offsets = vec![nalgebra::Vector3::<f64>::zeros(); voxtrack_core::CANONICAL_JOINT_COUNT];
+    for o in offsets.iter_mut() {
+        *o = nalgebra::Vector3::new(gaussian(), gaussian(), gaussian()) * sigma_m;
+    }
+    poses
+        .iter()
+        .map(|p| {
+            let mut q = *p;
+            for (x, o) in q.positions.iter_mut().zip(offsets.iter_mut()) {
+                *o = *o * rho + nalgebra::Vector3::new(gaussian(), gaussian(), gaussian()) * innovation;
+                *x += *o;
+            }
+            q
+        })
+        .collect()
+}
+
+/// Feature sequences of every clip's augmented copies ([`LearnConfig::augment_tempi`], then
+/// [`LearnConfig::augment_noise_m`]), one list per clip.
 pub(crate) fn tempo_variants(
     clips: &[LabelledClip],
     config: &LearnConfig,
 ) -> Result<Vec<Vec<FeatureSequence>>, MotionError> {
     clips
         .par_iter()
-        .map(|c| {
-            config
-                .augment_tempi
-                .iter()
-                .map(|a| clip_feature_sequence(&resample_tempo(&c.poses, *a), c.fps, &config.features))
-                .collect()
+        .enumerate()
+        .map(|(i, c)| {
+            let tempi = config.augment_tempi.iter().map(|a| resample_tempo(&c.poses, *a));
+            let noisy = config.augment_noise_m.iter().enumerate().map(|(k, sigma)| {
+                let seed = config.seed ^ ((i as u64) << 16) ^ (k as u64 + 1);
+                add_tracking_noise(&c.poses, c.fps, *sigma, seed)
+            });
+            tempi.chain(noisy).map(|poses| clip_feature_sequence(&poses, c.fps, &config.features)).collect()
         })
         .collect()
 }
