@@ -50,6 +50,11 @@ pub trait Dataset: FrameSource + std::fmt::Debug {
     /// one. Computed on the first call (a temporal median decodes the sampled frames), then
     /// cached.
     fn plates(&mut self) -> Result<Option<Vec<RgbImage>>, CaptureError>;
+    /// The empty-scene frames behind [`Dataset::plates`], per camera (`[camera][sample]`), to
+    /// train a background model on more than one frame. Default: the plates, one per camera.
+    fn background_frames(&mut self) -> Result<Option<Vec<Vec<RgbImage>>>, CaptureError> {
+        Ok(self.plates()?.map(|plates| plates.into_iter().map(|p| vec![p]).collect()))
+    }
     /// Whether given silhouettes exist for every camera.
     fn has_masks(&self) -> bool;
     /// Given silhouettes of frame set `index`, one per camera, when the dataset has them.
@@ -305,22 +310,14 @@ impl ManifestSource {
     }
 
     fn compute_plates(&mut self) -> Result<Option<Vec<RgbImage>>, CaptureError> {
-        let samples = self.manifest.background_samples;
         let mut plates = Vec::with_capacity(self.rig.len());
         match self.plates_origin {
             PlatesOrigin::None => return Ok(None),
             PlatesOrigin::Files => {
-                for k in 0..self.rig.len() {
-                    let Some(path) = self.manifest.cameras[k].background.clone() else { return Ok(None) };
-                    let field = format!("cameras[{k}].background");
-                    let mut stream = FrameStream::open(&path, &self.manifest.path, &field)?;
-                    let mut frames = Vec::new();
-                    for index in sample_indices(stream.len(), samples) {
-                        let mut image = RgbImage::new(0, 0);
-                        stream.read_into(index, &mut image)?;
-                        frames.push(self.fit_plate(k, &path, image)?);
-                    }
-                    plates.push(self.median(&path, &frames)?);
+                let Some(frames) = self.background_samples()? else { return Ok(None) };
+                for (k, frames) in frames.iter().enumerate() {
+                    let path = self.manifest.cameras[k].background.clone().unwrap_or_default();
+                    plates.push(self.median(&path, frames)?);
                 }
             }
             PlatesOrigin::Recording { samples } => {
@@ -338,6 +335,25 @@ impl ManifestSource {
             }
         }
         Ok(Some(plates))
+    }
+
+    /// Decodes the sampled frames of every camera's `background` (`[camera][sample]`).
+    fn background_samples(&mut self) -> Result<Option<Vec<Vec<RgbImage>>>, CaptureError> {
+        let samples = self.manifest.background_samples;
+        let mut out = Vec::with_capacity(self.rig.len());
+        for k in 0..self.rig.len() {
+            let Some(path) = self.manifest.cameras[k].background.clone() else { return Ok(None) };
+            let field = format!("cameras[{k}].background");
+            let mut stream = FrameStream::open(&path, &self.manifest.path, &field)?;
+            let mut frames = Vec::new();
+            for index in sample_indices(stream.len(), samples) {
+                let mut image = RgbImage::new(0, 0);
+                stream.read_into(index, &mut image)?;
+                frames.push(self.fit_plate(k, &path, image)?);
+            }
+            out.push(frames);
+        }
+        Ok(Some(out))
     }
 
     fn median(&self, path: &Path, frames: &[RgbImage]) -> Result<RgbImage, CaptureError> {
@@ -448,6 +464,16 @@ impl Dataset for ManifestSource {
             self.plates = self.compute_plates()?;
         }
         Ok(self.plates.clone())
+    }
+
+    fn background_frames(&mut self) -> Result<Option<Vec<Vec<RgbImage>>>, CaptureError> {
+        match self.plates_origin {
+            PlatesOrigin::Files => self.background_samples(),
+            PlatesOrigin::Recording { .. } => {
+                Ok(self.plates()?.map(|plates| plates.into_iter().map(|p| vec![p]).collect()))
+            }
+            PlatesOrigin::None => Ok(None),
+        }
     }
 
     fn has_masks(&self) -> bool {

@@ -55,7 +55,7 @@ impl VideoReader {
         ffmpeg::init().map_err(|e| video_error(&path, "initialising FFmpeg", e))?;
         // FFmpeg's own log would print warnings of damaged frames straight to stderr: our
         // errors carry what matters.
-        ffmpeg::util::log::set_level(ffmpeg::util::log::Level::Error);
+        ffmpeg::util::log::set_level(ffmpeg::util::log::Level::Fatal);
         let input = ffmpeg::format::input(&path).map_err(|e| video_error(&path, "opening", e))?;
         let stream = input
             .streams()

@@ -145,7 +145,8 @@ fn run_manifest(args: &HullArgs) -> anyhow::Result<()> {
     let mut extractor = if given {
         None
     } else {
-        let config = MixtureConfig { absorb_frames: 0, ..MixtureConfig::default() };
+        // No absorption: the utrecht person sits nearly still and would be learnt into the background.
+        let config = MixtureConfig { absorb_frames: 0, absorb_static_frames: 0, ..MixtureConfig::default() };
         let models = (0..rig.len()).map(|_| Mixture::new(config)).collect::<Result<Vec<_>, _>>()?;
         let cleanup = CleanupConfig {
             keep_fraction_of_largest: REAL_KEEP_FRACTION,
