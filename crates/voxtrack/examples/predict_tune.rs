@@ -88,8 +88,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 result.initializations,
                 result.fps,
                 match (result.hidden_frames, recovery) {
-                    (Some(_), Some((k, usual))) =>
-                        format!(" recovered after {k} frames (usual {usual:.1} mm)"),
+                    (Some(_), Some((k, usual))) => format!(
+                        " recovered after {k} frames (usual {usual:.1} mm; {} hand features found while hidden)",
+                        result.hidden_hands_found
+                    ),
                     (Some(_), None) => " never recovered".to_string(),
                     _ => String::new(),
                 }

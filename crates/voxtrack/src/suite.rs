@@ -143,6 +143,8 @@ pub struct ClipResult {
     pub frame_errors_mm: Vec<(usize, Option<f64>)>,
     /// The frame sets whose hands' skin was hidden (`start..end`), when tested.
     pub hidden_frames: Option<(usize, usize)>,
+    /// Hand features found (left + right) in the hidden frames: 0 when hiding worked.
+    pub hidden_hands_found: usize,
 }
 
 /// Errors of the 3-D head and hands found by skin colour, against the truth, per feature in
@@ -286,6 +288,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let mut initializations = 0;
     let mut features = FeatureErrors::default();
     let mut frame_errors_mm = Vec::new();
+    let mut hidden_hands_found = 0;
     let every = config.every.max(1);
     let count = renderer.frame_count();
     for index in (0..count).step_by(every) {
@@ -303,6 +306,10 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         total.predict_ms += state.timings.predict_ms;
         if let Some(found) = tracker.features() {
             features.add(found, &rendered.truth);
+            if hidden_frames.is_some_and(|(start, end)| (start..end).contains(&index)) {
+                hidden_hands_found +=
+                    usize::from(found.left_hand.is_some()) + usize::from(found.right_hand.is_some());
+            }
         }
         let error_mm = state.joints.as_ref().map(|j| {
             let sum: f64 =
@@ -370,6 +377,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         features,
         frame_errors_mm,
         hidden_frames,
+        hidden_hands_found,
     })
 }
 

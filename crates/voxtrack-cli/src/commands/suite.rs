@@ -162,8 +162,9 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
                         .collect();
                     let recovered = recovery_frames(&result, frame_fps, RECOVERY_TOLERANCE);
                     println!(
-                        "{}  hands' skin hidden in frames {start}..{end}; recovered after {} tracked frames (usual {:.1} mm); errors {}",
+                        "{}  hands' skin hidden in frames {start}..{end} ({} hand features found there); recovered after {} tracked frames (usual {:.1} mm); errors {}",
                         run.label,
+                        result.hidden_hands_found,
                         recovered.map_or("never".to_string(), |(k, _)| k.to_string()),
                         recovered.map_or(f64::NAN, |(_, u)| u),
                         window.join(" ")
