@@ -21,27 +21,28 @@ def main(path: str) -> int:
     if not recordings:
         return 1
     rows = collections.Counter()
-    static = set()
+    static = collections.Counter()
     timelines = collections.defaultdict(set)
     columns = collections.defaultdict(set)
     chunks = 0
     for chunk in reader.stream():
         chunks += 1
         path_ = chunk.entity_path
-        rows[path_] += chunk.num_rows
         if chunk.is_static:
-            static.add(path_)
+            static[path_] += chunk.num_rows
+        else:
+            rows[path_] += chunk.num_rows
         timelines[path_].update(chunk.timeline_names)
         for field in chunk.to_record_batch().schema:
             name = field.name
             if ":" in name and not name.startswith("rerun.controls"):
                 columns[path_].add(name.split(":")[0])
-    print(f"{chunks} chunks, {len(rows)} entities")
-    for path_ in sorted(rows):
-        kind = "static" if path_ in static else f"{rows[path_]} rows"
+    print(f"{chunks} chunks, {len(set(rows) | set(static))} entities")
+    for path_ in sorted(set(rows) | set(static)):
+        kind = " + ".join((["static"] if static[path_] else []) + ([f"{rows[path_]} rows"] if rows[path_] else []))
         arch = ",".join(sorted(columns[path_])) or "-"
         tl = ",".join(sorted(timelines[path_])) or "-"
-        print(f"  {path_:<40} {kind:<10} {arch:<28} timelines: {tl}")
+        print(f"  {path_:<40} {kind:<17} {arch:<28} timelines: {tl}")
     return 0 if chunks else 1
 
 

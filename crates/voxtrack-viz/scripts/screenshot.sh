@@ -9,5 +9,5 @@ here=$(cd "$(dirname "$0")" && pwd)
 rbl=$(mktemp --suffix=.rbl)
 trap 'rm -f "$rbl"' EXIT
 python3 "$here/blueprint.py" "$rbl"
-# RUST_LOG=warn keeps the info notifications off the picture.
-RUST_LOG=warn timeout 300 rerun --headless --window-size "$size" --screenshot-to "$png" "$rrd" "$rbl"
+# RUST_LOG=error keeps the viewer's notifications (software rasterizer…) off the picture.
+RUST_LOG=error timeout 300 rerun --headless --window-size "$size" --screenshot-to "$png" "$rrd" "$rbl"

@@ -24,6 +24,9 @@ const BLOB_RGB: [u8; 3] = [40, 230, 60];
 const MASK_PERSON_RGBA: [u8; 4] = [255, 60, 230, 255];
 /// Opacity of the masks drawn over the images.
 const MASK_OPACITY: f32 = 0.45;
+/// Radius of a voxel point as a fraction of the voxel edge: small enough to see the skeleton
+/// through the hull's surface.
+const VOXEL_POINT_RADIUS_FRACTION: f32 = 0.3;
 /// Radius of a joint (metres).
 const JOINT_RADIUS_M: f32 = 0.025;
 /// Radius of a bone line (metres).
@@ -117,7 +120,7 @@ impl Backend {
 
     /// World axes (z up) and the mask classes.
     fn log_static_setup(&mut self) -> Result<(), VizError> {
-        let world = EntityPath::from_single_string("world");
+        let world = EntityPath::from("world");
         self.stream
             .log_static(world.clone(), &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
             .map_err(log_error(&world, None))?;
@@ -162,7 +165,7 @@ impl Backend {
     }
 
     pub(crate) fn log_workspace(&mut self, min_m: [f64; 3], max_m: [f64; 3]) -> Result<(), VizError> {
-        let path = EntityPath::from_single_string("world/workspace");
+        let path = EntityPath::from("world/workspace");
         let mins = min_m.map(|v| v as f32);
         let sizes = [0, 1, 2].map(|a| (max_m[a] - min_m[a]) as f32);
         self.stream
@@ -208,16 +211,19 @@ impl Backend {
             }
         }
 
-        let voxels = EntityPath::from_single_string("world/voxels");
+        let voxels = EntityPath::from("world/voxels");
         let positions = frame.voxels.iter().map(point_f32);
-        let half = 0.5 * frame.voxel_size_m as f32;
+        let edge = frame.voxel_size_m as f32;
+        let half = 0.5 * edge;
         match self.options.voxels {
             VoxelStyle::Off => {}
             VoxelStyle::Points => self
                 .stream
                 .log(
                     voxels.clone(),
-                    &rerun::Points3D::new(positions).with_radii([half]).with_colors([VOXEL_RGB]),
+                    &rerun::Points3D::new(positions)
+                        .with_radii([VOXEL_POINT_RADIUS_FRACTION * edge])
+                        .with_colors([VOXEL_RGB]),
                 )
                 .map_err(log_error(&voxels, at))?,
             VoxelStyle::Boxes => self
@@ -238,14 +244,14 @@ impl Backend {
         if let Some(label) = frame.label
             && self.last_label.as_deref() != Some(label)
         {
-            let path = EntityPath::from_single_string("movement");
+            let path = EntityPath::from("movement");
             self.stream
                 .log(path.clone(), &rerun::TextLog::new(label).with_level(rerun::TextLogLevel::INFO))
                 .map_err(log_error(&path, at))?;
             self.last_label = Some(label.to_owned());
         }
         for event in frame.events {
-            let path = EntityPath::from_single_string("tracker");
+            let path = EntityPath::from("tracker");
             let text = format!("frame {index}: {event}");
             self.stream.log(path.clone(), &rerun::TextLog::new(text)).map_err(log_error(&path, at))?;
         }
@@ -257,7 +263,7 @@ impl Backend {
             self.stream.log(path.clone(), &rerun::Scalars::single(*ms)).map_err(log_error(&path, at))?;
         }
         if let Some(count) = frame.voxel_count {
-            let path = EntityPath::from_single_string("stats/voxels");
+            let path = EntityPath::from("stats/voxels");
             self.stream
                 .log(path.clone(), &rerun::Scalars::single(count as f64))
                 .map_err(log_error(&path, at))?;
@@ -307,7 +313,7 @@ impl Backend {
         rgb: [u8; 3],
         at: Option<usize>,
     ) -> Result<(), VizError> {
-        let root = EntityPath::from_single_string(root);
+        let root = EntityPath::from(root);
         let Some(joints) = joints else {
             return self.stream.log(root.clone(), &rerun::Clear::recursive()).map_err(log_error(&root, at));
         };
@@ -336,7 +342,7 @@ impl Backend {
     }
 
     fn log_blobs(&mut self, frame: &FrameLog<'_>, at: Option<usize>) -> Result<(), VizError> {
-        let path = EntityPath::from_single_string("world/blobs");
+        let path = EntityPath::from("world/blobs");
         self.stream
             .log(
                 path.clone(),

@@ -15,7 +15,7 @@ pub const DEFAULT_JPEG_QUALITY: u8 = 80;
 /// How voxels are drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum VoxelStyle {
-    /// Points at the voxel centres, one voxel across (light).
+    /// Points at the voxel centres, 0.6 voxel across (light; the skeleton shows through).
     #[default]
     Points,
     /// Boxes of the voxel size (heavier in the viewer).
@@ -81,7 +81,7 @@ pub struct FrameLog<'a> {
     pub masks: &'a [Mask],
     /// Occupied voxel centres (world metres).
     pub voxels: &'a [Point3<f64>],
-    /// Edge of a voxel (metres): the point radius or box size.
+    /// Edge of a voxel (metres): sets the point radius or box size.
     pub voxel_size_m: f64,
     /// The fitted canonical joints.
     pub joints: Option<&'a JointPositions>,

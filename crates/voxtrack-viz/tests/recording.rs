@@ -1,6 +1,6 @@
 //! Writes `.rrd` recordings of a few synthetic frames (feature `rerun`), and checks that the
 //! lean build refuses to record.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use voxtrack::synth::{
     AvatarChoice, RigSpec, SceneRenderer, SynthConfig, clip_track_from_motion, demo_choreography,
@@ -70,7 +70,7 @@ fn records_synthetic_frames_to_an_rrd_file() {
     let rig = renderer.rig().clone();
     let mut recorder = Recorder::to_file(&path).unwrap();
     recorder.log_rig(&rig).unwrap();
-    let grid = tracker.config().grid.clone();
+    let grid = tracker.config().grid;
     let (min, max) = (grid.min_m(), grid.max_m());
     recorder.log_workspace([min.x, min.y, min.z], [max.x, max.y, max.z]).unwrap();
     let mut voxels_logged = 0;
