@@ -35,8 +35,10 @@
 //! # Fast == reference
 //! The octree classifies a node (a box of voxels) by a pixel rectangle that provably contains
 //! the pixel of every voxel centre in it, then decides leaves (≤ 4 × 4 × 4) by projecting each
-//! centre. The rectangle is, without distortion, a box around the pixel of the node's centre
-//! bounded through the node's minimum depth (2 divisions, see `octree.rs`); with distortion,
+//! centre (where the leaf's rectangle lies unclipped in the image and in front of the camera,
+//! every centre is seen, so the visibility test is skipped). The rectangle is, without
+//! distortion, a box around the pixel of the node's centre bounded through the node's minimum
+//! depth (2 divisions, see `octree.rs`); with distortion,
 //! the boundary of the undistorted normalized rectangle of the 8 corners, sampled and padded
 //! by a second-derivative bound of the distortion inside the disk where it is a local
 //! diffeomorphism (see `project.rs`; nodes outside that disk are subdivided down to
