@@ -52,10 +52,18 @@
 //! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.879 with
 //!   K = 10 (initial partition 0.871; walk and walk-turn-right share a cluster, run is split
 //!   in two).
-//! - `cargo run --release -p voxtrack-motion --example tracked`: recognition from tracked
-//!   poses (see the example).
-//! - `cargo run --release -p voxtrack-motion --example prediction [-- --horizon 4 --filter wave]`:
-//!   HMM prediction against constant velocity, from truth poses.
+//! - Through the tracker (`voxtrack recognize --through-tracker --seconds 3 --save-track`,
+//!   then `--example tracked`; 30 held-out clips, first 3 s, one per style and class, models
+//!   learned from the truth of the other 110): 46.7 % (14/30) from tracked poses against
+//!   100 % from the truth of the same frames. Tracked walks are taken for runs (the tracker
+//!   loses 2–27 of their 90 frames), tracked waves for walking turns (pelvis jitter reads as
+//!   root motion and turning). With `--pose-smoothing 0.1 --noise 0.03,0.08` (training on
+//!   noisy copies) 56.7 %, truth 93.3 %. Far from the 90 % the issue asks.
+//! - `cargo run --release -p voxtrack-motion --example prediction -- --filter wave [--horizon 4]`
+//!   (wave clips, truth poses, wrists and head): one frame ahead constant velocity 3.9 mm,
+//!   HMM anchored prediction 11.6 mm, their mean 6.5 mm; four frames ahead constant velocity
+//!   35.0 mm, HMM 43.9 mm, their mean 32.7 mm (−6.6 %). Whole pose from
+//!   [`OnlineRecognizer::predict_pose`]: 3.4 / 13.1 mm against 1.2 / 9.9 mm.
 
 //! # Conventions
 //! - Input poses: world metres, right-handed, z up ([`voxtrack_core::JointPositions`]).
@@ -117,9 +125,9 @@ pub use data::{
 pub use error::MotionError;
 pub use features::{BodyFrame, FeatureConfig, FeatureExtractor, FrameFeatures, Normalizer};
 pub use model::{
-    ClassModel, ClassModels, LearnConfig, MODEL_FORMAT_VERSION, ModelKind, MotionModelSet, Topology,
-    add_tracking_noise, initial_chain, learn_codebook, learn_supervised, resample_tempo, train_discrete_hmm,
-    train_gaussian_hmm,
+    ClassModel, ClassModels, DEFAULT_MAX_JUMP, LearnConfig, MODEL_FORMAT_VERSION, ModelKind, MotionModelSet,
+    TRACKING_NOISE_CORRELATION_SECS, Topology, add_tracking_noise, initial_chain, learn_codebook,
+    learn_supervised, resample_tempo, train_discrete_hmm, train_gaussian_hmm,
 };
 pub use online::{
     ClipRecognition, OnlineConfig, OnlineRecognizer, PredictedFeatures, PredictedJoint, PredictedPose,
