@@ -1,5 +1,5 @@
 //! Criterion benches: one 640×480 RGB frame, single core, each model beside the naive
-//! abs-diff baseline and the clean-up.
+//! abs-diff baseline and its plain per-pixel reference, and the clean-up.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -8,6 +8,8 @@ use voxtrack_core::Mask;
 use voxtrack_silhouette::bench::{
     ABS_DIFF_THRESHOLD, BENCH_FRAMES, abs_diff_threshold, bench_frame, vga_frames,
 };
+use voxtrack_silhouette::mixture::reference::PlainMixture;
+use voxtrack_silhouette::running_average::reference::PlainRunningAverage;
 use voxtrack_silhouette::{
     BackgroundModel, Cleaner, CleanupConfig, Mixture, MixtureConfig, RunningAverage, RunningAverageConfig,
 };
@@ -47,6 +49,29 @@ fn bench_models(c: &mut Criterion) {
         let mut i = 0;
         b.iter(|| {
             mixture.apply(black_box(&images[bench_frame(i)]), &mut mask).unwrap();
+            i += 1;
+        })
+    });
+
+    // The plain per-pixel references (the same algorithms, bit for bit), as baselines.
+    let mut plain_average = PlainRunningAverage::new(RunningAverageConfig::default());
+    plain_average.apply(&plate, &mut mask);
+    group.bench_function("running_average_reference", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            plain_average.apply(black_box(&images[bench_frame(i)]), &mut mask);
+            i += 1;
+        })
+    });
+    let mut plain_mixture = PlainMixture::new(MixtureConfig::default());
+    plain_mixture.learn(&plate);
+    for i in 0..2 * BENCH_FRAMES {
+        plain_mixture.apply(&images[bench_frame(i)], &mut mask);
+    }
+    group.bench_function("mixture_reference", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            plain_mixture.apply(black_box(&images[bench_frame(i)]), &mut mask);
             i += 1;
         })
     });

@@ -14,12 +14,19 @@
 //! # Conventions
 //! - Images are 8-bit RGB, row-major, origin top-left ([`voxtrack_core::RgbImage`]); masks
 //!   are [`voxtrack_core::Mask`], bit set = foreground (the person), shadow pixels clear.
-//! - Model state is f32 in structure-of-arrays planes; colours in levels (0–255), variances
-//!   in level² summed over the three channels (as OpenCV MOG2).
-//! - Each model is single-threaded; parallelism is across cameras.
-//! - Every fast path has a plain reference (`reference` modules) and a property test that
-//!   they agree bit for bit.
-//!
+//! - Model state is structure-of-arrays fixed point in blocks of 64 pixels (one mask
+//!   word): the running average entirely in i16 (Q8.7 means, level² variance), the mixture
+//!   in i16 for the fields every pixel touches (weights, heaviest mode) and f32 for the
+//!   rest; colours in levels (0–255), variances in level² summed over the three channels
+//!   (as OpenCV MOG2).
+//! - Each model is single-threaded; parallelism is across cameras. The fast paths use
+//!   SSE2 through `wide` (the x86-64 baseline; no `unsafe`, no runtime dispatch).
+//! - Every fast path has a plain reference (`reference` modules, [`planes::deinterleave_plain`])
+//!   and a property test that they agree bit for bit.
+//! - Newly static objects are absorbed by component ([`absorb`]): a static component that
+//!   is not the person joins the background after `absorb_static_frames` (default 20); the
+//!   person, once seen moving, is not absorbed while they keep still.
+
 //! # Bad input
 //! Empty images, size changes mid-stream ([`SilhouetteError::SizeChanged`]; recover with
 //! `reset()`), channel-count changes of raw streams ([`StreamGuard`],

@@ -18,10 +18,12 @@
 //!   matched)`, clipped at 0, renormalized; the matched mode's mean and variance move with
 //!   rate `α / w`; no match → a new mode `(w = α, μ = I, σ² = σ²_init)` replaces the weakest;
 //! - **foreground pixels are not learned**. Instead each pixel tracks a candidate colour
-//!   and for how many consecutive frames the foreground stayed close to it. When that count
-//!   reaches `absorb_frames`, the candidate becomes a mode of weight [`ABSORBED_WEIGHT`]
-//!   (the heaviest, so background), the others keep the rest: a newly static object is
-//!   absorbed after a configurable time, while a moving person is not.
+//!   and for how many consecutive frames the foreground stayed close to it. Newly static
+//!   objects are absorbed by component after `absorb_static_frames` (see [`crate::absorb`]:
+//!   static components that are not the person); optionally (`absorb_frames` > 0, off by
+//!   default) any pixel whose candidate count reaches `absorb_frames` is absorbed, person
+//!   or not. Absorbing makes the candidate a mode of weight [`ABSORBED_WEIGHT`] (the
+//!   heaviest, so background); the others keep the rest.
 //!
 //! Shadow pixels are not foreground in the output mask and are not learned.
 //!
@@ -36,19 +38,29 @@
 //! foreground pixels are not learned those pixels would otherwise stay foreground.
 //!
 //! # Fast path
-//! State is structure-of-arrays f32 in blocks of 64 pixels (one mask word; a block holds
-//! each field of its 64 pixels contiguously, so every loop has a fixed length and
-//! vectorizes). A first branch-free pass handles the common case, "the heaviest mode
-//! matches" (which implies background and needs no re-sorting). For the other pixels a
-//! second branch-free pass classifies them and handles plain foreground (candidate
-//! tracking) and shadow; the rare rest (a lighter mode matches, a new mode, absorption)
-//! runs the plain per-pixel step (`PixelMixture::step`). The fields the first pass streams
-//! (every weight, the heaviest mode's variance and mean) are stored in i16 fixed point
-//! ([`WEIGHT_SCALE`], [`VARIANCE_SCALE`], [`MEAN_SCALE`]: 1/16384, 1/16 level², 1/64 level),
-//! which halves the memory traffic; the plain step rounds the same fields the same way
-//! after each update. The passes perform the same f32 operations in the same order as the
-//! plain step, so [`reference::PlainMixture`] gives
-//! bit-identical states and masks (checked by a property test).
+//! State is structure-of-arrays in blocks of 64 pixels (one mask word; a block holds each
+//! field of its 64 pixels contiguously, so every loop has a fixed length). The pixels are
+//! split into channel planes once ([`crate::planes`]). Pass 0 is integer (SSE2 i16x8): a
+//! pixel whose only live mode has weight 1 and matches it — the common case on a static
+//! background, 95–97 % of the pixels in the quality scenes — gets an integer update on the
+//! stored fixed point and nothing else; a block whose every pixel took it is done. That
+//! update: the pixel scaled by the gain in Q6 (`⌊I·g_q14 / 256⌋`), `d` in Q6, `d²` per
+//! channel as `round((8d)² / 65536)` in 1/4 level² (saturating; pixels with `d²` of
+//! [`INT_D2_LIMIT`] or more go on to pass 1), the match test `d² < T_g/4 · max(σ², floor)`
+//! (σ² in Q4) in f32, then `μ += round(α·d)` and `σ² += round(α·(4d² − σ²))` with `α` in
+//! Q16, clamped to `[var_min, var_max]`; the weights stay `[1, 0, 0]` (a fixed point of
+//! their update). It is off while `α` > 0.49998 (the first frames without a plate).
+//! Pass 1, branch-free f32, handles "the heaviest mode matches" for the rest (which implies
+//! background and needs no re-sorting). For the other pixels a second branch-free pass
+//! classifies them and handles plain foreground (candidate tracking) and shadow; the rare
+//! rest (a lighter mode matches, a new mode, absorption) runs the plain per-pixel step
+//! (`PixelMixture::step`). The fields the first passes stream (every weight, the heaviest
+//! mode's variance and mean) are stored in i16 fixed point ([`WEIGHT_SCALE`],
+//! [`VARIANCE_SCALE`], [`MEAN_SCALE`]: 1/16384, 1/16 level², 1/64 level), which halves the
+//! memory traffic; the plain step rounds the same fields the same way after each update.
+//! The passes perform the same operations in the same order as the plain model
+//! ([`reference::PlainMixture`], which takes the integer path for the same pixels), so the
+//! two give bit-identical states and masks (checked by a property test).
 
 use crate::SilhouetteError;
 use crate::absorb::{CandidateAccess, StaticAbsorber};
