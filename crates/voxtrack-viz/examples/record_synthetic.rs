@@ -13,7 +13,17 @@ const DEFAULT_FRAMES: usize = 60;
 /// Voxels per axis of the tracker's grid.
 const RESOLUTION: usize = 128;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let target = args.next().ok_or("usage: record_synthetic OUT.rrd|--viewer [FRAMES]")?;
     let frames: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(DEFAULT_FRAMES);
