@@ -1,6 +1,8 @@
 //! `voxtrack calibration FILES... [--out calibration.toml] [--up AXIS] [--metres-per-unit M]`:
 //! reads calibration files in any supported format, prints each camera, and writes the rig as
-//! `calibration.toml`.
+//! `calibration.toml`. Given one `dataset.toml` (or a folder holding one), prints the rig as the
+//! manifest turns it into our world (its `units` and `up`; `--up` and `--metres-per-unit` are
+//! then ignored).
 
 use anyhow::Context;
 use clap::Args;
@@ -29,6 +31,11 @@ pub struct CalibrationArgs {
     json: bool,
 }
 
+/// Whether a TOML file is a dataset manifest (it has `[[cameras]]` with `frames`), not a rig.
+fn is_manifest(path: &std::path::Path) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|text| text.contains("frames") && text.contains("[[cameras]]"))
+}
+
 /// Runs `voxtrack calibration`.
 pub fn run(args: &CalibrationArgs) -> anyhow::Result<()> {
     let mut options = ImportOptions::default();
@@ -36,9 +43,23 @@ pub fn run(args: &CalibrationArgs) -> anyhow::Result<()> {
         anyhow::ensure!(m.is_finite() && m > 0.0, "--metres-per-unit must be positive, got {m}");
         options.opencv_metres_per_unit = m;
     }
-    let rig = load_many(&args.files, &options).context("reading the calibration")?;
-    let up: UpAxis = args.up.parse().map_err(|e: String| anyhow::anyhow!("--up: {e}"))?;
-    let rig = convert_world_up(&rig, up);
+    let manifest = match args.files.as_slice() {
+        [one] if one.join(voxtrack_capture::MANIFEST_FILE_NAME).is_file() => {
+            Some(one.join(voxtrack_capture::MANIFEST_FILE_NAME))
+        }
+        [one] if one.extension().is_some_and(|e| e == "toml") && is_manifest(one) => Some(one.clone()),
+        _ => None,
+    };
+    let rig = if let Some(manifest) = manifest {
+        voxtrack_capture::open(&manifest, None)
+            .with_context(|| format!("opening {}", manifest.display()))?
+            .rig()
+            .clone()
+    } else {
+        let rig = load_many(&args.files, &options).context("reading the calibration")?;
+        let up: UpAxis = args.up.parse().map_err(|e: String| anyhow::anyhow!("--up: {e}"))?;
+        convert_world_up(&rig, up)
+    };
     let origin = Point3::origin();
     let mut rows = Vec::new();
     for camera in &rig.cameras {
