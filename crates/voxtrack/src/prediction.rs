@@ -14,7 +14,20 @@
 //!   2. the fitted pose, observing `q` directly (one block per DOF, not gated: the fit is the
 //!      main source and the filter must follow it after a re-initialization).
 //! - Per frame: predict → update with the features → the estimate's `q` is the fit's start
-//!   pose → fit → update with the fitted pose.
+//!   pose, and the hands the filter accepted (squared Mahalanobis distance ≤
+//!   [`PredictionConfig::feature_goal_max_nis`]) are goals of the fit → fit → update with the
+//!   fitted pose. Feature identities are kept from frame to frame (a feature the filter
+//!   accepted predicts its own next position), hands found on the wrong sides of the body are
+//!   swapped, and the head's skin offset from the model's head marker is learnt online.
+//!
+//! # Measured (same run, with vs `--no-predict`; 2-core machine shared with other builds)
+//! - `voxtrack demo --compare`: 67.2 vs 74.2 mm, lost 20 vs 17 frames of 766.
+//! - `voxtrack suite --motions ../shared/data/mocap/cmu --seconds 10 --compare`: 94.9 vs
+//!   109.0 mm, lost 27.79 vs 27.82 % (the hops leave the 2.5 m box).
+//! - `voxtrack suite --motions ../shared/data/mocap --filter normal_001 --seconds 3 --compare`:
+//!   85.9 vs 102.4 mm, lost 13.09 vs 18.05 %.
+//! - Features (skin centroid vs the truth's skin point): hands median 10–15 mm, head 46–92 mm
+//!   from the truth's head joint (the face's skin is not at the head joint).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Point3, Vector3};
 use voxtrack_body::{Goal, Marker, Skeleton, goal_jacobian};
