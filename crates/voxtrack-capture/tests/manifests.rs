@@ -178,3 +178,34 @@ fn bad_inputs_are_errors_that_name_them() {
     // Missing paths.
     assert!(open(dir.path().join("nothing"), None).unwrap_err().to_string().contains("nothing"));
 }
+
+#[test]
+fn a_dataset_directory_without_manifest_still_opens() {
+    let dir = tempfile::tempdir().unwrap();
+    write_folder_dataset(dir.path());
+    std::fs::remove_file(dir.path().join("b").join("000005.png")).unwrap();
+    let camera = |name: &str| {
+        voxtrack_camera::Camera::look_at(
+            name,
+            4,
+            2,
+            voxtrack_camera::Intrinsics { fx_px: 2.0, fy_px: 2.0, cx_px: 2.0, cy_px: 1.0, skew_px: 0.0 },
+            &nalgebra::Point3::new(0.0, -3.0, 1.5),
+            &nalgebra::Point3::new(0.0, 0.0, 1.0),
+            &nalgebra::Vector3::z(),
+        )
+        .unwrap()
+    };
+    let rig = voxtrack_camera::CameraRig::new(vec![camera("a"), camera("b")]);
+    voxtrack_camera::write_rig(dir.path().join("calibration.toml"), &rig).unwrap();
+    let mut d = open(dir.path(), Some(20.0)).unwrap();
+    assert_eq!(d.frame_count(), 5);
+    assert_eq!(d.workspace().origin, WorkspaceOrigin::Default);
+    assert_eq!(d.plates_origin(), PlatesOrigin::None);
+    assert!(!d.has_masks());
+    assert_eq!(d.frame_name(3), "000003");
+    let mut frames = empty_frames();
+    d.read_into(4, &mut frames).unwrap();
+    assert_eq!(frames.images[1].get(0, 0).unwrap()[0], 80);
+    assert!((frames.timestamp.secs - 0.2).abs() < 1e-12);
+}
