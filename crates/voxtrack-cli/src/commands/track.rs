@@ -88,6 +88,15 @@ pub struct TrackArgs {
     /// No progress bar or progress lines.
     #[arg(long)]
     no_progress: bool,
+    /// Record the live view (cameras, images, masks, voxels, fitted and predicted skeletons,
+    /// hands and head, timings) to this .rrd file; open it with `rerun FILE.rrd`. Needs the
+    /// cargo feature `rerun`.
+    #[arg(long, value_name = "FILE.rrd")]
+    rerun: Option<PathBuf>,
+    /// Stream the live view to a rerun viewer (the one listening, else spawns `rerun`). Needs
+    /// the cargo feature `rerun`.
+    #[arg(long, conflicts_with = "rerun")]
+    rerun_viewer: bool,
 }
 
 /// What one frame's outputs see (the place a rerun logger hooks in, too).
@@ -110,6 +119,69 @@ trait FrameSink {
     fn stage(&self) -> &'static str;
     /// Writes this frame's output.
     fn frame(&mut self, view: &FrameView) -> anyhow::Result<()>;
+    /// Completes the output after the last frame (or an interruption).
+    fn finish(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+/// `--rerun FILE.rrd` / `--rerun-viewer`: the live view (voxtrack-viz).
+#[cfg(feature = "rerun")]
+struct RerunSink {
+    recorder: voxtrack_viz::Recorder,
+}
+
+#[cfg(feature = "rerun")]
+impl RerunSink {
+    /// Opens the recording or the viewer and logs what does not change: cameras, workspace.
+    fn open(
+        args: &TrackArgs,
+        rig: &voxtrack::camera::CameraRig,
+        grid: &VoxelGrid,
+    ) -> anyhow::Result<Option<Self>> {
+        let mut recorder = match (&args.rerun, args.rerun_viewer) {
+            (Some(path), _) => voxtrack_viz::Recorder::to_file(path)?,
+            (None, true) => voxtrack_viz::Recorder::viewer()?,
+            (None, false) => return Ok(None),
+        };
+        recorder.log_rig(rig)?;
+        let (lo, hi) = (grid.min_m(), grid.max_m());
+        recorder.log_workspace([lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z])?;
+        Ok(Some(Self { recorder }))
+    }
+}
+
+#[cfg(feature = "rerun")]
+impl FrameSink for RerunSink {
+    fn stage(&self) -> &'static str {
+        "live view (rerun)"
+    }
+
+    fn frame(&mut self, view: &FrameView) -> anyhow::Result<()> {
+        let data = voxtrack_viz::StepData::from_tracker(
+            view.tracker,
+            view.frames,
+            view.state,
+            self.recorder.options(),
+        );
+        let predicted = view
+            .state
+            .predicted_pose
+            .as_deref()
+            .and_then(|q| voxtrack_viz::joints_from_pose(view.tracker, q));
+        let log = voxtrack_viz::FrameLog {
+            masks: view.masks,
+            predicted_joints: predicted.as_ref(),
+            ..data.frame_log()
+        };
+        self.recorder.log_frame(&log)?;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> anyhow::Result<()> {
+        self.recorder.flush()?;
+        Ok(())
+    }
 }
 
 /// The motion files (voxtrack-export).
@@ -300,6 +372,12 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         "--resolution must be 16–512, got {}",
         args.resolution
     );
+    #[cfg(not(feature = "rerun"))]
+    anyhow::ensure!(
+        args.rerun.is_none() && !args.rerun_viewer,
+        "--rerun / --rerun-viewer: this voxtrack was built without the cargo feature `rerun` \
+         (cargo build --release -p voxtrack-cli --features rerun)"
+    );
     let mut dataset = voxtrack_capture::open(&args.dataset, args.fps)
         .with_context(|| format!("opening {}", args.dataset.display()))?;
     let rig = dataset.rig().clone();
@@ -357,8 +435,10 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         }
         sinks.push(Box::new(MaskSink { dirs }));
     }
-    // `--rerun FILE.rrd` (feature "rerun", voxtrack-viz): push its sink here; it then sees
-    // every frame through `FrameSink::frame` below, like the other outputs.
+    #[cfg(feature = "rerun")]
+    if let Some(sink) = RerunSink::open(args, &rig, &grid)? {
+        sinks.push(Box::new(sink));
+    }
 
     let count = dataset.frame_count();
     let indices: Vec<usize> =
@@ -412,6 +492,9 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         }
     }
     bar.finish_and_clear();
+    for sink in &mut sinks {
+        sink.finish()?;
+    }
     let wall_s = started.elapsed().as_secs_f64();
 
     let was_interrupted = interrupted.load(Ordering::SeqCst) && done < indices.len();
