@@ -30,13 +30,13 @@
 //! # Choices (measured with the examples, Bandai Namco dataset 2, truth poses)
 //! - Features ([`features::FeatureConfig::default`]): wrists described by
 //!   [`features::ArmFeatures::Invariant`] (a small feminine wave and a large masculine one
-//!   look alike; with the wrists' body-frame positions instead, `--arm-positions`, whole
-//!   styles held out fell to 81.4 %), turn rate over 1 s (the hips' swing with every step
-//!   cancels: 95.0 → 95.7 % ergodic).
+//!   look alike; with the wrists' body-frame positions, as before, whole styles held out
+//!   were 81.4 %), turn rate over 1 s (the hips' swing with every step cancels: 95.0 →
+//!   95.7 % ergodic), headings compared modulo π.
 //! - Model ([`LearnConfig::default`]): Gaussian HMMs with full covariance (ridge 0.3 in
 //!   standardised units), 12 states per class, left-to-right with jumps of at most 2 (97.1 %
-//!   styles held out against 95.7 % ergodic; 8 or 16 states, tempo augmentation
-//!   [`LearnConfig::augment_tempi`] `0.7,1.4`: no better). Measured alternatives with the
+//!   styles held out against 95.7 % ergodic, measured before the modulo-π headings; 8
+//!   states, tempo augmentation [`LearnConfig::augment_tempi`] `0.7,1.4`: no better). Measured alternatives with the
 //!   earlier features that did worse: diagonal covariance, a tighter variance floor, joint
 //!   angles, a discriminant projection ([`lda`]), discrete HMMs over a k-means alphabet, the
 //!   variable-length Markov model ([`vlmm`], evaluated by [`eval::cross_validate_vlmm`], not
@@ -45,20 +45,21 @@
 //! # Measured (Bandai Namco dataset 2: 140 clips, 10 classes, styles normal ×8 / masculine
 //! ×3 / feminine ×3 per class; truth poses; 2-core shared machine)
 //! - `cargo run --release -p voxtrack-motion --example crossval`: whole clips held out
-//!   (stratified 7-fold) 99.3 % (139/140), mean online latency 0.74 s from the clip start;
-//!   whole styles held out (train on two, test on the third) 97.1 % (136/140; feminine 27/30,
-//!   masculine 30/30, normal 79/80; the three feminine raises of the right hand taken for
-//!   waves), latency 1.01 s.
-//! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.879 with
-//!   K = 10 (initial partition 0.871; walk and walk-turn-right share a cluster, run is split
-//!   in two).
+//!   (stratified 7-fold) 100 % (140/140), mean online latency 0.71 s from the clip start;
+//!   whole styles held out (train on two, test on the third) 96.4 % (135/140; feminine 26/30,
+//!   masculine 29/30, normal 80/80; the three feminine raises of the right hand and one of
+//!   the left taken for waves, one masculine walk for a right turn), latency 0.99 s.
+//! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.957 with
+//!   K = 10 (initial partition 0.943; three feminine clips go with another class: left turns
+//!   with walks, raises of both hands with raises of the left).
 //! - Through the tracker (`voxtrack recognize --through-tracker --seconds 3 --save-track`,
 //!   then `--example tracked`; 30 held-out clips, first 3 s, one per style and class, models
-//!   learned from the truth of the other 110): 46.7 % (14/30) from tracked poses against
-//!   100 % from the truth of the same frames. Tracked walks are taken for runs (the tracker
-//!   loses 2–27 of their 90 frames), tracked waves for walking turns (pelvis jitter reads as
-//!   root motion and turning). With `--pose-smoothing 0.1 --noise 0.03,0.08` (training on
-//!   noisy copies) 56.7 %, truth 93.3 %. Far from the 90 % the issue asks.
+//!   learned from the truth of the other 110): 36.7 % (11/30) from tracked poses against
+//!   100 % from the truth of the same frames (46.7 % before headings were compared modulo
+//!   π). Tracked walks are taken for runs (the tracker loses 2–27 of their 90 frames),
+//!   tracked waves for walking turns (pelvis jitter reads as root motion and turning). With
+//!   `--pose-smoothing 0.1 --noise 0.03,0.08` (training on noisy copies) 56.7 %, truth
+//!   93.3 %. Far from the 90 % the issue asks.
 //! - `cargo run --release -p voxtrack-motion --example prediction -- --filter wave [--horizon 4]`
 //!   (wave clips, truth poses, wrists and head): one frame ahead constant velocity 3.9 mm,
 //!   HMM anchored prediction 11.6 mm, their mean 6.5 mm; four frames ahead constant velocity

@@ -70,7 +70,7 @@ pub struct LearnConfig {
     pub states: usize,
     /// Transition structure. Default left-to-right with jumps of at most 2 states (a wave's
     /// model must then pass through its waving states: style hold-out 97.1 % against 95.7 %
-    /// ergodic).
+    /// ergodic, whole clips 99.3 % both).
     pub topology: Topology,
     /// Initial self-transition probability. Default 0.9 (a state lasts ≈ 10 frames).
     pub initial_self_transition: f64,

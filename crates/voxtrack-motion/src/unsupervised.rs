@@ -73,9 +73,10 @@ pub struct UnsupervisedConfig {
     /// purity 0.68 against 0.42 for [`ClusterInit::HmmDistance`], K = 10).
     pub init: ClusterInit,
     /// Summary of [`ClusterInit::FeatureSummary`]. Default [`SequenceSummary::ArmsAndRoot`]
-    /// (Bandai Namco dataset 2, K = 10: purity 0.879 after refinement, against 0.679 for
-    /// `SpreadAndMeans`, 0.657 `LogSpreadAndMeans`, 0.557 `Means`; the others split the
-    /// run clips by style and merge a hand's raise with its wave).
+    /// (Bandai Namco dataset 2, K = 10: purity 0.957 after refinement; before the turn rate
+    /// compared headings modulo π 0.879, against 0.679 for `SpreadAndMeans`, 0.657
+    /// `LogSpreadAndMeans`, 0.557 `Means`: those split the run clips by style and merge a
+    /// hand's raise with its wave).
     pub summary: SequenceSummary,
     /// States of the per-sequence HMMs of [`ClusterInit::HmmDistance`]. Default 4.
     pub init_states: usize,
