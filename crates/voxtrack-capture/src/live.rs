@@ -106,7 +106,7 @@ impl V4lSource {
 
 /// YUYV (4:2:2) → RGB, BT.601 studio range.
 pub fn rgb_from_yuyv(yuyv: &[u8], width: usize, height: usize, out: &mut RgbImage) -> bool {
-    if yuyv.len() < width * height * 2 || width % 2 != 0 {
+    if yuyv.len() < width * height * 2 || !width.is_multiple_of(2) {
         return false;
     }
     if out.width() != width || out.height() != height {
