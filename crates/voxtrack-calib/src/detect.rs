@@ -619,10 +619,17 @@ pub(crate) fn refine_corner(
 
 /// Finds the board in a grey image; corners in the board's order ([`canonical_order`]), or
 /// `None` when no full board is seen. Small boards (squares of a few pixels, a board on the
-/// floor far away) are looked for again in the image upsampled ×2 and ×3
+/// floor far away) are looked for again by their black squares
+/// ([`crate::detect_board_blobs`]), then in the image upsampled ×2 and ×3
 /// ([`UPSAMPLE_FACTORS`]).
 pub fn detect_board(image: &GrayImage, board: &Board, config: &DetectorConfig) -> Option<Vec<Point2<f64>>> {
     let raw = FloatImage::from_gray(image);
+    if let Some(corners) = detect_in(&raw, board, config) {
+        return Some(corners);
+    }
+    if let Some(corners) = crate::blobs::detect_board_blobs(image, board) {
+        return Some(corners);
+    }
     for &factor in UPSAMPLE_FACTORS {
         let scaled = if factor == 1 { raw.clone() } else { upsample(&raw, factor) };
         if let Some(corners) = detect_in(&scaled, board, config) {
@@ -639,8 +646,8 @@ pub fn detect_board(image: &GrayImage, board: &Board, config: &DetectorConfig) -
     None
 }
 
-/// Scales at which [`detect_board`] looks, in order.
-pub const UPSAMPLE_FACTORS: &[usize] = &[1, 2, 3];
+/// Upsampling factors [`detect_board`] tries after the image itself, in order.
+pub const UPSAMPLE_FACTORS: &[usize] = &[2, 3];
 
 /// Bilinear upsampling by an integer factor (pixel centres at integers).
 fn upsample(image: &FloatImage, factor: usize) -> FloatImage {

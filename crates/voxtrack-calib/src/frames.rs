@@ -108,14 +108,14 @@ pub fn read_video(path: &Path) -> Result<Vec<GrayImage>, CalibError> {
     }
 }
 
-/// Every frame of a video through the `ffmpeg` program (`ffmpeg -i FILE -f image2pipe -vcodec
-/// pgm -`), grey.
+/// Every frame of a video through the `ffmpeg` program (`ffmpeg -i FILE -fps_mode passthrough -f
+/// image2pipe -vcodec pgm -`: every coded frame, none dropped or repeated), grey.
 pub fn read_video_ffmpeg(path: &Path) -> Result<Vec<GrayImage>, CalibError> {
     let err = |message: String| CalibError::Read { file: path.to_path_buf(), message };
     let mut child = Command::new("ffmpeg")
         .args(["-v", "error", "-nostdin", "-i"])
         .arg(path)
-        .args(["-f", "image2pipe", "-vcodec", "pgm", "-pix_fmt", "gray", "-"])
+        .args(["-fps_mode", "passthrough", "-f", "image2pipe", "-vcodec", "pgm", "-pix_fmt", "gray", "-"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -193,7 +193,7 @@ mod tests {
     #[test]
     fn natural_order() {
         let mut v =
-            vec![PathBuf::from("frame_10.jpg"), PathBuf::from("frame_2.jpg"), PathBuf::from("frame_1.jpg")];
+            [PathBuf::from("frame_10.jpg"), PathBuf::from("frame_2.jpg"), PathBuf::from("frame_1.jpg")];
         v.sort_by_key(|p| natural_key(p));
         assert_eq!(v[0], PathBuf::from("frame_1.jpg"));
         assert_eq!(v[2], PathBuf::from("frame_10.jpg"));

@@ -1,7 +1,38 @@
-//! Camera calibration from checkerboards (issue #10).
+//! Camera calibration from checkerboards (issue #10): corner detection, intrinsics by Zhang's
+//! method and Levenberg–Marquardt, extrinsics by planar PnP and bundle adjustment. Pure Rust
+//! by default; OpenCV's detector, `calibrateCamera` and `VideoCapture` sit beside it behind the
+//! feature `opencv` ([`cv`]) for comparison and as a fallback.
 //!
-//! Work in progress.
+//! Entry points:
+//! - [`read_inputs`] (images, folders, videos) → [`detect_all`] / [`detect_board`] → one
+//!   [`BoardView`] per frame with a full board;
+//! - [`calibrate_intrinsics`] → [`IntrinsicCalibration`] (camera matrix, OpenCV distortion,
+//!   per-view and overall RMS, rejected views);
+//! - [`calibrate_extrinsics`] → [`ExtrinsicCalibration`] (a [`voxtrack_camera::CameraRig`] in
+//!   the board's world, per-camera RMS); [`board_pose`] for one view.
+//!
+//! # Conventions
+//! - Boards count inner corners ([`Board`]: 8×6 for a board of 9×7 squares); square size in
+//!   metres. Board frame: origin at the first corner, x along a row of `cols` corners, y along
+//!   a column, z = x × y out of the printed face (towards the camera).
+//! - Corner order: `row * cols + col`; the detector picks, of the orders with z towards the
+//!   camera, the one whose first corner is highest in the image ([`canonical_order`]). A board
+//!   with an odd number of squares both ways looks the same turned by 180°, so cameras on
+//!   opposite sides may pick opposite origins: [`CameraObservations::turn_board`] or
+//!   [`ExtrinsicsConfig::reference`] settle it.
+//! - Extrinsic world: board pose 0, origin at its first corner, z up (a board lying on the
+//!   floor face up), metres; `camera_from_world` into the OpenCV camera frame.
+//! - Pixels: origin top-left, pixel centres at integer coordinates (as `voxtrack-camera`).
+//! - Distortion: OpenCV's k1 k2 p1 p2 k3; skew fixed at zero. RMS is OpenCV's
+//!   √(Σ |reprojection error|² / corners).
+//! - All geometry in `f64`. Errors: one enum, [`CalibError`].
+//!
+//! # Measured (utrecht-4cam, see the crate's examples and the issue's closing note)
+//! The corners of ours and OpenCV's `findChessboardCorners` + `cornerSubPix` agree to about
+//! 0.1 px on the intrinsics frames; on the same corners our solver and OpenCV's
+//! `calibrateCamera` agree (cam3: RMS 0.198 px both, fx 490.58 both).
 
+mod blobs;
 mod board;
 #[cfg(feature = "opencv")]
 pub mod cv;
@@ -13,6 +44,7 @@ pub mod geometry;
 mod intrinsics;
 mod lm;
 
+pub use blobs::detect_board_blobs;
 pub use board::{Board, MIN_CORNERS_PER_SIDE};
 pub use detect::{DetectorConfig, canonical_order, detect_board};
 pub use error::CalibError;

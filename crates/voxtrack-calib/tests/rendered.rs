@@ -58,3 +58,36 @@ fn a_wrong_board_size_gives_none() {
     assert!(detect_board(&image, &board, &DetectorConfig::default()).is_some());
     assert!(detect_board(&image, &wrong, &DetectorConfig::default()).is_none());
 }
+
+#[test]
+fn a_small_floor_board_is_found_by_its_black_squares() {
+    use nalgebra::{Point3, Vector3};
+    // A board on the floor 4.5 m away seen from 1.4 m up, like the utrecht checkerboard.avi.
+    let board = common::board();
+    let base = common::camera();
+    let centre = Point3::new(0.4, 0.3, 0.0);
+    let camera = voxtrack_camera::Camera::look_at(
+        "floor",
+        644,
+        486,
+        base.intrinsics,
+        &Point3::new(4.3, 1.2, 1.4),
+        &Point3::new(0.4, 0.3, 0.6),
+        &Vector3::z(),
+    )
+    .unwrap();
+    let camera = voxtrack_camera::Camera { distortion: base.distortion, ..camera };
+    let pose = camera.camera_from_world;
+    let _ = centre;
+    let image = common::render(&camera, &board, &pose, 3);
+    if std::env::var_os("CALIB_SAVE").is_some() {
+        image.save("/tmp/floor_render.png").unwrap();
+    }
+    let corners = voxtrack_calib::detect_board_blobs(&image, &board).expect("board found");
+    let truth = common::true_corners(&camera, &board, &pose);
+    let direct: f64 = corners.iter().zip(&truth).map(|(a, b)| (a - b).norm()).sum();
+    let turned: f64 = corners.iter().zip(truth.iter().rev()).map(|(a, b)| (a - b).norm()).sum();
+    let mean = direct.min(turned) / corners.len() as f64;
+    println!("blob corners: mean error {mean:.3} px");
+    assert!(mean < 0.3, "{mean}");
+}
