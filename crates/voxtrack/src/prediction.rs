@@ -87,7 +87,9 @@ impl Default for PredictionConfig {
         Self {
             angle_accel_density: 20.0,
             root_accel_density: 2.0,
-            fit_sigma_rad: 0.05,
+            // 0.15 rad measured better than 0.05 rad: quick set 68.2 vs 69.4 mm, Bandai subset
+            // (24 clips, 3 s) 81.0 vs 85.9 mm and lost 11.78 vs 13.09 %.
+            fit_sigma_rad: 0.15,
             fit_root_sigma_m: 0.01,
             feature_floor_sigma_m: 0.02,
             initial_rate_sigma_rad_s: 1.0,
