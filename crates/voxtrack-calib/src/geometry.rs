@@ -245,3 +245,47 @@ pub fn pose_to_vector(pose: &Isometry3<f64>) -> Vector6<f64> {
 pub fn pose_from_slice(v: &[f64]) -> Isometry3<f64> {
     Isometry3::new(Vector3::new(v[3], v[4], v[5]), Vector3::new(v[0], v[1], v[2]))
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The normalized DLT recovers a random homography from exact correspondences
+        /// (reference: applying the homography itself).
+        #[test]
+        fn dlt_recovers_a_homography(
+            h in prop::collection::vec(-1.0f64..1.0, 8),
+            shift in prop::collection::vec(-50.0f64..50.0, 2),
+        ) {
+            let truth = Matrix3::new(
+                500.0 + 100.0 * h[0], 50.0 * h[1], 320.0 + shift[0],
+                50.0 * h[2], 500.0 + 100.0 * h[3], 240.0 + shift[1],
+                0.3 * h[4], 0.3 * h[5], 1.0,
+            );
+            let from: Vec<Point2<f64>> = (0..6).flat_map(|r| (0..8).map(move |c| Point2::new(c as f64 * 0.1, r as f64 * 0.1))).collect();
+            let to: Vec<Point2<f64>> = from.iter().map(|p| apply_homography(&truth, p)).collect();
+            let found = homography_dlt(&from, &to).unwrap();
+            for (p, q) in from.iter().zip(&to) {
+                prop_assert!((apply_homography(&found, p) - q).norm() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn pose_from_a_homography_round_trips() {
+        let k = Matrix3::new(500.0, 0.0, 320.0, 0.0, 480.0, 240.0, 0.0, 0.0, 1.0);
+        let pose = Isometry3::new(Vector3::new(0.1, -0.2, 2.0), Vector3::new(0.3, -0.2, 0.1));
+        let r = pose.rotation.to_rotation_matrix();
+        let h = k * Matrix3::from_columns(&[
+            r.matrix().column(0).into_owned(),
+            r.matrix().column(1).into_owned(),
+            pose.translation.vector,
+        ]);
+        let found = pose_from_homography(&h, &k).unwrap();
+        assert!((found.translation.vector - pose.translation.vector).norm() < 1e-9);
+        assert!(found.rotation.angle_to(&pose.rotation) < 1e-9);
+    }
+}

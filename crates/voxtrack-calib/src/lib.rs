@@ -1,7 +1,7 @@
 //! Camera calibration from checkerboards (issue #10): corner detection, intrinsics by Zhang's
 //! method and Levenberg–Marquardt, extrinsics by planar PnP and bundle adjustment. Pure Rust
 //! by default; OpenCV's detector, `calibrateCamera` and `VideoCapture` sit beside it behind the
-//! feature `opencv` ([`cv`]) for comparison and as a fallback.
+//! feature `opencv` (module `cv`) for comparison and as a fallback.
 //!
 //! Entry points:
 //! - [`read_inputs`] (images, folders, videos) → [`detect_all`] / [`detect_board`] → one

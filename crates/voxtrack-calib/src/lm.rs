@@ -147,3 +147,97 @@ pub(crate) fn minimize(problem: &impl Problem, params: &mut [f64], settings: LmS
     }
     LmReport { cost: current, iterations }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Residual groups over overlapping parameter subsets: group g uses parameters g and g+1
+    /// (and the shared parameter 0), with smooth nonlinear residuals.
+    struct Chain {
+        n: usize,
+    }
+
+    impl Problem for Chain {
+        fn parameter_count(&self) -> usize {
+            self.n
+        }
+        fn group_count(&self) -> usize {
+            self.n - 1
+        }
+        fn group_parameters(&self, group: usize) -> Vec<usize> {
+            let mut v = vec![0, group, group + 1];
+            v.sort_unstable();
+            v.dedup();
+            v
+        }
+        fn group_residuals(&self, group: usize, p: &[f64], out: &mut Vec<f64>) {
+            out.clear();
+            let (a, b, s) = (p[group], p[group + 1], p[0]);
+            out.push((a * b).sin() + s * s - 0.3);
+            out.push(a - 2.0 * b + (s * a).cos());
+        }
+    }
+
+    /// Plain reference: the full residual vector and a dense central-difference Jacobian.
+    fn dense_normal_equations(problem: &Chain, x: &[f64]) -> (DMatrix<f64>, DVector<f64>) {
+        let all = |x: &[f64]| {
+            let mut r = Vec::new();
+            let mut out = Vec::new();
+            for g in 0..problem.group_count() {
+                problem.group_residuals(g, x, &mut r);
+                out.extend_from_slice(&r);
+            }
+            DVector::from_vec(out)
+        };
+        let r0 = all(x);
+        let mut j = DMatrix::zeros(r0.len(), x.len());
+        for p in 0..x.len() {
+            let h = (x[p].abs() * RELATIVE_STEP).max(MIN_STEP);
+            let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+            xp[p] += h;
+            xm[p] -= h;
+            j.set_column(p, &((all(&xp) - all(&xm)) / (2.0 * h)));
+        }
+        (j.transpose() * &j, j.transpose() * r0)
+    }
+
+    proptest! {
+        #[test]
+        fn grouped_normal_equations_match_the_dense_reference(x in prop::collection::vec(-2.0f64..2.0, 5)) {
+            let problem = Chain { n: 5 };
+            let (jtj, jtr, _) = normal_equations(&problem, &x);
+            let (djtj, djtr) = dense_normal_equations(&problem, &x);
+            prop_assert!((jtj - djtj).abs().max() < 1e-6);
+            prop_assert!((jtr - djtr).abs().max() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn minimize_reaches_a_zero_residual() {
+        // Rosenbrock as residuals: (1 − a, 10 (b − a²)), minimum 0 at (1, 1).
+        struct Rosenbrock;
+        impl Problem for Rosenbrock {
+            fn parameter_count(&self) -> usize {
+                2
+            }
+            fn group_count(&self) -> usize {
+                1
+            }
+            fn group_parameters(&self, _: usize) -> Vec<usize> {
+                vec![0, 1]
+            }
+            fn group_residuals(&self, _: usize, p: &[f64], out: &mut Vec<f64>) {
+                out.clear();
+                out.push(1.0 - p[0]);
+                out.push(10.0 * (p[1] - p[0] * p[0]));
+            }
+        }
+        let mut x = [-1.2, 1.0];
+        let report = minimize(&Rosenbrock, &mut x, LmSettings::default());
+        assert!(report.cost < 1e-12, "{report:?}");
+        assert!((x[0] - 1.0).abs() < 1e-5 && (x[1] - 1.0).abs() < 1e-5, "{x:?}");
+    }
+}
