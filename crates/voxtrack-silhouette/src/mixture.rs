@@ -1274,6 +1274,11 @@ fn classify_pass(px: &[Lanes; 3], hot: &Hot, cold: &Cold, s: &MixtureStep, slow:
         let mut shadow = background;
         let mut cumulative = zero;
         for k in 0..MAX_MODES {
+            // Modes are sorted: when mode k is unused in all eight lanes, so are the rest
+            // (and the plain loop stops there too); skip loading their cold fields.
+            if k > 0 && hot.weight[k][v].simd_eq(i16x8::splat(0)).to_bitmask() == 0xFF {
+                break;
+            }
             let (mr, mg, mb, var) = if k == 0 {
                 (
                     load_q(hot.mean0[0][v], ims),
