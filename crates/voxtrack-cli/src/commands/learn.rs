@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use voxtrack_motion::emission::CovarianceKind;
 use voxtrack_motion::{
-    LearnConfig, ModelKind, MotionError, UnsupervisedConfig, learn_supervised, learn_unsupervised,
+    LearnConfig, ModelKind, MotionError, Topology, UnsupervisedConfig, learn_supervised, learn_unsupervised,
     load_labelled_dir, load_motion_dir, purity,
 };
 
@@ -44,6 +44,17 @@ pub struct LearnArgs {
     /// Seed of the random choices.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Ergodic class HMMs instead of left-to-right ones (supervised).
+    #[arg(long)]
+    ergodic: bool,
+    /// Also train on noisy copies of every clip, one per standard deviation (m, comma
+    /// separated), so that the models cover tracked poses (e.g. `0.03,0.08`).
+    #[arg(long, value_delimiter = ',')]
+    tracking_noise: Vec<f64>,
+    /// Smooth the joint positions with this time constant (s) before the features (e.g. 0.1
+    /// for tracked poses); stored in the model, so recognition smooths the same way.
+    #[arg(long)]
+    pose_smoothing: Option<f64>,
 }
 
 fn model_kind(args: &LearnArgs) -> anyhow::Result<ModelKind> {
@@ -60,9 +71,20 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<()> {
     if args.unsupervised {
         return run_unsupervised(args);
     }
-    let mut config = LearnConfig { kind: model_kind(args)?, seed: args.seed, ..LearnConfig::default() };
+    let mut config = LearnConfig {
+        kind: model_kind(args)?,
+        seed: args.seed,
+        augment_noise_m: args.tracking_noise.clone(),
+        ..LearnConfig::default()
+    };
     if let Some(states) = args.states {
         config.states = states;
+    }
+    if args.ergodic {
+        config.topology = Topology::Ergodic;
+    }
+    if let Some(s) = args.pose_smoothing {
+        config.features.pose_smoothing_secs = s;
     }
     let clips = load_labelled_dir(&args.motions)?;
     anyhow::ensure!(!clips.is_empty(), "no .bvh clip in {}", args.motions.display());
