@@ -345,3 +345,25 @@ fn tempo_resampling() {
     assert_eq!(recognize(&model, &test.poses, FPS).unwrap().label, test.label);
     assert!(learn_supervised(&train, &LearnConfig { augment_tempi: vec![0.0], ..small_config() }).is_err());
 }
+
+#[test]
+fn tracking_noise_is_seeded_and_of_the_asked_size() {
+    let poses: Vec<JointPositions> = (0..400).map(|_| clip(0, 1).poses[0]).collect();
+    let a = voxtrack_motion::add_tracking_noise(&poses, FPS, 0.05, 7);
+    assert_eq!(a, voxtrack_motion::add_tracking_noise(&poses, FPS, 0.05, 7));
+    assert_ne!(a, voxtrack_motion::add_tracking_noise(&poses, FPS, 0.05, 8));
+    let mut sum_sq = 0.0;
+    let mut n = 0.0;
+    for (p, q) in poses.iter().zip(&a) {
+        for (x, y) in p.positions.iter().zip(&q.positions) {
+            sum_sq += (y - x).norm_squared();
+            n += 3.0;
+        }
+    }
+    let rms = (sum_sq / n).sqrt();
+    assert!((rms - 0.05).abs() < 0.01, "rms {rms}");
+    let noisy = LearnConfig { augment_noise_m: vec![0.03], ..small_config() };
+    let train: Vec<LabelledClip> = (0..3).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
+    let model = learn_supervised(&train, &noisy).unwrap();
+    assert_eq!(recognize(&model, &clip(1, 9).poses, FPS).unwrap().label, "walk");
+}
