@@ -59,7 +59,11 @@
 //!   π). Tracked walks are taken for runs (the tracker loses 2–27 of their 90 frames),
 //!   tracked waves for walking turns (pelvis jitter reads as root motion and turning). With
 //!   `--pose-smoothing 0.1 --noise 0.03,0.08` (training on noisy copies) 56.7 %, truth
-//!   93.3 %. Far from the 90 % the issue asks.
+//!   93.3 %; adding `--ergodic` 66.7 % (truth 96.7 %). Far from the 90 % the issue asks.
+//! - That tracking preset (`voxtrack learn --ergodic --tracking-noise 0.03,0.08
+//!   --pose-smoothing 0.1`; `--example crossval -- --topology ergodic --pose-smoothing 0.1
+//!   --noise 0.03,0.08`) from truth: whole clips 95.7 % (134/140, latency 1.38 s), whole
+//!   styles 97.9 % (137/140, latency 1.45 s): slower to decide, so not the default.
 //! - `cargo run --release -p voxtrack-motion --example prediction -- --filter wave [--horizon 4]`
 //!   (wave clips, truth poses, wrists and head): one frame ahead constant velocity 3.9 mm,
 //!   HMM anchored prediction 11.6 mm, their mean 6.5 mm; four frames ahead constant velocity
