@@ -20,12 +20,15 @@
 //!   accepted predicts its own next position), hands found on the wrong sides of the body are
 //!   swapped, and the head's skin offset from the model's head marker is learnt online.
 //!
-//! # Measured (same run, with vs `--no-predict`; 2-core machine shared with other builds)
-//! - `voxtrack demo --compare`: 67.2 vs 74.2 mm, lost 20 vs 17 frames of 766.
-//! - `voxtrack suite --motions ../shared/data/mocap/cmu --seconds 10 --compare`: 94.9 vs
-//!   109.0 mm, lost 27.79 vs 27.82 % (the hops leave the 2.5 m box).
-//! - `voxtrack suite --motions ../shared/data/mocap --filter normal_001 --seconds 3 --compare`:
-//!   85.9 vs 102.4 mm, lost 13.09 vs 18.05 %.
+//! # Measured (2-core machine shared with other builds; with vs `--no-predict`)
+//! Defaults as committed (goals on, fitted-angle σ 0.15 rad), by
+//! `VT_ONLY=1 cargo run --release -p voxtrack --example predict_tune -- SECONDS CLIPS…`;
+//! the `--no-predict` figures by `voxtrack … --compare` (prediction plays no part in them):
+//! - demo (766 frames): 70.7 mm, lost 0 vs 74.2 mm, lost 17.
+//! - CMU, 10 s: 92.8 mm, lost 27.34 % vs 109.0 mm, 27.82 % (the hops leave the 2.5 m box).
+//! - Bandai Namco `normal_001`, 3 s: 81.0 mm, lost 11.78 % vs 102.4 mm, 18.05 %.
+//! - 14 Bandai clips that stay in the box, 6 s, every 4th frame: 88.3 mm, lost 30 vs
+//!   105.7 mm, lost 55 of 453.
 //! - Features (skin centroid vs the truth's skin point): hands median 10–15 mm, head 46–92 mm
 //!   from the truth's head joint (the face's skin is not at the head joint).
 
