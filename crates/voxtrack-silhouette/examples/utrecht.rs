@@ -7,7 +7,9 @@
 //! ```
 //! The contact sheet has one row per camera and three columns (first, middle and last video
 //! frame): the frame at a third of its size with the mask tinted red and its outline in yellow.
-//! Absorption is disabled (`absorb_frames = 0`): the person sits still for the whole clip.
+//! Per-pixel absorption is off (`absorb_frames = 0`: the person sits still for the whole
+//! clip); component absorption (the default) leaves the seated person alone, since they
+//! are the largest component and nothing of their size is seen moving.
 //! Clean-up: an opening of radius 1 cuts the thin edge lines that moved between the plate
 //! and video recordings; components under half the largest are dropped (one person).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic)]

@@ -19,8 +19,10 @@
 //!   largest. So a person who stops moving stays protected for as long as they stay,
 //!   while an object the person walked past (or left behind) loses the protection when
 //!   the two split; streaks pass to heirs only.
-//! - when no component is protected, the largest is shielded for this frame only (a person
-//!   who keeps still from the first frame on).
+//! - the largest component is shielded for this frame only unless a protected component
+//!   holds at least [`SHIELD_MIN_FRACTION`] of its pixels: a person who keeps still from
+//!   the first frame on (the seated person of the Utrecht recording, never seen moving)
+//!   is not absorbed because of a few small moving specks elsewhere.
 //!
 //! Ready pixels of unprotected, unshielded components (and of sparse cells with no
 //! protected neighbour) are absorbed: their candidate colour becomes the heaviest mode (as
@@ -40,6 +42,9 @@ pub const MOTION_MIN_PX: u32 = 20;
 pub const MOTION_MIN_FRACTION: f32 = 0.02;
 /// Consecutive moving frames after which a component is taken for the person.
 pub const MOTION_STREAK_FRAMES: u32 = 3;
+/// The largest component is shielded unless a protected component holds at least this
+/// fraction of its pixels (small moving specks do not stand for the person).
+pub const SHIELD_MIN_FRACTION: f32 = 0.25;
 
 const NONE: u32 = u32::MAX;
 
@@ -239,21 +244,21 @@ impl StaticAbsorber {
             comp.prev_streak = comp.prev_streak.max(prev.streak);
             comp.inherits |= prev.protected;
         }
-        let mut any_protected = false;
         for comp in &mut self.comps {
             comp.streak = if comp.moving { comp.prev_streak.saturating_add(1) } else { 0 };
             comp.protected = comp.inherits || comp.streak >= MOTION_STREAK_FRAMES;
-            any_protected |= comp.protected;
         }
-        if !any_protected {
-            let mut best: Option<usize> = None;
-            for (i, comp) in self.comps.iter().enumerate() {
-                if best.is_none_or(|b| comp.fg > self.comps[b].fg) {
-                    best = Some(i);
-                }
+        let mut largest: Option<usize> = None;
+        for (i, comp) in self.comps.iter().enumerate() {
+            if largest.is_none_or(|b| comp.fg > self.comps[b].fg) {
+                largest = Some(i);
             }
-            if let Some(b) = best {
-                self.comps[b].shielded = true;
+        }
+        if let Some(l) = largest {
+            let needed = SHIELD_MIN_FRACTION * self.comps[l].fg as f32;
+            let person_seen = self.comps.iter().any(|c| c.protected && c.fg as f32 >= needed);
+            if !person_seen {
+                self.comps[l].shielded = true;
             }
         }
     }
