@@ -124,6 +124,7 @@ fn detector_of(name: &str) -> anyhow::Result<Detector> {
         "opencv" => Ok(Detector::OpenCv),
         #[cfg(feature = "opencv")]
         "both" => Ok(Detector::OursThenOpenCv),
+        #[cfg(not(feature = "opencv"))]
         "opencv" | "both" => bail!("--detector {name} needs voxtrack built with --features opencv"),
         other => bail!("--detector must be ours, opencv or both; got {other:?}"),
     }
