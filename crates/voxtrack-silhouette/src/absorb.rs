@@ -29,6 +29,7 @@
 //! [`PixelMixture`](crate::mixture::PixelMixture)'s own absorption) and their mask bit is
 //! cleared. Both mixture implementations call the same code here, so they stay bit-exact.
 
+use crate::cleanup::{find, union};
 use crate::mixture::MixtureStep;
 use voxtrack_core::Mask;
 
@@ -87,23 +88,6 @@ pub(crate) struct StaticAbsorber {
     prev_comps: Vec<Component>,
     heir: Vec<u32>,
     absorbed_px: usize,
-}
-
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
-    while parent[i as usize] != i {
-        let p = parent[i as usize];
-        parent[i as usize] = parent[p as usize];
-        i = p;
-    }
-    i
-}
-
-fn union(parent: &mut [u32], a: u32, b: u32) {
-    let (ra, rb) = (find(parent, a), find(parent, b));
-    if ra != rb {
-        let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
-        parent[hi as usize] = lo;
-    }
 }
 
 impl StaticAbsorber {

@@ -236,7 +236,8 @@ pub struct ComponentStats {
     pub largest_area_px: usize,
 }
 
-fn find(parent: &mut [u32], mut i: u32) -> u32 {
+/// Union-find root of `i`, halving the path (labels are `u32` indices into `parent`).
+pub(crate) fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         let p = parent[i as usize];
         parent[i as usize] = parent[p as usize];
@@ -245,7 +246,8 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-fn union(parent: &mut [u32], a: u32, b: u32) {
+/// Joins the sets of `a` and `b`; the smaller root index becomes the root.
+pub(crate) fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
         let (lo, hi) = if ra < rb { (ra, rb) } else { (rb, ra) };
