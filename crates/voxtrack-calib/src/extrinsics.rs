@@ -9,7 +9,7 @@ use voxtrack_camera::{Camera, CameraRig};
 use crate::board::Board;
 use crate::error::CalibError;
 use crate::geometry::{homography_dlt, pose_from_homography, pose_from_slice, pose_to_vector};
-use crate::intrinsics::{BoardView, push_residuals, rms_of};
+use crate::intrinsics::{BoardView, PoseProblem, push_residuals, rms_of};
 use crate::lm::{LmSettings, Problem, minimize};
 
 /// One camera's input: its intrinsics (the pose is ignored) and the boards it sees.
@@ -72,28 +72,6 @@ fn intrinsic_array(camera: &Camera) -> [f64; 9] {
     [k.fx_px, k.fy_px, k.cx_px, k.cy_px, d[0], d[1], d[2], d[3], d[4]]
 }
 
-struct PoseProblem<'a> {
-    k: [f64; 9],
-    object: &'a [Point3<f64>],
-    observed: &'a [Point2<f64>],
-}
-
-impl Problem for PoseProblem<'_> {
-    fn parameter_count(&self) -> usize {
-        6
-    }
-    fn group_count(&self) -> usize {
-        1
-    }
-    fn group_parameters(&self, _group: usize) -> Vec<usize> {
-        (0..6).collect()
-    }
-    fn group_residuals(&self, _group: usize, params: &[f64], out: &mut Vec<f64>) {
-        out.clear();
-        push_residuals(&self.k, params, self.object, self.observed, out);
-    }
-}
-
 /// `camera_from_board` of one view by planar PnP: a homography between the board and the
 /// undistorted normalized corners, decomposed (Zhang §3.1), then refined by
 /// Levenberg–Marquardt on the pixel reprojection error with the full lens model.
@@ -109,7 +87,8 @@ pub fn board_pose(
     let h = homography_dlt(&board_xy, &normalized)?;
     let pose = pose_from_homography(&h, &nalgebra::Matrix3::identity())?;
     let mut params: Vec<f64> = pose_to_vector(&pose).iter().copied().collect();
-    let problem = PoseProblem { k: intrinsic_array(camera), object: &object, observed: corners_px };
+    let k = intrinsic_array(camera);
+    let problem = PoseProblem { k: &k, object: &object, observed: corners_px };
     minimize(&problem, &mut params, LmSettings::default());
     Ok(pose_from_slice(&params))
 }

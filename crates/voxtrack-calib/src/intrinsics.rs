@@ -202,11 +202,15 @@ impl Problem for IntrinsicsProblem<'_> {
     }
 }
 
-/// Refits one pose with the intrinsics fixed (for rejected views' RMS).
-struct PoseProblem<'a> {
-    k: &'a [f64],
-    object: &'a [Point3<f64>],
-    observed: &'a [Point2<f64>],
+/// Fits one board pose with the intrinsics fixed (rejected views' RMS here; a camera's pose in
+/// the extrinsics).
+pub(crate) struct PoseProblem<'a> {
+    /// fx fy cx cy k1 k2 p1 p2 k3.
+    pub(crate) k: &'a [f64],
+    /// Board corners in the board's frame.
+    pub(crate) object: &'a [Point3<f64>],
+    /// Their detected pixels.
+    pub(crate) observed: &'a [Point2<f64>],
 }
 
 impl Problem for PoseProblem<'_> {
