@@ -65,7 +65,7 @@
 use crate::SilhouetteError;
 use crate::absorb::{CandidateAccess, StaticAbsorber};
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
-use crate::planes::{Planes, deinterleave as deinterleave_planes};
+use crate::planes::{Planes, deinterleave as deinterleave_planes, mul_round, mul_round_v};
 use voxtrack_core::{Mask, RgbImage};
 use wide::{f32x8, i16x8, i32x8, u16x8};
 
@@ -306,18 +306,6 @@ const SINGLE_MODE_WEIGHT_Q: i16 = 16384;
 /// The integer path handles squared distances below this, in 1/4 level² (2048 level²,
 /// so that `4·d²` still fits an i16).
 pub const INT_D2_LIMIT: i16 = 8192;
-
-/// `(a·b) >> 16` (floor), as SSE2's `pmulhw`.
-#[inline(always)]
-fn mulhi(a: i16, b: i16) -> i16 {
-    ((i32::from(a) * i32::from(b)) >> 16) as i16
-}
-
-/// `(a·b + 2^15) >> 16`: `a·b / 65536` rounded half up, from the high and low halves.
-#[inline(always)]
-fn mul_round(a: i16, b: i16) -> i16 {
-    mulhi(a, b).wrapping_add(((a.wrapping_mul(b) as u16) >> 15) as i16)
-}
 
 /// Constants of the integer single-mode path of one frame.
 ///
@@ -1133,12 +1121,6 @@ fn clip_weights(w: f32x8) -> f32x8 {
 #[inline(always)]
 fn clamp_vars(v: f32x8, lo: f32x8, hi: f32x8) -> f32x8 {
     v.simd_lt(lo).bitselect(lo, v.simd_gt(hi).bitselect(hi, v))
-}
-
-#[inline(always)]
-fn mul_round_v(a: i16x8, b: i16x8) -> i16x8 {
-    let low: u16x8 = (a * b).cast_unsigned() >> 15;
-    a.mul_keep_high(b) + low.cast_signed()
 }
 
 /// Lane masks of the bits of a byte.

@@ -55,3 +55,23 @@ pub fn deinterleave_plain(rgb: &[u8], n: usize, planes: &mut Planes) {
         }
     }
 }
+
+/// `(a·b) >> 16` (floor), as SSE2's `pmulhw`.
+#[inline(always)]
+pub(crate) fn mulhi(a: i16, b: i16) -> i16 {
+    ((i32::from(a) * i32::from(b)) >> 16) as i16
+}
+
+/// `(a·b + 2^15) >> 16`: `a·b / 65536` rounded half up, from the high and low halves (the
+/// plain twin of [`mul_round_v`], shared by both models' fixed-point paths).
+#[inline(always)]
+pub(crate) fn mul_round(a: i16, b: i16) -> i16 {
+    mulhi(a, b).wrapping_add(((a.wrapping_mul(b) as u16) >> 15) as i16)
+}
+
+/// [`mul_round`] on 8 lanes (SSE2 `pmulhw` + `pmullw`).
+#[inline(always)]
+pub(crate) fn mul_round_v(a: wide::i16x8, b: wide::i16x8) -> wide::i16x8 {
+    let low: wide::u16x8 = (a * b).cast_unsigned() >> 15;
+    a.mul_keep_high(b) + low.cast_signed()
+}

@@ -23,7 +23,7 @@
 
 use crate::SilhouetteError;
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
-use crate::planes::{LANES, Planes, VECS, deinterleave};
+use crate::planes::{LANES, Planes, VECS, deinterleave, mul_round, mul_round_v, mulhi};
 use voxtrack_core::{Mask, RgbImage};
 use wide::{i16x8, u16x8};
 
@@ -109,18 +109,6 @@ pub const MAX_RATE: f32 = 32767.0 / 65536.0;
 /// A learning rate in Q16, at most 32767 (just under 0.5).
 fn rate_q16(rate: f32) -> i16 {
     (rate * 65536.0).round().clamp(0.0, 32767.0) as i16
-}
-
-/// `(a·b) >> 16` (floor), as SSE2's `pmulhw`.
-#[inline(always)]
-fn mulhi(a: i16, b: i16) -> i16 {
-    ((i32::from(a) * i32::from(b)) >> 16) as i16
-}
-
-/// `(a·b + 2^15) >> 16`: `a·b / 65536` rounded half up, from the high and low halves.
-#[inline(always)]
-fn mul_round(a: i16, b: i16) -> i16 {
-    mulhi(a, b).wrapping_add(((a.wrapping_mul(b) as u16) >> 15) as i16)
 }
 
 /// Fixed-point constants of one step (the rates depend on the frames already learned).
@@ -338,12 +326,6 @@ impl BackgroundModel for RunningAverage {
     fn size(&self) -> Option<(usize, usize)> {
         self.size
     }
-}
-
-#[inline(always)]
-fn mul_round_v(a: i16x8, b: i16x8) -> i16x8 {
-    let low: u16x8 = (a * b).cast_unsigned() >> 15;
-    a.mul_keep_high(b) + low.cast_signed()
 }
 
 /// 64 lanes (8 × i16x8, SSE2), branch-free: the same integer operations as
