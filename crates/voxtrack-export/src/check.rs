@@ -90,13 +90,16 @@ pub fn check_outputs(dir: &Path) -> Result<CheckReport, ExportError> {
     let csv_path = dir.join(JOINTS_CSV);
     if csv_path.exists() {
         let text = read_text(&csv_path)?;
+        let labelled =
+            text.lines().next().is_some_and(|h| h.rsplit(',').next() == Some(crate::csv::LABEL_COLUMN));
+        let fields = 3 + 3 * CANONICAL_JOINT_COUNT + usize::from(labelled);
         let mut rows = Vec::new();
         for (no, line) in text.lines().enumerate().skip(1) {
             let cells: Vec<&str> = line.split(',').collect();
-            if cells.len() != 3 + 3 * CANONICAL_JOINT_COUNT {
+            if cells.len() != fields {
                 return Err(reread(&csv_path, format!("line {}: {} fields", no + 1, cells.len())));
             }
-            rows.push(xyz_rows(&csv_path, no + 1, &cells[3..], |p| p)?);
+            rows.push(xyz_rows(&csv_path, no + 1, &cells[3..3 + 3 * CANONICAL_JOINT_COUNT], |p| p)?);
         }
         let max_error_m = max_error(&reference, &rows);
         report.files.push(FileCheck { path: csv_path, frames: rows.len(), max_error_m });

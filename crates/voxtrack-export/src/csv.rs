@@ -6,6 +6,9 @@
 //! 1,0.033333,1,,,,…
 //! ```
 //! Coordinates have 6 decimals (micrometres); a lost frame has empty coordinate fields.
+//! With a movement model ([`CsvWriter::with_label_column`]) a last column `label` holds the
+//! recognizer's online label of the frame (empty before it has one; labels are class names
+//! such as `wave-left-hand`, which hold no comma or quote).
 //! Each row is written with one write, so the file is valid after every frame.
 
 use crate::ExportError;
@@ -16,6 +19,9 @@ use std::io::{Seek, Write};
 use std::path::Path;
 use voxtrack_core::CanonicalJoint;
 
+/// Name of the optional last column holding the movement label.
+pub const LABEL_COLUMN: &str = "label";
+
 /// Decimals of every number in the file.
 pub const CSV_DECIMALS: usize = 6;
 
@@ -23,6 +29,7 @@ pub const CSV_DECIMALS: usize = 6;
 #[derive(Debug)]
 pub struct CsvWriter<W: Write + Seek> {
     target: Target<W>,
+    label_column: bool,
     end: u64,
     frames: usize,
     last_index: Option<usize>,
@@ -31,8 +38,13 @@ pub struct CsvWriter<W: Write + Seek> {
 impl CsvWriter<File> {
     /// Creates `path` and writes the header row.
     pub fn create(path: &Path) -> Result<Self, ExportError> {
+        Self::create_with_label_column(path, false)
+    }
+
+    /// Creates `path` and writes the header row, with a `label` column when `label_column`.
+    pub fn create_with_label_column(path: &Path, label_column: bool) -> Result<Self, ExportError> {
         let file = create_file(path)?;
-        Self::new(file, path.display().to_string())
+        Self::with_label_column(file, path.display().to_string(), label_column)
     }
 }
 
@@ -50,14 +62,37 @@ pub fn csv_columns() -> Vec<String> {
 impl<W: Write + Seek> CsvWriter<W> {
     /// Writes the header row to `inner` (positioned at its start); `name` names it in errors.
     pub fn new(inner: W, name: impl Into<String>) -> Result<Self, ExportError> {
-        let mut target = Target::new(inner, name);
-        let header = format!("{}\n", csv_columns().join(","));
-        target.write_at(0, header.as_bytes(), "writing the header")?;
-        Ok(Self { target, end: header.len() as u64, frames: 0, last_index: None })
+        Self::with_label_column(inner, name, false)
     }
 
-    /// Appends one row.
+    /// As [`CsvWriter::new`], with a last column `label` when `label_column`.
+    pub fn with_label_column(
+        inner: W,
+        name: impl Into<String>,
+        label_column: bool,
+    ) -> Result<Self, ExportError> {
+        let mut target = Target::new(inner, name);
+        let mut columns = csv_columns();
+        if label_column {
+            columns.push(LABEL_COLUMN.to_string());
+        }
+        let header = format!("{}\n", columns.join(","));
+        target.write_at(0, header.as_bytes(), "writing the header")?;
+        Ok(Self { target, label_column, end: header.len() as u64, frames: 0, last_index: None })
+    }
+
+    /// Appends one row (an empty label when the file has a label column).
     pub fn write_frame(&mut self, frame: &ExportFrame) -> Result<(), ExportError> {
+        self.write_labelled_frame(frame, None)
+    }
+
+    /// Appends one row with its movement label (ignored without a label column; a label
+    /// with a comma, quote or line break is written empty rather than break the row).
+    pub fn write_labelled_frame(
+        &mut self,
+        frame: &ExportFrame,
+        label: Option<&str>,
+    ) -> Result<(), ExportError> {
         check_frame(&self.target.name, self.last_index, frame)?;
         let mut row = format!("{},{:.*},{}", frame.index, CSV_DECIMALS, frame.time_s, u8::from(frame.lost));
         match frame.tracked_joints() {
@@ -70,6 +105,12 @@ impl<W: Write + Seek> CsvWriter<W> {
                 }
             }
             None => row.push_str(&",".repeat(3 * p_count())),
+        }
+        if self.label_column {
+            row.push(',');
+            if let Some(label) = label.filter(|l| !l.contains([',', '"', '\n', '\r'])) {
+                row.push_str(label);
+            }
         }
         row.push('\n');
         self.target.write_at(self.end, row.as_bytes(), &format!("writing frame {}", frame.index))?;

@@ -66,13 +66,26 @@ impl<W: Write + Seek> TrackJsonWriter<W> {
 
     /// Appends one frame (and rewrites the tail after it).
     pub fn write_frame(&mut self, frame: &ExportFrame) -> Result<(), ExportError> {
+        self.write_labelled_frame(frame, None)
+    }
+
+    /// Appends one frame with the movement label the recognizer gave it (a `"label"` field
+    /// after `"positions"`, `null` when it had none yet; no field when `label` is `None`).
+    pub fn write_labelled_frame(
+        &mut self,
+        frame: &ExportFrame,
+        label: Option<Option<&str>>,
+    ) -> Result<(), ExportError> {
         check_frame(&self.target.name, self.last_index, frame)?;
         let positions = match frame.tracked_joints() {
             None => Value::Null,
             Some(p) => Value::Array(p.positions.iter().map(|q| json!([q.x, q.y, q.z])).collect()),
         };
-        let row =
+        let mut row =
             json!({"index": frame.index, "time_s": frame.time_s, "lost": frame.lost, "positions": positions});
+        if let (Some(label), Some(object)) = (label, row.as_object_mut()) {
+            object.insert("label".into(), label.map_or(Value::Null, |l| Value::String(l.to_owned())));
+        }
         let mut text = String::from(if self.frames == 0 { "\n    " } else { ",\n    " });
         text.push_str(&row.to_string());
         let next_tail = self.tail_pos + text.len() as u64;

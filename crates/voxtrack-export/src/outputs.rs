@@ -42,12 +42,25 @@ pub struct OutputConfig {
     pub c3d: bool,
     /// Write `track.bvh` (created at the first tracked frame: its hierarchy needs the model).
     pub bvh: bool,
+    /// Frames carry a movement label ([`MotionOutputs::write_labelled_frame`]): a `"label"`
+    /// field in every `track.json` frame and a last `label` column in `joints.csv`.
+    pub labels: bool,
 }
 
 impl OutputConfig {
     /// Every format, at `fps`.
     pub fn all(fps: f64) -> Self {
-        Self { fps, frame_step: 1, source: None, json: true, csv: true, trc: true, c3d: true, bvh: true }
+        Self {
+            fps,
+            frame_step: 1,
+            source: None,
+            json: true,
+            csv: true,
+            trc: true,
+            c3d: true,
+            bvh: true,
+            labels: false,
+        }
     }
 }
 
@@ -86,6 +99,7 @@ pub struct MotionOutputs {
     trc: Option<TrcWriter<File>>,
     c3d: Option<C3dWriter<File>>,
     bvh: BvhState,
+    labels: bool,
     summary: OutputSummary,
 }
 
@@ -113,7 +127,7 @@ impl MotionOutputs {
                 false => None,
             },
             csv: match config.csv {
-                true => Some(CsvWriter::create(&path(JOINTS_CSV))?),
+                true => Some(CsvWriter::create_with_label_column(&path(JOINTS_CSV), config.labels)?),
                 false => None,
             },
             trc: match config.trc {
@@ -125,6 +139,7 @@ impl MotionOutputs {
                 false => None,
             },
             bvh: if config.bvh { BvhState::Pending { leading: 0 } } else { BvhState::Off },
+            labels: config.labels,
             summary: OutputSummary::default(),
         })
     }
@@ -138,11 +153,23 @@ impl MotionOutputs {
         frame: &ExportFrame,
         pose: Option<(&Skeleton, &[f64])>,
     ) -> Result<(), ExportError> {
+        self.write_labelled_frame(frame, pose, None)
+    }
+
+    /// As [`MotionOutputs::write_frame`], with the movement label of the frame (`None`: the
+    /// recognizer has none yet); written only when [`OutputConfig::labels`] is set.
+    pub fn write_labelled_frame(
+        &mut self,
+        frame: &ExportFrame,
+        pose: Option<(&Skeleton, &[f64])>,
+        label: Option<&str>,
+    ) -> Result<(), ExportError> {
+        let label = self.labels.then_some(label);
         if let Some(w) = &mut self.json {
-            w.write_frame(frame)?;
+            w.write_labelled_frame(frame, label)?;
         }
         if let Some(w) = &mut self.csv {
-            w.write_frame(frame)?;
+            w.write_labelled_frame(frame, label.flatten())?;
         }
         if let Some(w) = &mut self.trc {
             w.write_frame(frame)?;

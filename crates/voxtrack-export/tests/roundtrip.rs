@@ -539,3 +539,43 @@ fn every_kth_frame_plays_at_the_reduced_rate() {
     assert_eq!(track.frames.iter().map(|f| f.index).collect::<Vec<_>>(), [0, 3, 6]);
     assert!(MotionOutputs::create(dir.path(), &OutputConfig { frame_step: 0, ..config }).is_err());
 }
+
+#[test]
+fn movement_labels_go_into_track_json_and_a_csv_column() {
+    let (dims, skeleton) = model(1.75);
+    let dir = tempfile::tempdir().unwrap();
+    let config = OutputConfig { labels: true, ..OutputConfig::all(30.0) };
+    let mut outputs = MotionOutputs::create(dir.path(), &config).unwrap();
+    let labels = [None, Some("wave-left-hand"), Some("wave-left-hand"), Some("a,b")];
+    for (index, label) in labels.iter().enumerate() {
+        let lost = index == 2;
+        let q = pose(&skeleton, &dims, index as f64 / 30.0);
+        let joints = (!lost).then(|| joints_of(&skeleton, &q));
+        let frame = ExportFrame { index, time_s: index as f64 / 30.0, lost, joints };
+        outputs.write_labelled_frame(&frame, (!lost).then_some((&skeleton, q.as_slice())), *label).unwrap();
+        // Valid after every frame, for eval's reader and for check_outputs.
+        let report = voxtrack_export::check_outputs(dir.path()).unwrap();
+        assert_eq!(report.frame_range(), Some((index + 1, index + 1)));
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("track.json")).unwrap()).unwrap();
+    let got: Vec<Option<&str>> =
+        json["frames"].as_array().unwrap().iter().map(|f| f["label"].as_str()).collect();
+    assert_eq!(got, [None, Some("wave-left-hand"), Some("wave-left-hand"), Some("a,b")]);
+    assert!(json["frames"][0].as_object().unwrap().contains_key("label"), "null before the first label");
+    assert_eq!(Track::read(dir.path().join("track.json")).unwrap().frames.len(), 4);
+    let csv = std::fs::read_to_string(dir.path().join("joints.csv")).unwrap();
+    let last: Vec<&str> = csv.lines().map(|l| l.rsplit(',').next().unwrap()).collect();
+    // A label that would break the row is left empty.
+    assert_eq!(last, ["label", "", "wave-left-hand", "wave-left-hand", ""]);
+
+    // Without `labels` the files are as before: no field, no column.
+    let plain = tempfile::tempdir().unwrap();
+    let mut outputs = MotionOutputs::create(plain.path(), &OutputConfig::all(30.0)).unwrap();
+    let q = pose(&skeleton, &dims, 0.0);
+    let frame = ExportFrame { index: 0, time_s: 0.0, lost: false, joints: Some(joints_of(&skeleton, &q)) };
+    outputs.write_labelled_frame(&frame, Some((&skeleton, q.as_slice())), Some("walk")).unwrap();
+    let text = std::fs::read_to_string(plain.path().join("track.json")).unwrap();
+    assert!(!text.contains("label"));
+    assert!(!std::fs::read_to_string(plain.path().join("joints.csv")).unwrap().contains("label"));
+}
