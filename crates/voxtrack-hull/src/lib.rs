@@ -9,6 +9,9 @@
 //!   rayon over z-slabs; `carve(&masks, &mut occupancy)` allocates nothing.
 //! - [`LutCarver`]: the pixel lookup-table variant (one table entry per voxel per camera).
 //! - [`ViewPolicy`]: the k-of-n rule for voxels seen by only some cameras.
+//! - [`OctreeCarver::carve_active`] / [`carve_reference_active`]: carving with some cameras
+//!   excluded for one frame (a failed camera: it sees no voxel, so the policy counts only the
+//!   others).
 //! - [`surface_voxels`], [`largest_component`], [`Mesh::from_occupancy`] (marching
 //!   tetrahedra) with [`Mesh::write_ply`], [`write_preview_png`].
 //! - [`dataset`]: loading a multi-view silhouette set and writing hull outputs (for the
@@ -77,7 +80,9 @@ pub use mesh::{Mesh, largest_component};
 pub use octree::{LEAF_EDGE, MAX_CAMERAS, OctreeCarver, TOP_EDGE, carve_octree};
 pub use pbm::{PbmForeground, read_pbm_mask};
 pub use preview::{preview_image, write_preview_png};
-pub use reference::{DEFAULT_MAX_MISSES, DEFAULT_MIN_VIEWS, ViewPolicy, carve_reference};
+pub use reference::{
+    DEFAULT_MAX_MISSES, DEFAULT_MIN_VIEWS, ViewPolicy, carve_reference, carve_reference_active,
+};
 pub use surface::{surface_voxels, surface_voxels_reference};
 pub use voxelize::{voxelize_mesh, voxelize_mesh_reference};
 
@@ -93,6 +98,14 @@ pub enum HullError {
         axis: usize,
         /// What is wrong.
         reason: String,
+    },
+    /// The number of active-camera flags is not the number of cameras.
+    #[error("{flags} active-camera flags for {cameras} cameras")]
+    ActiveCount {
+        /// Cameras in the rig.
+        cameras: usize,
+        /// Flags given.
+        flags: usize,
     },
     /// The number of masks is not the number of cameras.
     #[error("{masks} masks for {cameras} cameras")]

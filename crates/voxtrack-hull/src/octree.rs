@@ -141,6 +141,20 @@ impl OctreeCarver {
 
     /// Carves `masks` (one per camera, rig order) into `out`, which is overwritten.
     pub fn carve(&mut self, masks: &[Mask], out: &mut Occupancy) -> Result<(), HullError> {
+        self.carve_active(masks, &[true; MAX_CAMERAS][..masks.len().min(MAX_CAMERAS)], out)
+    }
+
+    /// As [`OctreeCarver::carve`], with only the cameras whose `active` flag is set (rig order,
+    /// one per camera): an inactive camera is treated as seeing no voxel, so the
+    /// [`ViewPolicy`] counts only the active ones (a failed camera must not carve). The
+    /// inactive cameras' masks must still have their camera's size; their content is ignored.
+    /// Same result as [`crate::carve_reference_active`].
+    pub fn carve_active(
+        &mut self,
+        masks: &[Mask],
+        active: &[bool],
+        out: &mut Occupancy,
+    ) -> Result<(), HullError> {
         if masks.len() != self.projectors.len() {
             return Err(HullError::MaskCount { cameras: self.projectors.len(), masks: masks.len() });
         }
@@ -159,16 +173,20 @@ impl OctreeCarver {
                 occupancy: out.resolution(),
             });
         }
-        for (sat, mask) in self.sats.iter_mut().zip(masks) {
+        if active.len() != masks.len() {
+            return Err(HullError::ActiveCount { cameras: masks.len(), flags: active.len() });
+        }
+        for ((sat, mask), _) in self.sats.iter_mut().zip(masks).zip(active).filter(|(_, a)| **a) {
             sat.rebuild(mask);
         }
         let [nx, ny, nz] = self.grid.resolution();
         let wpr = out.words_per_row();
         let slab_words = wpr * ny * TOP_EDGE;
         let mut root =
-            CamStates { ids: [0; MAX_CAMERAS], sets: [ANY; MAX_CAMERAS], n: masks.len(), hits: 0, misses: 0 };
-        for (c, id) in root.ids.iter_mut().enumerate().take(masks.len()) {
-            *id = c as u8;
+            CamStates { ids: [0; MAX_CAMERAS], sets: [ANY; MAX_CAMERAS], n: 0, hits: 0, misses: 0 };
+        for c in (0..masks.len()).filter(|&c| active[c]) {
+            root.ids[root.n] = c as u8;
+            root.n += 1;
         }
         let this = &*self;
         out.words_mut().par_chunks_mut(slab_words).enumerate().for_each(|(s, slab)| {

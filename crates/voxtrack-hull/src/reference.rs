@@ -108,7 +108,23 @@ pub fn carve_reference(
     policy: ViewPolicy,
     out: &mut Occupancy,
 ) -> Result<(), HullError> {
+    carve_reference_active(grid, rig, masks, &vec![true; masks.len()], policy, out)
+}
+
+/// As [`carve_reference`], with only the cameras whose `active` flag is set (one per camera,
+/// rig order): an inactive camera sees no voxel, so `policy` counts only the active ones.
+pub fn carve_reference_active(
+    grid: &VoxelGrid,
+    rig: &CameraRig,
+    masks: &[Mask],
+    active: &[bool],
+    policy: ViewPolicy,
+    out: &mut Occupancy,
+) -> Result<(), HullError> {
     check_masks(rig, masks)?;
+    if active.len() != masks.len() {
+        return Err(HullError::ActiveCount { cameras: masks.len(), flags: active.len() });
+    }
     if out.resolution() != grid.resolution() {
         return Err(HullError::OccupancySize { grid: grid.resolution(), occupancy: out.resolution() });
     }
@@ -119,7 +135,7 @@ pub fn carve_reference(
             for i in 0..nx {
                 let centre = grid.centre(i, j, k);
                 let (mut hits, mut misses) = (0, 0);
-                for (camera, mask) in rig.cameras.iter().zip(masks) {
+                for ((camera, mask), _) in rig.cameras.iter().zip(masks).zip(active).filter(|(_, a)| **a) {
                     match observe(camera, mask, &centre) {
                         Observation::Hit => hits += 1,
                         Observation::Miss => misses += 1,

@@ -6,7 +6,9 @@ use proptest::prelude::*;
 use voxtrack_camera::{Camera, CameraRig, Distortion};
 use voxtrack_core::Mask;
 use voxtrack_hull::synth::{SplitMix64, look_at_camera, scene, scene_on_arc};
-use voxtrack_hull::{LutCarver, Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, carve_reference};
+use voxtrack_hull::{
+    LutCarver, Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, carve_reference, carve_reference_active,
+};
 
 /// A voxel centre projecting within this of a pixel boundary may legitimately differ between
 /// the quaternion (reference) and matrix (fast) projections.
@@ -126,6 +128,52 @@ proptest! {
         let (ties, bad) = unexplained(&grid, &rig, &reference, &lut);
         prop_assert_eq!(bad, 0, "lut differs from reference at {} voxels ({} boundary ties)", bad, ties);
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(48),
+        ..ProptestConfig::default()
+    })]
+    /// Issue 11: excluding cameras (a failed camera) in the octree agrees with the reference,
+    /// and the reference with some cameras excluded is the reference on the rig without them.
+    #[test]
+    fn excluded_cameras_match_reference(seed in any::<u64>(), n in 1usize..6, nx in 1usize..80, ny in 1usize..30, nz in 1usize..30,
+                                        distorted in any::<bool>(), min_views in 0usize..4, max_misses in 0usize..3, flags in any::<u8>()) {
+        let mut rng = SplitMix64(seed);
+        let lo = Point3::new(rng.signed(), rng.signed(), rng.signed());
+        let hi = lo + nalgebra::Vector3::new(0.2 + rng.unit() * 2.0, 0.2 + rng.unit() * 2.0, 0.2 + rng.unit() * 2.0);
+        let grid = VoxelGrid::new(lo, hi, [nx, ny, nz]).unwrap();
+        let rig = random_rig(&mut rng, n, distorted, &grid);
+        let masks: Vec<Mask> = rig.cameras.iter().map(|c| random_mask(c.width as usize, c.height as usize, &mut rng)).collect();
+        let active: Vec<bool> = (0..n).map(|c| flags >> c & 1 == 1).collect();
+        let policy = ViewPolicy { min_views, max_misses };
+        let mut reference = Occupancy::new(&grid);
+        carve_reference_active(&grid, &rig, &masks, &active, policy, &mut reference).unwrap();
+        let sub_rig = CameraRig::new(rig.cameras.iter().zip(&active).filter(|(_, a)| **a).map(|(c, _)| c.clone()).collect());
+        let sub_masks: Vec<Mask> = masks.iter().zip(&active).filter(|(_, a)| **a).map(|(m, _)| m.clone()).collect();
+        let mut sub = Occupancy::new(&grid);
+        carve_reference(&grid, &sub_rig, &sub_masks, policy, &mut sub).unwrap();
+        prop_assert!(reference == sub, "excluding cameras differs from a rig without them");
+        let mut fast = Occupancy::new(&grid);
+        let mut carver = OctreeCarver::new(&grid, &rig, policy).unwrap();
+        carver.carve_active(&masks, &active, &mut fast).unwrap();
+        let (ties, bad) = unexplained(&grid, &rig, &reference, &fast);
+        prop_assert_eq!(bad, 0, "octree with exclusions differs from reference at {} voxels ({} boundary ties)", bad, ties);
+        // The carver is reused: all cameras again afterwards gives the plain result.
+        carver.carve(&masks, &mut fast).unwrap();
+        carve_reference(&grid, &rig, &masks, policy, &mut reference).unwrap();
+        prop_assert_eq!(unexplained(&grid, &rig, &reference, &fast).1, 0);
+    }
+}
+
+#[test]
+fn wrong_number_of_active_flags_is_an_error() {
+    let s = scene(4, 16, 3).unwrap();
+    let mut carver = OctreeCarver::new(&s.grid, &s.rig, ViewPolicy::default()).unwrap();
+    let mut out = Occupancy::new(&s.grid);
+    let err = carver.carve_active(&s.masks, &[true; 3], &mut out).unwrap_err();
+    assert!(err.to_string().contains("3 active-camera flags for 4 cameras"), "{err}");
 }
 
 /// The octree is exact on the benchmark scene too (a real body, large uniform regions), and

@@ -8,8 +8,10 @@
 //! # Conventions
 //! World frame right-handed, metres, z up, floor at z = 0; see each stage crate for its own.
 
+pub mod health;
 pub mod overlay;
 pub mod prediction;
+pub mod robustness;
 pub mod suite;
 mod tracker;
 

@@ -15,6 +15,7 @@ use voxtrack_features::{
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, VoxelGrid, largest_component, surface_voxels};
 use voxtrack_silhouette::{CleanupConfig, Mixture, MixtureConfig, SilhouetteError, SilhouetteExtractor};
 
+use crate::health::{CameraCondition, GuardedModel, HealthConfig, HealthMonitor};
 use crate::prediction::{FeatureVerdict, PredictionConfig, Predictor, skin_markers};
 
 /// Errors of the tracker.
@@ -86,6 +87,9 @@ pub struct TrackerConfig {
     pub mixture: MixtureConfig,
     /// Silhouette clean-up options.
     pub cleanup: CleanupConfig,
+    /// Camera health: a black, frozen, missing or flooded camera does not carve
+    /// ([`crate::health`]).
+    pub health: HealthConfig,
 }
 
 /// Margin of the distance field around the person's voxels (metres): as far as a bone can
@@ -149,6 +153,7 @@ impl TrackerConfig {
             // static object elsewhere does no harm. Measured on the demo: see the note.
             mixture: MixtureConfig { absorb_frames: 0, ..MixtureConfig::default() },
             cleanup: CleanupConfig::default(),
+            health: HealthConfig::default(),
         })
     }
 }
@@ -197,6 +202,9 @@ pub struct TrackState {
     /// The hands and head found by skin colour this frame (head, left hand, right hand), and
     /// what the filter made of them.
     pub features: [FeatureVerdict; 3],
+    /// Each camera's health this frame (rig order): only [`CameraCondition::Healthy`] ones
+    /// carved.
+    pub cameras: Vec<CameraCondition>,
 }
 
 /// The tracker's model of the person once found.
@@ -236,7 +244,8 @@ pub struct Tracker {
     subject: Option<Subject>,
     points: Vec<Point3<f64>>,
     all_points: Vec<Point3<f64>>,
-    silhouettes: SilhouetteExtractor<Mixture>,
+    silhouettes: SilhouetteExtractor<GuardedModel<Mixture>>,
+    health: HealthMonitor,
     masks: Vec<Mask>,
     features: FeatureTracker,
     skin_learned: bool,
@@ -259,7 +268,10 @@ impl Tracker {
         let extent = config.grid.max_m() - min;
         let dims = [0, 1, 2].map(|a| (extent[a] / config.distance_cell_m).ceil().max(1.0) as usize);
         let field = DistanceField::new(min, config.distance_cell_m, dims);
+        let sizes: Vec<_> = rig.cameras.iter().map(|c| (c.width as usize, c.height as usize)).collect();
+        let health = HealthMonitor::new(&sizes, config.health);
         let models = (0..rig.len()).map(|_| Mixture::new(config.mixture)).collect::<Result<Vec<_>, _>>()?;
+        let models = health.guard(models);
         let silhouettes = SilhouetteExtractor::new(models, config.cleanup)?;
         let masks = rig.cameras.iter().map(|c| Mask::new(c.width as usize, c.height as usize)).collect();
         Ok(Self {
@@ -272,6 +284,7 @@ impl Tracker {
             previous_features: None,
             head_offset_m: None,
             silhouettes,
+            health,
             masks,
             component: occupancy.clone(),
             surface: occupancy.clone(),
@@ -411,12 +424,16 @@ impl Tracker {
             });
         }
         let started = Instant::now();
+        let patched = self.health.check_images(frames).then(|| self.health.patch(frames));
+        let frames = patched.as_ref().unwrap_or(frames);
         let mut masks = std::mem::take(&mut self.masks);
         let result = self.silhouettes.process(frames, &mut masks);
+        self.health.check_masks(&masks);
+        self.health.clear_inactive(&mut masks);
         let silhouette_ms = started.elapsed().as_secs_f64() * 1e3;
         let state = result.map_err(TrackerError::from).and_then(|()| {
             self.prepare(frames.index, frames.timestamp, Some((frames, &masks)))?;
-            self.step_masks(frames.index, frames.timestamp, &masks)
+            self.track_masks(frames.index, frames.timestamp, &masks)
         });
         let mut state = state?;
         if state.initialized && self.config.face_check {
@@ -545,8 +562,20 @@ impl Tracker {
         self.last_features.as_ref()
     }
 
-    /// Runs hull and fit on given silhouettes (one per camera, rig order).
+    /// Runs hull and fit on given silhouettes (one per camera, rig order); a flooded
+    /// silhouette's camera does not carve ([`crate::health`]).
     pub fn step_masks(
+        &mut self,
+        index: usize,
+        timestamp: Timestamp,
+        masks: &[Mask],
+    ) -> Result<TrackState, TrackerError> {
+        self.health.check_masks(masks);
+        self.track_masks(index, timestamp, masks)
+    }
+
+    /// Hull and fit on silhouettes whose cameras' health is decided.
+    fn track_masks(
         &mut self,
         index: usize,
         timestamp: Timestamp,
@@ -559,7 +588,8 @@ impl Tracker {
         let prepared = self.prepared.take().unwrap_or_default();
         timings.predict_ms = prepared.ms;
         let started = Instant::now();
-        self.carver.carve(masks, &mut self.occupancy)?;
+        self.carver.carve_active(masks, self.health.active(), &mut self.occupancy)?;
+        let cameras = self.health.conditions();
         self.component = largest_component(&self.occupancy);
         surface_voxels(&self.component, &mut self.surface)?;
         let grid = &self.config.grid;
@@ -582,6 +612,7 @@ impl Tracker {
             timings,
             predicted_pose: None,
             features: prepared.verdicts,
+            cameras: cameras.clone(),
         };
         if voxels < self.config.init.min_points {
             self.subject = None;
@@ -751,6 +782,7 @@ impl Tracker {
             timings,
             predicted_pose: prepared.predicted,
             features: prepared.verdicts,
+            cameras,
         })
     }
 }
