@@ -42,25 +42,12 @@ pub struct OutputConfig {
     pub c3d: bool,
     /// Write `track.bvh` (created at the first tracked frame: its hierarchy needs the model).
     pub bvh: bool,
-    /// Frames carry a movement label ([`MotionOutputs::write_labelled_frame`]): a `"label"`
-    /// field in every `track.json` frame and a last `label` column in `joints.csv`.
-    pub labels: bool,
 }
 
 impl OutputConfig {
     /// Every format, at `fps`.
     pub fn all(fps: f64) -> Self {
-        Self {
-            fps,
-            frame_step: 1,
-            source: None,
-            json: true,
-            csv: true,
-            trc: true,
-            c3d: true,
-            bvh: true,
-            labels: false,
-        }
+        Self { fps, frame_step: 1, source: None, json: true, csv: true, trc: true, c3d: true, bvh: true }
     }
 }
 
@@ -106,6 +93,13 @@ pub struct MotionOutputs {
 impl MotionOutputs {
     /// Creates the selected files in `dir` (which must exist) and writes their headers.
     pub fn create(dir: &Path, config: &OutputConfig) -> Result<Self, ExportError> {
+        Self::create_with_labels(dir, config, false)
+    }
+
+    /// As [`MotionOutputs::create`]; with `labels`, frames carry a movement label
+    /// ([`MotionOutputs::write_labelled_frame`]): a `"label"` field in every `track.json`
+    /// frame and a last `label` column in `joints.csv`.
+    pub fn create_with_labels(dir: &Path, config: &OutputConfig, labels: bool) -> Result<Self, ExportError> {
         let path = |name: &str| dir.join(name);
         if config.frame_step == 0 {
             return Err(ExportError::InvalidSetting {
@@ -127,7 +121,7 @@ impl MotionOutputs {
                 false => None,
             },
             csv: match config.csv {
-                true => Some(CsvWriter::create_with_label_column(&path(JOINTS_CSV), config.labels)?),
+                true => Some(CsvWriter::create_with_label_column(&path(JOINTS_CSV), labels)?),
                 false => None,
             },
             trc: match config.trc {
@@ -139,7 +133,7 @@ impl MotionOutputs {
                 false => None,
             },
             bvh: if config.bvh { BvhState::Pending { leading: 0 } } else { BvhState::Off },
-            labels: config.labels,
+            labels,
             summary: OutputSummary::default(),
         })
     }
@@ -157,7 +151,8 @@ impl MotionOutputs {
     }
 
     /// As [`MotionOutputs::write_frame`], with the movement label of the frame (`None`: the
-    /// recognizer has none yet); written only when [`OutputConfig::labels`] is set.
+    /// recognizer has none yet); written only when the outputs were created with labels
+    /// ([`MotionOutputs::create_with_labels`]).
     pub fn write_labelled_frame(
         &mut self,
         frame: &ExportFrame,

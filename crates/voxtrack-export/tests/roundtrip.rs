@@ -544,8 +544,7 @@ fn every_kth_frame_plays_at_the_reduced_rate() {
 fn movement_labels_go_into_track_json_and_a_csv_column() {
     let (dims, skeleton) = model(1.75);
     let dir = tempfile::tempdir().unwrap();
-    let config = OutputConfig { labels: true, ..OutputConfig::all(30.0) };
-    let mut outputs = MotionOutputs::create(dir.path(), &config).unwrap();
+    let mut outputs = MotionOutputs::create_with_labels(dir.path(), &OutputConfig::all(30.0), true).unwrap();
     let labels = [None, Some("wave-left-hand"), Some("wave-left-hand"), Some("a,b")];
     for (index, label) in labels.iter().enumerate() {
         let lost = index == 2;
