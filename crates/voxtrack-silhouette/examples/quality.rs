@@ -9,6 +9,8 @@
 //! (everything, σ = 4). Every run: 4 cameras, 640×480, the embedded demo choreography,
 //! one background plate per camera. Times are the thread's on-CPU time around `apply`. `--dump DIR` also writes the frames, plates and truth
 //! masks of the `--condition` as PNGs plus `DIR/ours.json` for `benches/mog2_compare.py`.
+//! `MASK_DIR=DIR` writes, every 50th frame and camera, the frame, the truth, the raw and the
+//! cleaned mask of each model as PNGs.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::needless_range_loop)]
 
 use std::path::{Path, PathBuf};
@@ -280,6 +282,13 @@ fn main() {
                                 &clean_masks[cam],
                                 &dir.join(format!(
                                     "{}-{}-cam{cam:02}-{index:06}.png",
+                                    condition.name, run.name
+                                )),
+                            );
+                            save_mask(
+                                &raw_masks[cam],
+                                &dir.join(format!(
+                                    "{}-{}-raw-cam{cam:02}-{index:06}.png",
                                     condition.name, run.name
                                 )),
                             );

@@ -24,12 +24,24 @@
 //!   the first frame on (the seated person of the Utrecht recording, never seen moving)
 //!   is not absorbed because of a few small moving specks elsewhere.
 //!
+//! - a protected component can hold a static object the person stands beside (the 8×8
+//!   cells bridge gaps of up to about 15 pixels, so a box the person walks past stays in
+//!   the person's component for as long as they are near it). Such a component is split at
+//!   the pixel scale (8-connected): a piece that is still this frame (not moving by the
+//!   test above), whose pixels are at least [`STATIC_PIECE_READY_FRACTION`] ready (it has
+//!   kept its colours for `absorb_static_frames`), and which is smaller than a moving
+//!   piece of the same component, is a static object beside the person: its ready pixels
+//!   are absorbed. The person is the moving piece; a person who keeps still has no moving
+//!   piece, so nothing of them is split off, and a still body part of a moving person is
+//!   absorbed only if it is cut off from the moving part at the pixel scale and has not
+//!   changed for `absorb_static_frames`.
+//!
 //! Ready pixels of unprotected, unshielded components (and of sparse cells with no
 //! protected neighbour) are absorbed: their candidate colour becomes the heaviest mode (as
 //! [`PixelMixture`](crate::mixture::PixelMixture)'s own absorption) and their mask bit is
 //! cleared. Both mixture implementations call the same code here, so they stay bit-exact.
 
-use crate::cleanup::{find, union};
+use crate::cleanup::{Run, find, push_runs, union};
 use crate::mixture::MixtureStep;
 use voxtrack_core::Mask;
 
@@ -47,7 +59,27 @@ pub const MOTION_STREAK_FRAMES: u32 = 3;
 /// fraction of its pixels (small moving specks do not stand for the person).
 pub const SHIELD_MIN_FRACTION: f32 = 0.25;
 
+/// A still piece of a protected component is taken for a static object when at least
+/// this fraction of its pixels are ready.
+pub const STATIC_PIECE_READY_FRACTION: f32 = 0.9;
+
 const NONE: u32 = u32::MAX;
+
+/// One 8-connected piece of the pixel mask inside a protected component.
+#[derive(Debug, Clone, Copy, Default)]
+struct Piece {
+    fg: u32,
+    fresh: u32,
+    ready: u32,
+    /// The cell component it lies in (`NONE`: none, `NONE - 1`: several).
+    comp: u32,
+}
+
+/// Whether a set of `fg` pixels, `fresh` of them fresh, moves this frame.
+fn is_moving(fg: u32, fresh: u32) -> bool {
+    let needed = (MOTION_MIN_FRACTION * fg as f32).max(MOTION_MIN_PX as f32);
+    fresh as f32 >= needed
+}
 
 /// Access to the candidate state of a model's pixels.
 pub(crate) trait CandidateAccess {
@@ -88,6 +120,13 @@ pub(crate) struct StaticAbsorber {
     prev_comps: Vec<Component>,
     heir: Vec<u32>,
     absorbed_px: usize,
+    runs: Vec<Run>,
+    row_first: Vec<usize>,
+    run_parent: Vec<u32>,
+    pieces: Vec<Piece>,
+    piece_of_root: Vec<u32>,
+    /// Per cell component: fg of its largest moving piece.
+    moving_piece_fg: Vec<u32>,
 }
 
 impl StaticAbsorber {
@@ -148,6 +187,9 @@ impl StaticAbsorber {
             self.label_components();
             self.link_to_previous();
             if threshold > 0 {
+                if self.comps.iter().any(|c| c.protected && c.ready > 0) {
+                    self.split_static_pieces(mask, state, s);
+                }
                 self.absorb(mask, state, s);
             }
         }
@@ -195,8 +237,7 @@ impl StaticAbsorber {
             comp.ready += self.ready[c];
         }
         for comp in &mut self.comps {
-            let needed = (MOTION_MIN_FRACTION * comp.fg as f32).max(MOTION_MIN_PX as f32);
-            comp.moving = comp.fresh as f32 >= needed;
+            comp.moving = is_moving(comp.fg, comp.fresh);
         }
     }
 
@@ -243,6 +284,98 @@ impl StaticAbsorber {
             let person_seen = self.comps.iter().any(|c| c.protected && c.fg as f32 >= needed);
             if !person_seen {
                 self.comps[l].shielded = true;
+            }
+        }
+    }
+
+    /// The cell component of the occupied cell holding pixel (x, y), if it is protected.
+    fn protected_comp_at(&self, x: usize, y: usize) -> Option<u32> {
+        let id = self.label[(y / CELL_PX) * self.cells_w + x / CELL_PX];
+        (id != NONE && self.comps[id as usize].protected).then_some(id)
+    }
+
+    /// Splits protected components into 8-connected pixel pieces and absorbs the ready
+    /// pixels of still, nearly all-ready pieces smaller than a moving piece of the same
+    /// component (a static object beside the person; see the module docs).
+    fn split_static_pieces(&mut self, mask: &mut Mask, state: &mut impl CandidateAccess, s: &MixtureStep) {
+        let threshold = s.absorb_static_frames;
+        let (width, height) = (mask.width(), mask.height());
+        self.runs.clear();
+        self.row_first.clear();
+        for y in 0..height {
+            self.row_first.push(self.runs.len());
+            push_runs(mask.row(y), y, width, &mut self.runs);
+        }
+        self.row_first.push(self.runs.len());
+        self.run_parent.clear();
+        self.run_parent.extend(0..self.runs.len() as u32);
+        for y in 1..height {
+            let (prev, cur) =
+                (self.row_first[y - 1]..self.row_first[y], self.row_first[y]..self.row_first[y + 1]);
+            let mut p = prev.start;
+            for c in cur {
+                while p < prev.end && self.runs[p].end < self.runs[c].start {
+                    p += 1;
+                }
+                let mut q = p;
+                while q < prev.end && self.runs[q].start <= self.runs[c].end {
+                    union(&mut self.run_parent, c as u32, q as u32);
+                    q += 1;
+                }
+            }
+        }
+        self.pieces.clear();
+        self.piece_of_root.clear();
+        self.piece_of_root.resize(self.runs.len(), NONE);
+        for i in 0..self.runs.len() {
+            let root = find(&mut self.run_parent, i as u32) as usize;
+            if self.piece_of_root[root] == NONE {
+                self.piece_of_root[root] = self.pieces.len() as u32;
+                self.pieces.push(Piece { comp: NONE, ..Piece::default() });
+            }
+            let id = self.piece_of_root[root] as usize;
+            let Run { y, start, end } = self.runs[i];
+            for x in start..end {
+                let n = state.candidate_frames(x, y);
+                let piece = &mut self.pieces[id];
+                piece.fg += 1;
+                piece.fresh += u32::from(n <= 1);
+                piece.ready += u32::from(n >= threshold);
+                if let Some(comp) = self.protected_comp_at(x, y) {
+                    let piece = &mut self.pieces[id];
+                    piece.comp = match piece.comp {
+                        NONE => comp,
+                        c if c == comp => c,
+                        _ => NONE - 1,
+                    };
+                }
+            }
+        }
+        self.moving_piece_fg.clear();
+        self.moving_piece_fg.resize(self.comps.len(), 0);
+        for piece in &self.pieces {
+            if piece.comp < NONE - 1 && is_moving(piece.fg, piece.fresh) {
+                let best = &mut self.moving_piece_fg[piece.comp as usize];
+                *best = (*best).max(piece.fg);
+            }
+        }
+        for i in 0..self.runs.len() {
+            let root = find(&mut self.run_parent, i as u32) as usize;
+            let piece = self.pieces[self.piece_of_root[root] as usize];
+            let static_object = piece.comp < NONE - 1
+                && !is_moving(piece.fg, piece.fresh)
+                && piece.ready as f32 >= STATIC_PIECE_READY_FRACTION * piece.fg as f32
+                && piece.fg < self.moving_piece_fg[piece.comp as usize];
+            if !static_object {
+                continue;
+            }
+            let Run { y, start, end } = self.runs[i];
+            for x in start..end {
+                if state.candidate_frames(x, y) >= threshold {
+                    state.absorb(x, y, s);
+                    mask.set(x, y, false);
+                    self.absorbed_px += 1;
+                }
             }
         }
     }

@@ -210,10 +210,10 @@ fn copy_mask(src: &Mask, dst: &mut Mask) {
 
 /// A run of set pixels `[start, end)` in row `y`.
 #[derive(Debug, Clone, Copy)]
-struct Run {
-    y: usize,
-    start: usize,
-    end: usize,
+pub(crate) struct Run {
+    pub(crate) y: usize,
+    pub(crate) start: usize,
+    pub(crate) end: usize,
 }
 
 /// Reusable buffers of [`keep_components`].
@@ -256,7 +256,7 @@ pub(crate) fn union(parent: &mut [u32], a: u32, b: u32) {
 }
 
 /// Appends the runs of set bits of one row.
-fn push_runs(row: &[u64], y: usize, width: usize, runs: &mut Vec<Run>) {
+pub(crate) fn push_runs(row: &[u64], y: usize, width: usize, runs: &mut Vec<Run>) {
     let mut open: Option<usize> = None;
     for (j, &word) in row.iter().enumerate() {
         let base = j * 64;

@@ -148,3 +148,52 @@ fn issue_4_static_component_is_absorbed_but_a_still_person_is_not() {
         assert!(mask.get(person_x + 8, 30), "frame {f}: the person must stay foreground");
     }
 }
+
+/// A frame of the split test: `plate`, a "person" (a bar at x 40..56 whose stripes move
+/// every frame while `walking`) and, from frame 20 on, a static box 4 pixels beside it (the
+/// two share a component at the absorber's 8-pixel cell scale).
+fn beside_frame(plate: &RgbImage, f: u32, walking: bool) -> RgbImage {
+    let mut frame = plate.clone();
+    for y in 8..56 {
+        let phase = if walking { f as usize } else { 0 };
+        for x in 40..56 {
+            let c = if (x + y + phase).is_multiple_of(2) { [220, 40, 40] } else { [30, 30, 220] };
+            frame.put(x, y, c);
+        }
+        if f >= 20 && y >= 24 {
+            for x in 60..76 {
+                frame.put(x, y, [40, 200, 60]);
+            }
+        }
+    }
+    frame
+}
+
+/// Issue 4 (cam03 of the quality scenes): a box that appears beside the moving person,
+/// joined to them at the cell scale, is split off at the pixel scale and absorbed; a
+/// person who keeps still beside it is not split (nothing of them is absorbed).
+#[test]
+fn issue_4_static_box_beside_the_moving_person_is_split_off() {
+    let (w, h) = (128, 64);
+    let config = MixtureConfig { absorb_static_frames: 15, ..MixtureConfig::default() };
+    let plate =
+        RgbImage::from_raw(w, h, (0..w * h * 3).map(|i| (60 + (i * 7) % 50) as u8).collect()).unwrap();
+    for walking_after_box in [true, false] {
+        let mut model = Mixture::new(config).unwrap();
+        model.learn(&plate).unwrap();
+        let mut mask = Mask::new(w, h);
+        for f in 0..80u32 {
+            let walking = f < 20 || walking_after_box;
+            model.apply(&beside_frame(&plate, f, walking), &mut mask).unwrap();
+            let box_fg = mask.get(68, 40);
+            if (20..20 + config.absorb_static_frames - 1).contains(&f) {
+                assert!(box_fg, "frame {f}: the box should still be foreground");
+            } else if walking_after_box && f > 20 + config.absorb_static_frames {
+                assert!(!box_fg, "frame {f}: the box beside the moving person should be absorbed");
+            }
+            for (x, y) in [(41, 9), (48, 30), (55, 54)] {
+                assert!(mask.get(x, y), "frame {f} walking {walking_after_box}: the person at ({x}, {y})");
+            }
+        }
+    }
+}
