@@ -1,9 +1,13 @@
 //! Recognition from *tracked* poses, against the truth of the same frames.
 //!
 //! `cargo run --release -p voxtrack-motion --example tracked -- --train DIR --tracks DIR --clips DIR
-//! [--pose-smoothing S] [--states N] [--ergodic] [--min-variance V] [--kind-diagonal]`
+//! [--train-tracks DIR [--tracks-only]] [--seconds S] [--save-model FILE] [--pose-smoothing S]
+//! [--states N] [--ergodic] [--min-variance V] [--kind-diagonal] [--noise A,B]`
 //!
-//! Learns from the truth of the clips in `--train`, then recognizes every track in `--tracks`
+//! Learns from the truth of the clips in `--train` (and, with `--train-tracks`, from the
+//! tracks there of those same training clips, `<clip stem>.json`; tracks of other clips are
+//! ignored, so held-out clips stay held out; `--tracks-only`: from those tracks alone), then
+//! recognizes every track in `--tracks` (its first `--seconds`)
 //! (`<clip stem>.json`, written by `voxtrack recognize --through-tracker --save-track`) and,
 //! for comparison, the truth of the same frames (`--clips DIR/<stem>.bvh`). Prints the
 //! accuracy and confusion matrix of both, the online latency, and the mean absolute value
@@ -14,19 +18,24 @@ use std::path::PathBuf;
 use voxtrack_core::JointPositions;
 use voxtrack_motion::features::{feature_names, sequence_features};
 use voxtrack_motion::{
-    LearnConfig, label_from_file_name, latency_frames, learn_supervised, load_labelled_dir, load_motion_file,
-    recognize_with_gaps,
+    LearnConfig, label_from_file_name, latency_frames, learn_supervised_with_tracks, load_labelled_dir,
+    load_motion_file, load_tracked_dir, recognize_with_gaps,
 };
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let (mut train, mut tracks, mut clips) = (None, None, None);
+    let (mut train_tracks, mut tracks_only, mut seconds, mut save_model) = (None, false, f64::INFINITY, None);
     let mut config = LearnConfig::default();
     while let Some(a) = args.next() {
         match a.as_str() {
             "--train" => train = args.next().map(PathBuf::from),
             "--tracks" => tracks = args.next().map(PathBuf::from),
             "--clips" => clips = args.next().map(PathBuf::from),
+            "--train-tracks" => train_tracks = args.next().map(PathBuf::from),
+            "--tracks-only" => tracks_only = true,
+            "--seconds" => seconds = args.next().ok_or("--seconds S")?.parse()?,
+            "--save-model" => save_model = args.next().map(PathBuf::from),
             "--states" => config.states = args.next().ok_or("--states N")?.parse()?,
             "--ergodic" => config.topology = voxtrack_motion::Topology::Ergodic,
             "--min-variance" => config.min_variance = args.next().ok_or("--min-variance V")?.parse()?,
@@ -48,7 +57,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (Some(train), Some(tracks), Some(clips)) = (train, tracks, clips) else {
         return Err("--train DIR --tracks DIR --clips DIR".into());
     };
-    let model = learn_supervised(&load_labelled_dir(&train)?, &config)?;
+    let train_clips = load_labelled_dir(&train)?;
+    let train_stems: std::collections::BTreeSet<String> =
+        train_clips.iter().filter_map(|c| c.path.as_ref()?.file_stem()?.to_str().map(String::from)).collect();
+    let train_tracked = match &train_tracks {
+        Some(dir) => load_tracked_dir(dir)?
+            .into_iter()
+            .filter(|t| {
+                t.path.as_ref().and_then(|p| p.file_stem()?.to_str()).is_some_and(|s| train_stems.contains(s))
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    println!(
+        "training: {} truth clips, {} tracked clips",
+        if tracks_only { 0 } else { train_clips.len() },
+        train_tracked.len()
+    );
+    let truth_train = if tracks_only { &[][..] } else { &train_clips[..] };
+    let model = learn_supervised_with_tracks(truth_train, &train_tracked, &config)?;
+    if let Some(path) = &save_model {
+        model.save(path)?;
+    }
     let labels: Vec<String> = model.labels().into_iter().map(String::from).collect();
     let names = feature_names(&config.features);
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&tracks)?
@@ -57,7 +87,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     paths.sort();
     let mut confusion =
-        [vec![vec![0usize; labels.len()]; labels.len()], vec![vec![0; labels.len()]; labels.len()]];
+        [vec![vec![0usize; labels.len() + 1]; labels.len()], vec![vec![0; labels.len() + 1]; labels.len()]];
     let mut latency_secs = [0.0, 0.0];
     let mut feature_abs = [vec![0.0; names.len()], vec![0.0; names.len()]];
     let mut feature_n = [0.0f64, 0.0];
@@ -66,24 +96,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let stem = path.file_stem().and_then(|s| s.to_str()).ok_or("name")?.to_string();
         let (truth_label, style) = label_from_file_name(&stem).ok_or("label from name")?;
         let track = voxtrack_mocap::Track::read(path)?;
-        let tracked: Vec<Option<JointPositions>> =
-            track.frames.iter().map(|f| if f.lost { None } else { f.positions }).collect();
         let (mut truth, fps) = load_motion_file(clips.join(format!("{stem}.bvh")))?;
+        let keep = if seconds.is_finite() { (seconds * fps).round() as usize } else { usize::MAX };
+        let tracked: Vec<Option<JointPositions>> =
+            track.frames.iter().take(keep).map(|f| if f.lost { None } else { f.positions }).collect();
         truth.truncate(tracked.len());
         let truth: Vec<Option<JointPositions>> = truth.into_iter().map(Some).collect();
         let mut line = format!("{stem:<45}");
         for (k, poses) in [&truth, &tracked].into_iter().enumerate() {
-            let r = recognize_with_gaps(&model, poses, fps)?;
             let t = labels.binary_search(&truth_label).map_err(|_| "unknown class")?;
+            let e = by_style.entry(style.clone()).or_default();
+            if k == 0 {
+                e[2] += 1;
+            }
+            // A track without one usable pose is recognized as nothing: counted wrong, in the
+            // matrix's last column.
+            let Ok(r) = recognize_with_gaps(&model, poses, fps) else {
+                confusion[k][t][labels.len()] += 1;
+                latency_secs[k] += poses.len() as f64 / fps;
+                line.push_str(&format!(" {:>22}", "(no pose)"));
+                continue;
+            };
             let p = labels.binary_search(&r.label).map_err(|_| "unknown class")?;
             confusion[k][t][p] += 1;
             let lat = latency_frames(&r.frames, &truth_label).unwrap_or(r.frames.len());
             latency_secs[k] += lat as f64 / fps;
-            let e = by_style.entry(style.clone()).or_default();
             e[k] += usize::from(t == p);
-            if k == 0 {
-                e[2] += 1;
-            }
             line.push_str(&format!(" {:>22}", r.label));
             for x in sequence_features(poses, fps, &config.features)?.iter().flatten() {
                 for (a, v) in feature_abs[k].iter_mut().zip(x) {
@@ -110,7 +148,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for i in 0..labels.len() {
             print!("{i:>4}");
         }
-        println!();
+        println!("  none");
         for (i, row) in confusion[k].iter().enumerate() {
             print!("{i:>10}");
             for v in row {

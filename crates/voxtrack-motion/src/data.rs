@@ -117,6 +117,72 @@ pub fn load_labelled_clip(
     Ok(LabelledClip { label, poses, fps, style, path: Some(path.into()) })
 }
 
+/// A tracked pose sequence with its movement class: a tracker's output for a labelled clip
+/// (frames it lost are `None`). Training on these teaches the models the tracker's errors
+/// ([`crate::learn_supervised_with_tracks`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackedClip {
+    /// Movement class, without a dataset prefix.
+    pub label: String,
+    /// Tracked canonical joints per frame (world metres, z up); `None` where lost.
+    pub poses: Vec<Option<JointPositions>>,
+    /// Frames per second of the sequence (frames not tracked, e.g. with `--every K`, are
+    /// `None` entries, so this is the clip's rate).
+    pub fps: f64,
+    /// Style when known.
+    pub style: Option<String>,
+    /// Track file it came from.
+    pub path: Option<PathBuf>,
+}
+
+/// Poses of a track file (`voxtrack-track` JSON, as `voxtrack track`, `voxtrack suite
+/// --save-tracks` and `voxtrack recognize --save-track` write it) at the track's frame rate:
+/// entry `i` is frame `i` of the sequence (`None` when lost or not tracked), up to the last
+/// frame in the file.
+pub fn load_track_poses(path: impl AsRef<Path>) -> Result<(Vec<Option<JointPositions>>, f64), MotionError> {
+    let path = path.as_ref();
+    let track = voxtrack_mocap::Track::read(path)
+        .map_err(|e| MotionError::Mocap { path: path.into(), source: Box::new(e) })?;
+    let len = track.frames.iter().map(|f| f.index + 1).max().unwrap_or(0);
+    let mut poses = vec![None; len];
+    for f in &track.frames {
+        if !f.lost {
+            poses[f.index] = f.positions;
+        }
+    }
+    Ok((poses, track.fps))
+}
+
+/// Reads every `*.json` track in `dir` (sorted by name) whose file stem names its class
+/// (`<dataset>_<class>_<style>_<NNN>.json`, the stem of the clip it tracks); other JSON
+/// files are skipped.
+pub fn load_tracked_dir(dir: impl AsRef<Path>) -> Result<Vec<TrackedClip>, MotionError> {
+    let dir = dir.as_ref();
+    let entries = std::fs::read_dir(dir).map_err(|source| MotionError::Io { path: dir.into(), source })?;
+    let mut paths = Vec::new();
+    for entry in entries {
+        let path = entry.map_err(|source| MotionError::Io { path: dir.into(), source })?.path();
+        if path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+            paths.push(path);
+        }
+    }
+    paths.sort();
+    paths
+        .par_iter()
+        .filter_map(|p| {
+            let stem = p.file_stem().and_then(|s| s.to_str())?;
+            let (label, style) = label_from_file_name(stem)?;
+            Some(load_track_poses(p).map(|(poses, fps)| TrackedClip {
+                label,
+                poses,
+                fps,
+                style: Some(style),
+                path: Some(p.clone()),
+            }))
+        })
+        .collect()
+}
+
 /// Reads one BVH clip: canonical joints per frame and frames per second.
 pub fn load_motion_file(path: impl AsRef<Path>) -> Result<(Vec<JointPositions>, f64), MotionError> {
     let path = path.as_ref();

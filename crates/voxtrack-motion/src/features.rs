@@ -623,6 +623,23 @@ pub fn clip_feature_sequence(
     Ok(out)
 }
 
+/// Feature and pose vectors of a sequence with possibly missing poses (as
+/// [`sequence_features`]).
+pub fn sequence_feature_sequence(
+    poses: &[Option<JointPositions>],
+    fps: f64,
+    config: &FeatureConfig,
+) -> Result<FeatureSequence, MotionError> {
+    let mut extractor = FeatureExtractor::new(config, fps)?;
+    let mut out = FeatureSequence::default();
+    for p in poses {
+        let f = extractor.push(p.as_ref());
+        out.poses.push(f.as_ref().map(|f| f.pose_values.clone()));
+        out.values.push(f.map(|f| f.values));
+    }
+    Ok(out)
+}
+
 /// Features of a complete sequence (no missing poses; degenerate poses still give `None`).
 pub fn clip_features(
     poses: &[JointPositions],

@@ -124,15 +124,15 @@ pub mod unsupervised;
 pub mod vlmm;
 
 pub use data::{
-    LabelledClip, label_from_file_name, load_labelled_clip, load_labelled_dir, load_motion_dir,
-    load_motion_file, strip_dataset_prefix,
+    LabelledClip, TrackedClip, label_from_file_name, load_labelled_clip, load_labelled_dir, load_motion_dir,
+    load_motion_file, load_track_poses, load_tracked_dir, strip_dataset_prefix,
 };
 pub use error::MotionError;
 pub use features::{BodyFrame, FeatureConfig, FeatureExtractor, FrameFeatures, Normalizer};
 pub use model::{
     ClassModel, ClassModels, DEFAULT_MAX_JUMP, LearnConfig, MODEL_FORMAT_VERSION, ModelKind, MotionModelSet,
     TRACKING_NOISE_CORRELATION_SECS, Topology, add_tracking_noise, initial_chain, learn_codebook,
-    learn_supervised, resample_tempo, train_discrete_hmm, train_gaussian_hmm,
+    learn_supervised, learn_supervised_with_tracks, resample_tempo, train_discrete_hmm, train_gaussian_hmm,
 };
 pub use online::{
     ClipRecognition, OnlineConfig, OnlineRecognizer, PredictedFeatures, PredictedJoint, PredictedPose,

@@ -2,12 +2,13 @@
 
 use crate::emission::{CovarianceKind, DiscreteEmission, GaussianEmission};
 use crate::features::{
-    FeatureConfig, FeatureSequence, Normalizer, POSE_DIMS, clip_feature_sequence, sequence_features,
+    FeatureConfig, FeatureSequence, Normalizer, POSE_DIMS, clip_feature_sequence, sequence_feature_sequence,
+    sequence_features,
 };
 use crate::hmm::{BaumWelchConfig, Emission, Hmm, TrainableEmission};
 use crate::kmeans::{KMeans, KMeansConfig, kmeans};
 use crate::lda::{Projection, fit_lda};
-use crate::{LabelledClip, MotionError};
+use crate::{LabelledClip, MotionError, TrackedClip};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -833,5 +834,39 @@ pub fn learn_supervised(clips: &[LabelledClip], config: &LearnConfig) -> Result<
     for (c, v) in clips.iter().zip(&variants) {
         labelled.extend(v.iter().map(|s| (c.label.as_str(), s)));
     }
+    learn_from_raw(&labelled, config)
+}
+
+/// Supervised learning from the truth of labelled clips (with [`LearnConfig`]'s
+/// augmentations) and from tracked poses of labelled clips ([`TrackedClip`], lost frames
+/// missing): the models then also cover what the tracker makes of each movement
+/// (`voxtrack learn --motions DIR --tracks DIR`). Either list may be empty, not both.
+pub fn learn_supervised_with_tracks(
+    clips: &[LabelledClip],
+    tracked: &[TrackedClip],
+    config: &LearnConfig,
+) -> Result<MotionModelSet, MotionError> {
+    config.validate()?;
+    if clips.is_empty() && tracked.is_empty() {
+        return Err(MotionError::NotEnoughData { what: "supervised learning".into(), why: "no clip".into() });
+    }
+    let raw = clips_features(clips, &config.features)?;
+    let variants = tempo_variants(clips, config)?;
+    let tracked_raw = tracked
+        .par_iter()
+        .map(|t| sequence_feature_sequence(&t.poses, t.fps, &config.features))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut labelled: Vec<(&str, &FeatureSequence)> =
+        clips.iter().zip(&raw).map(|(c, r)| (c.label.as_str(), r)).collect();
+    for (c, v) in clips.iter().zip(&variants) {
+        labelled.extend(v.iter().map(|s| (c.label.as_str(), s)));
+    }
+    labelled.extend(
+        tracked
+            .iter()
+            .zip(&tracked_raw)
+            .filter(|(_, s)| s.values.iter().any(Option::is_some))
+            .map(|(t, s)| (t.label.as_str(), s)),
+    );
     learn_from_raw(&labelled, config)
 }
