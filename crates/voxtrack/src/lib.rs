@@ -11,6 +11,7 @@
 pub mod health;
 pub mod overlay;
 pub mod prediction;
+pub mod recognition;
 pub mod robustness;
 pub mod suite;
 mod tracker;
@@ -26,4 +27,5 @@ pub use voxtrack_features as features;
 pub use voxtrack_filter as filter;
 pub use voxtrack_hull as hull;
 pub use voxtrack_mocap as mocap;
+pub use voxtrack_motion as motion;
 pub use voxtrack_synth as synth;

@@ -1,10 +1,13 @@
 //! Rendering clips in memory, tracking them and evaluating the result (`voxtrack suite`,
 //! `voxtrack demo`).
 
+use crate::recognition::{OnlineMotion, RecognitionConfig};
 use crate::tracker::{StageTimings, Tracker, TrackerConfig, TrackerError};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use voxtrack_mocap::{EvalReport, MocapError, Motion, Track, TrackFrame, evaluate};
+use voxtrack_motion::MotionModelSet;
 use voxtrack_synth::{RigSpec, SceneRenderer, SynthConfig, SynthError, clip_track_from_motion};
 
 /// Errors of a suite run.
@@ -40,6 +43,14 @@ pub enum SuiteError {
     /// Nothing to run.
     #[error("no .bvh file under {0}")]
     NoClips(PathBuf),
+    /// The movement recognizer could not start.
+    #[error("movement recognition for {clip}: {source}")]
+    Motion {
+        /// The clip.
+        clip: String,
+        /// Why.
+        source: voxtrack_motion::MotionError,
+    },
 }
 
 /// Where the tracker's silhouettes come from.
@@ -84,6 +95,10 @@ pub struct SuiteConfig {
     /// Test of missing measurements: the hands' skin is not drawn from `start` for `duration`
     /// seconds (see [`SynthConfig::hide_hand_skin_frames`]).
     pub hide_hands_s: Option<(f64, f64)>,
+    /// Movement recognition beside the tracker ([`crate::recognition`]): the online label of
+    /// every tracked frame, and with [`RecognitionConfig::control`] the model's prediction
+    /// as the filter's control input. `None`: no recognizer.
+    pub recognition: Option<(Arc<MotionModelSet>, RecognitionConfig)>,
 }
 
 impl Default for SuiteConfig {
@@ -103,6 +118,7 @@ impl Default for SuiteConfig {
             hands: false,
             prediction: None,
             hide_hands_s: None,
+            recognition: None,
         }
     }
 }
@@ -145,6 +161,14 @@ pub struct ClipResult {
     pub hidden_frames: Option<(usize, usize)>,
     /// Hand features found (left + right) in the hidden frames: 0 when hiding worked.
     pub hidden_hands_found: usize,
+    /// With a recognizer: the online label after each tracked frame (`None` before the
+    /// first usable pose), in [`ClipResult::track`]'s frame order.
+    #[serde(skip)]
+    pub labels: Vec<Option<String>>,
+    /// With a recognizer: the online label after the last frame (the clip's class).
+    pub label: Option<String>,
+    /// With a recognizer and control: tracked frames whose prediction had a control input.
+    pub controlled_frames: usize,
 }
 
 /// Errors of the 3-D head and hands found by skin colour, against the truth, per feature in
@@ -277,6 +301,14 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         tracker_config.prediction = prediction;
     }
     let mut tracker = Tracker::new(renderer.rig(), tracker_config).map_err(tracker_err)?;
+    let mut online = config
+        .recognition
+        .as_ref()
+        .map(|(model, rc)| OnlineMotion::new(model, fps, config.every.max(1), *rc))
+        .transpose()
+        .map_err(|source| SuiteError::Motion { clip: name.clone(), source })?;
+    let mut labels = Vec::new();
+    let mut controlled_frames = 0;
     if config.masks == MaskSource::Silhouettes {
         let plates = renderer.background_plates();
         tracker.learn_background(&plates).map_err(tracker_err)?;
@@ -299,6 +331,13 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
             MaskSource::Silhouettes => tracker.step(&rendered.frame_set),
         }
         .map_err(tracker_err)?;
+        if let Some(online) = online.as_mut() {
+            let joints = if state.lost { None } else { state.joints.as_ref() };
+            labels.push(online.observe(index, joints).map(String::from));
+            let u = online.control(&tracker);
+            controlled_frames += usize::from(u.is_some());
+            tracker.set_control(u);
+        }
         initializations += usize::from(state.initialized);
         total.silhouette_ms += state.timings.silhouette_ms;
         total.hull_ms += state.timings.hull_ms;
@@ -378,6 +417,9 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         frame_errors_mm,
         hidden_frames,
         hidden_hands_found,
+        label: labels.last().cloned().flatten(),
+        labels,
+        controlled_frames,
     })
 }
 

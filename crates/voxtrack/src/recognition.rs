@@ -1,0 +1,263 @@
+//! Movement recognition in the tracking loop (thesis §5.1, §5.3): the online label of every
+//! tracked frame, and the movement model's predicted pose as the motion filter's control
+//! input.
+//!
+//! [`OnlineMotion`] feeds the tracker's output, frame by frame, to a
+//! [`voxtrack_motion::OnlineRecognizer`] (frames not tracked, with `--every K`, or lost, are
+//! missing observations, so the HMMs keep the clip's frame rate). After each tracked frame,
+//! [`OnlineMotion::control`] turns the recognizer's expected pose `K` frames ahead into the
+//! control input `u` of [`crate::Tracker::set_control`]:
+//!
+//! 1. the constant-velocity prediction of the filter, `q_cv = q + q̇ · K dt` (what the
+//!    filter would predict alone), gives the wrists' positions `w_cv` by forward kinematics;
+//! 2. the recognizer's anchored prediction gives `w_hmm` (the last tracked wrist plus the
+//!    displacement the movement's states expect over the `K` frames, in the predicted body
+//!    frame);
+//! 3. the targets are `w_cv + gain · (w_hmm − w_cv)`, each shift capped at
+//!    [`RecognitionConfig::max_shift_m`];
+//! 4. damped least squares over the arms' DOFs (shoulders and elbows) moves `q_cv` towards
+//!    the targets; `u` is that change of pose (the filter's
+//!    [`crate::prediction::ControlInput::PositionOffset`]: added to the constant-velocity
+//!    prediction; zero on every other DOF).
+//!
+//! No control is given while the recognizer's best class is less probable than
+//! [`RecognitionConfig::min_confidence`], before the filter runs, or when the filter's
+//! control is not a position offset.
+
+use crate::Tracker;
+use crate::prediction::ControlInput;
+use nalgebra::{DMatrix, DVector};
+use voxtrack_body::{Goal, goal_jacobian};
+use voxtrack_core::{CanonicalJoint, JointPositions};
+use voxtrack_motion::{MotionError, MotionModelSet, OnlineRecognizer};
+
+/// Options of the recognizer in the loop, with documented defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecognitionConfig {
+    /// Give the filter the movement model's prediction as its control input.
+    pub control: bool,
+    /// How far the control moves the wrists from the constant-velocity prediction towards
+    /// the movement model's (0 = not at all, 1 = all the way). Default 0.5 (on truth poses
+    /// four frames ahead, the mean of the two predictions beat either: `voxtrack-motion`'s
+    /// prediction example).
+    pub gain: f64,
+    /// No control while the best class's posterior is below this. Default 0.6.
+    pub min_confidence: f64,
+    /// Largest wrist shift the control asks for (m). Default 0.15.
+    pub max_shift_m: f64,
+    /// Damping of the arms' least squares (m² per rad²). Default 0.01.
+    pub damping: f64,
+    /// Gauss–Newton steps of the arms' least squares. Default 3.
+    pub iterations: usize,
+}
+
+impl Default for RecognitionConfig {
+    fn default() -> Self {
+        Self {
+            control: false,
+            gain: DEFAULT_CONTROL_GAIN,
+            min_confidence: DEFAULT_MIN_CONFIDENCE,
+            max_shift_m: DEFAULT_MAX_SHIFT_M,
+            damping: DEFAULT_DAMPING,
+            iterations: DEFAULT_IK_ITERATIONS,
+        }
+    }
+}
+
+/// Default [`RecognitionConfig::gain`].
+pub const DEFAULT_CONTROL_GAIN: f64 = 0.5;
+/// Default [`RecognitionConfig::min_confidence`].
+pub const DEFAULT_MIN_CONFIDENCE: f64 = 0.6;
+/// Default [`RecognitionConfig::max_shift_m`].
+pub const DEFAULT_MAX_SHIFT_M: f64 = 0.15;
+/// Default [`RecognitionConfig::damping`].
+pub const DEFAULT_DAMPING: f64 = 0.01;
+/// Default [`RecognitionConfig::iterations`].
+pub const DEFAULT_IK_ITERATIONS: usize = 3;
+
+/// The joints of the arms the control may move (DOF name prefixes of the human model).
+const ARM_JOINTS: [&str; 4] = ["l_shoulder", "l_elbow", "r_shoulder", "r_elbow"];
+
+/// The wrists the control steers, with the movement model's joint of the same name.
+const CONTROLLED: [CanonicalJoint; 2] = [CanonicalJoint::LWrist, CanonicalJoint::RWrist];
+
+/// The online recognizer beside a tracker (see the module docs).
+#[derive(Debug, Clone)]
+pub struct OnlineMotion {
+    recognizer: OnlineRecognizer,
+    labels: Vec<String>,
+    fps: f64,
+    every: usize,
+    next_index: usize,
+    config: RecognitionConfig,
+    last_label: Option<usize>,
+}
+
+impl OnlineMotion {
+    /// A recognizer for a sequence at `fps` frames per second tracked every `every`-th frame.
+    pub fn new(
+        model: &MotionModelSet,
+        fps: f64,
+        every: usize,
+        config: RecognitionConfig,
+    ) -> Result<Self, MotionError> {
+        let invalid = |field, value: String, why| Err(MotionError::InvalidParameter { field, value, why });
+        if !(0.0..=1.0).contains(&config.gain) {
+            return invalid("gain", config.gain.to_string(), "must be in [0, 1]");
+        }
+        if !(config.max_shift_m.is_finite() && config.max_shift_m >= 0.0) {
+            return invalid("max_shift_m", config.max_shift_m.to_string(), "must be finite and >= 0");
+        }
+        if !(config.damping.is_finite() && config.damping > 0.0) {
+            return invalid("damping", config.damping.to_string(), "must be finite and > 0");
+        }
+        let recognizer = OnlineRecognizer::new(model, fps)?;
+        let labels = recognizer.labels().into_iter().map(String::from).collect();
+        Ok(Self { recognizer, labels, fps, every: every.max(1), next_index: 0, config, last_label: None })
+    }
+
+    /// The options.
+    pub fn config(&self) -> &RecognitionConfig {
+        &self.config
+    }
+
+    /// Takes the tracker's output for sequence frame `index` (`None` when lost); frames
+    /// skipped since the last call count as missing. Returns the online label after it.
+    /// An index not after the last one is ignored (the label stays).
+    pub fn observe(&mut self, index: usize, joints: Option<&JointPositions>) -> Option<&str> {
+        if index >= self.next_index {
+            while self.next_index < index {
+                self.recognizer.push_pose(None);
+                self.next_index += 1;
+            }
+            self.recognizer.push_pose(joints);
+            self.next_index = index + 1;
+            self.last_label = self.recognizer.best_class();
+        }
+        self.label()
+    }
+
+    /// The online label now (`None` before the first usable pose).
+    pub fn label(&self) -> Option<&str> {
+        self.last_label.and_then(|k| self.labels.get(k)).map(String::as_str)
+    }
+
+    /// Posterior of the online label.
+    pub fn confidence(&self) -> f64 {
+        self.last_label.and_then(|k| self.recognizer.posteriors().get(k).copied()).unwrap_or(0.0)
+    }
+
+    /// The recognizer.
+    pub fn recognizer(&self) -> &OnlineRecognizer {
+        &self.recognizer
+    }
+
+    /// The control input for the tracker's next step (`every` frames after the last observed
+    /// one), or `None` (see the module docs).
+    pub fn control(&self, tracker: &Tracker) -> Option<Vec<f64>> {
+        if !self.config.control || tracker.config().prediction.control != ControlInput::PositionOffset {
+            return None;
+        }
+        let predicted = self.recognizer.predict_pose(self.every)?;
+        if predicted.confidence < self.config.min_confidence {
+            return None;
+        }
+        let skeleton = tracker.skeleton()?;
+        let (q, rates) = tracker.filter_state()?;
+        let n = skeleton.dof_count();
+        if q.len() != n || rates.len() != n {
+            return None;
+        }
+        let dt_secs = self.every as f64 / self.fps;
+        let q_cv: Vec<f64> = q.iter().zip(&rates).map(|(p, v)| p + v * dt_secs).collect();
+        let arm: Vec<usize> = skeleton
+            .dofs()
+            .iter()
+            .enumerate()
+            .filter(|(_, d)| ARM_JOINTS.iter().any(|j| d.name.starts_with(j)))
+            .map(|(i, _)| i)
+            .collect();
+        if arm.is_empty() {
+            return None;
+        }
+        let frames = skeleton.forward(&q_cv);
+        let markers = skeleton.markers();
+        let goals: Vec<Goal> = CONTROLLED
+            .iter()
+            .map(|&joint| {
+                let marker = markers[joint.index()];
+                let cv = skeleton.marker_position(&frames, &marker);
+                let mut shift = (predicted.joints.get(joint) - cv) * self.config.gain;
+                let norm = shift.norm();
+                if norm > self.config.max_shift_m {
+                    shift *= self.config.max_shift_m / norm;
+                }
+                Goal { marker, target: cv + shift, weight: 1.0 }
+            })
+            .collect();
+        if goals.iter().any(|g| !g.target.coords.iter().all(|v| v.is_finite())) {
+            return None;
+        }
+        let mut q_new = q_cv.clone();
+        arm_least_squares(skeleton, &mut q_new, &goals, &arm, &self.config);
+        let u: Vec<f64> = q_new.iter().zip(&q_cv).map(|(a, b)| a - b).collect();
+        u.iter().all(|v| v.is_finite()).then_some(u)
+    }
+}
+
+/// Damped Gauss–Newton over the DOFs `dofs` only: `Δ = (JᵀJ + λI)⁻¹ Jᵀ r`.
+fn arm_least_squares(
+    skeleton: &voxtrack_body::Skeleton,
+    q: &mut [f64],
+    goals: &[Goal],
+    dofs: &[usize],
+    config: &RecognitionConfig,
+) {
+    for _ in 0..config.iterations {
+        let frames = skeleton.forward(q);
+        let full = goal_jacobian(skeleton, &frames, goals);
+        let jacobian = DMatrix::from_fn(full.nrows(), dofs.len(), |r, c| full[(r, dofs[c])]);
+        let residual = DVector::from_iterator(
+            3 * goals.len(),
+            goals.iter().flat_map(|g| {
+                let d = g.target - skeleton.marker_position(&frames, &g.marker);
+                [d.x, d.y, d.z]
+            }),
+        );
+        let normal = jacobian.transpose() * &jacobian
+            + DMatrix::<f64>::identity(dofs.len(), dofs.len()) * config.damping;
+        let Some(step) = normal.cholesky().map(|c| c.solve(&(jacobian.transpose() * residual))) else {
+            return;
+        };
+        for (&j, s) in dofs.iter().zip(step.iter()) {
+            q[j] = skeleton.dofs()[j].clamp(q[j] + s);
+        }
+    }
+}
+
+/// The online labels as runs of frames: `0-12 walk, 13-89 run` (`-` before the first label).
+pub fn label_runs(frames: &[Option<String>]) -> String {
+    let mut out: Vec<String> = Vec::new();
+    let mut start = 0;
+    for t in 1..=frames.len() {
+        if t == frames.len() || frames[t] != frames[start] {
+            let label = frames[start].as_deref().unwrap_or("-");
+            out.push(format!("{start}-{} {label}", t - 1));
+            start = t;
+        }
+    }
+    out.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    #[test]
+    fn runs_of_labels() {
+        let f = |s: &str| Some(s.to_string());
+        assert_eq!(label_runs(&[None, f("a"), f("a"), f("b")]), "0-0 -, 1-2 a, 3-3 b");
+        assert_eq!(label_runs(&[]), "");
+    }
+}
