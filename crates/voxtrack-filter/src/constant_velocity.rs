@@ -28,10 +28,47 @@ pub enum ControlInput {
 /// `Q_i(dt) = q_i [[dt³/3, dt²/2], [dt²/2, dt]]`. Rule of thumb: over one step the velocity
 /// gets a random change of standard deviation `sqrt(q_i dt)`, so
 /// `q_i ≈ (typical unmodelled velocity change per second)² / 1 s`.
+///
+/// Optional velocity damping ([`ConstantVelocity::with_velocity_damping`], rate `c` in 1/s,
+/// default 0): the velocity decays as `e^{−c t}` between measurements (an
+/// Ornstein–Uhlenbeck velocity), so a prediction over a long step does not extrapolate a
+/// noisy velocity in full: with `a = e^{−c dt}` and `g = (1 − a) / c`,
+/// `f(x) = [p + g v, a v]`, `A = [[I, g I], [0, a I]]`, and `Q` is the exact discretization
+/// of white acceleration noise through these dynamics (see [`ConstantVelocity::process_noise`]).
+/// With `c = 0` all of this is the constant-velocity model above.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ConstantVelocity {
     accel_noise_density: Vec<f64>,
     control: ControlInput,
+    damping_per_s: f64,
+}
+
+/// Below this `c · dt` the damped `Q` blocks come from their Taylor series (the closed forms
+/// cancel catastrophically as `c → 0`; the series' truncation error is below 1e-9 relative).
+const SMALL_DAMPING_STEP: f64 = 1e-2;
+
+/// The damped step's coefficients `(a, g, qpp, qpv, qvv)` per unit noise density:
+/// `a = e^{−c dt}`, `g = (1 − a) / c` (`dt` at `c = 0`), and the exact `Q` blocks of an
+/// Ornstein–Uhlenbeck velocity integrated into the position, `qvv = (1 − a²) / 2c`,
+/// `qpv = ((1 − a) − (1 − a²) / 2) / c²`, `qpp = (dt − 2 (1 − a) / c + (1 − a²) / 2c) / c²`.
+fn damped_coefficients(c: f64, dt: f64) -> (f64, f64, f64, f64, f64) {
+    let x = c * dt;
+    let a = (-x).exp();
+    let g = if c > 0.0 { -(-x).exp_m1() / c } else { dt };
+    if x < SMALL_DAMPING_STEP {
+        // Series in x = c dt (exact constant-velocity terms at c = 0).
+        let dt2 = dt * dt;
+        let qpp = dt2 * dt * (1.0 / 3.0 - x / 4.0 + 7.0 * x * x / 60.0 - x * x * x / 24.0);
+        let qpv = dt2 * (0.5 - x / 2.0 + 7.0 * x * x / 24.0 - x * x * x / 8.0);
+        let qvv = dt * (1.0 - x + 2.0 * x * x / 3.0 - x * x * x / 3.0);
+        return (a, g, qpp, qpv, qvv);
+    }
+    let one_a = -(-x).exp_m1();
+    let one_a2 = -(-2.0 * x).exp_m1();
+    let qvv = one_a2 / (2.0 * c);
+    let qpv = (one_a - 0.5 * one_a2) / (c * c);
+    let qpp = (dt - 2.0 * one_a / c + one_a2 / (2.0 * c)) / (c * c);
+    (a, g, qpp, qpv, qvv)
 }
 
 impl ConstantVelocity {
@@ -59,7 +96,26 @@ impl ConstantVelocity {
                 });
             }
         }
-        Ok(Self { accel_noise_density, control: ControlInput::default() })
+        Ok(Self { accel_noise_density, control: ControlInput::default(), damping_per_s: 0.0 })
+    }
+
+    /// Same model with the velocity decaying at rate `damping_per_s` (1/s, finite, ≥ 0; 0 is
+    /// constant velocity).
+    pub fn with_velocity_damping(mut self, damping_per_s: f64) -> Result<Self, FilterError> {
+        if !(damping_per_s.is_finite() && damping_per_s >= 0.0) {
+            return Err(FilterError::InvalidParameter {
+                field: "damping_per_s",
+                requirement: "finite and >= 0",
+                value: damping_per_s,
+            });
+        }
+        self.damping_per_s = damping_per_s;
+        Ok(self)
+    }
+
+    /// The velocity damping rate (1/s).
+    pub fn velocity_damping(&self) -> f64 {
+        self.damping_per_s
     }
 
     /// Same model with control input meaning `control`.
@@ -95,17 +151,19 @@ impl ProcessModel for ConstantVelocity {
 
     fn predict(&self, x: &DVector<f64>, u: Option<&DVector<f64>>, dt_secs: f64) -> DVector<f64> {
         let n = self.positions();
+        let (a, g, ..) = damped_coefficients(self.damping_per_s, dt_secs);
         let mut out = x.clone();
         for i in 0..n.min(x.len().saturating_sub(n)) {
             let ui = u.and_then(|u| u.get(i).copied()).unwrap_or(0.0);
             let (p, v) = (x[i], x[n + i]);
             match self.control {
                 ControlInput::Acceleration => {
-                    out[i] = p + v * dt_secs + 0.5 * ui * dt_secs * dt_secs;
-                    out[n + i] = v + ui * dt_secs;
+                    out[i] = p + v * g + 0.5 * ui * dt_secs * dt_secs;
+                    out[n + i] = a * v + ui * dt_secs;
                 }
                 ControlInput::PositionOffset => {
-                    out[i] = p + v * dt_secs + ui;
+                    out[i] = p + v * g + ui;
+                    out[n + i] = a * v;
                 }
             }
         }
@@ -114,29 +172,35 @@ impl ProcessModel for ConstantVelocity {
 
     fn jacobian(&self, _x: &DVector<f64>, _u: Option<&DVector<f64>>, dt_secs: f64) -> DMatrix<f64> {
         let n = self.positions();
+        let (decay, g, ..) = damped_coefficients(self.damping_per_s, dt_secs);
         let mut a = DMatrix::identity(2 * n, 2 * n);
         for i in 0..n {
-            a[(i, n + i)] = dt_secs;
+            a[(i, n + i)] = g;
+            a[(n + i, n + i)] = decay;
         }
         a
     }
 
+    /// `Q_i(dt) = q_i [[dt³/3, dt²/2], [dt²/2, dt]]` without damping; with damping `c` the
+    /// exact blocks of [`ConstantVelocity`]'s Ornstein–Uhlenbeck velocity (which tend to these
+    /// as `c → 0`).
     fn process_noise(&self, _x: &DVector<f64>, dt_secs: f64) -> DMatrix<f64> {
         let n = self.positions();
-        let dt2 = dt_secs * dt_secs;
+        let (_, _, qpp, qpv, qvv) = damped_coefficients(self.damping_per_s, dt_secs);
         let mut q = DMatrix::zeros(2 * n, 2 * n);
         for (i, &qi) in self.accel_noise_density.iter().enumerate() {
-            q[(i, i)] = qi * dt2 * dt_secs / 3.0;
-            q[(i, n + i)] = qi * dt2 / 2.0;
-            q[(n + i, i)] = qi * dt2 / 2.0;
-            q[(n + i, n + i)] = qi * dt_secs;
+            q[(i, i)] = qi * qpp;
+            q[(i, n + i)] = qi * qpv;
+            q[(n + i, i)] = qi * qpv;
+            q[(n + i, n + i)] = qi * qvv;
         }
         q
     }
 
     /// Block form of `A P Aᵀ + Q`, `O(n²)` instead of two dense `(2n)³` products:
-    /// with `P = [[Ppp, Ppv], [Pvp, Pvv]]`,
-    /// `A P Aᵀ = [[Ppp + dt (Ppv + Pvp) + dt² Pvv, Ppv + dt Pvv], [Pvp + dt Pvv, Pvv]]`.
+    /// with `P = [[Ppp, Ppv], [Pvp, Pvv]]` and `A = [[I, g I], [0, a I]]`,
+    /// `A P Aᵀ = [[Ppp + g (Ppv + Pvp) + g² Pvv, a (Ppv + g Pvv)], [a (Pvp + g Pvv), a² Pvv]]`
+    /// (`g = dt`, `a = 1` without damping).
     fn propagate_covariance(
         &self,
         x: &DVector<f64>,
@@ -147,15 +211,16 @@ impl ProcessModel for ConstantVelocity {
         let n = self.positions();
         let mut out = p.clone();
         if p.nrows() == 2 * n && p.ncols() == 2 * n {
-            let dt = dt_secs;
+            let (a, g, ..) = damped_coefficients(self.damping_per_s, dt_secs);
             for j in 0..n {
                 for i in 0..n {
                     let ppv = p[(i, n + j)];
                     let pvp = p[(n + i, j)];
                     let pvv = p[(n + i, n + j)];
-                    out[(i, j)] = p[(i, j)] + dt * (ppv + pvp) + dt * dt * pvv;
-                    out[(i, n + j)] = ppv + dt * pvv;
-                    out[(n + i, j)] = pvp + dt * pvv;
+                    out[(i, j)] = p[(i, j)] + g * (ppv + pvp) + g * g * pvv;
+                    out[(i, n + j)] = a * (ppv + g * pvv);
+                    out[(n + i, j)] = a * (pvp + g * pvv);
+                    out[(n + i, n + j)] = a * a * pvv;
                 }
             }
             out += self.process_noise(x, dt_secs);

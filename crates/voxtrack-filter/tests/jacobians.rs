@@ -92,10 +92,11 @@ proptest! {
     #[test]
     fn constant_velocity_jacobian_matches_finite_differences(
         x in proptest::collection::vec(-10.0f64..10.0, 8), u in proptest::collection::vec(-3.0f64..3.0, 4),
-        dt in 0.0f64..0.2, offset in any::<bool>(),
+        dt in 0.0f64..0.2, offset in any::<bool>(), damping in prop_oneof![Just(0.0), 0.0f64..20.0],
     ) {
         let control = if offset { ControlInput::PositionOffset } else { ControlInput::Acceleration };
-        let model = ConstantVelocity::new(4, 1.0).unwrap().with_control(control);
+        let model =
+            ConstantVelocity::new(4, 1.0).unwrap().with_control(control).with_velocity_damping(damping).unwrap();
         let x = DVector::from_vec(x);
         let u = DVector::from_vec(u);
         let a = model.jacobian(&x, Some(&u), dt);
@@ -106,9 +107,10 @@ proptest! {
     #[test]
     fn constant_velocity_block_propagation_equals_dense(
         seed in any::<u64>(), n in 1usize..10, dt in 0.0f64..0.5, q in 0.0f64..5.0,
+        damping in prop_oneof![Just(0.0), 0.0f64..20.0],
     ) {
         let mut r = rng(seed);
-        let model = ConstantVelocity::new(n, q).unwrap();
+        let model = ConstantVelocity::new(n, q).unwrap().with_velocity_damping(damping).unwrap();
         let x = DVector::zeros(2 * n);
         let p = random_spd(&mut r, 2 * n, 1.0, 0.01);
         let fast = model.propagate_covariance(&x, None, dt, &p);
@@ -116,6 +118,65 @@ proptest! {
         let dense = &a * &p * a.transpose() + model.process_noise(&x, dt);
         prop_assert!(max_abs_diff(&fast, &dense) < 1e-12 * (1.0 + dense.amax()));
     }
+}
+
+/// Plain reference for the damped `Q`: `∫₀^dt Φ(τ) [0; 1] q [0, 1] Φ(τ)ᵀ dτ` with
+/// `Φ(τ) = [[1, (1 − e^{−cτ}) / c], [0, e^{−cτ}]]`, by composite Simpson quadrature.
+fn damped_noise_by_quadrature(q: f64, c: f64, dt: f64) -> [f64; 3] {
+    const STEPS: usize = 2000;
+    let column = |t: f64| {
+        let g = if c == 0.0 { t } else { -(-c * t).exp_m1() / c };
+        [g, (-c * t).exp()]
+    };
+    let h = dt / STEPS as f64;
+    let mut sum = [0.0; 3];
+    for k in 0..=STEPS {
+        let w = if k == 0 || k == STEPS {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        let [g, a] = column(k as f64 * h);
+        sum[0] += w * g * g;
+        sum[1] += w * g * a;
+        sum[2] += w * a * a;
+    }
+    sum.map(|s| q * s * h / 3.0)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn damped_process_noise_equals_quadrature(
+        dt in 0.001f64..0.5, c in prop_oneof![Just(0.0), 1e-6f64..1e-3, 0.0f64..30.0], q in 0.01f64..5.0,
+    ) {
+        let model = ConstantVelocity::new(1, q).unwrap().with_velocity_damping(c).unwrap();
+        let x = DVector::zeros(2);
+        let fast = model.process_noise(&x, dt);
+        let [pp, pv, vv] = damped_noise_by_quadrature(q, c, dt);
+        let scale = q * dt;
+        prop_assert!((fast[(0, 0)] - pp).abs() < 1e-9 * scale, "pp {} vs {pp}", fast[(0, 0)]);
+        prop_assert!((fast[(0, 1)] - pv).abs() < 1e-9 * scale, "pv {} vs {pv}", fast[(0, 1)]);
+        prop_assert!((fast[(1, 0)] - pv).abs() < 1e-9 * scale);
+        prop_assert!((fast[(1, 1)] - vv).abs() < 1e-9 * scale, "vv {} vs {vv}", fast[(1, 1)]);
+        // The propagated state: the velocity decays, the position takes its integral.
+        let y = model.predict(&DVector::from_column_slice(&[0.5, 2.0]), None, dt);
+        let g = if c == 0.0 { dt } else { -(-c * dt).exp_m1() / c };
+        prop_assert!((y[0] - (0.5 + 2.0 * g)).abs() < 1e-12);
+        prop_assert!((y[1] - 2.0 * (-c * dt).exp()).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn velocity_damping_is_validated() {
+    let model = ConstantVelocity::new(2, 1.0).unwrap();
+    assert_eq!(model.velocity_damping(), 0.0);
+    assert!(model.clone().with_velocity_damping(-1.0).is_err());
+    assert!(model.clone().with_velocity_damping(f64::NAN).is_err());
+    assert_eq!(model.with_velocity_damping(3.0).unwrap().velocity_damping(), 3.0);
 }
 
 #[test]
