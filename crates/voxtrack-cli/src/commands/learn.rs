@@ -1,7 +1,10 @@
-//! `voxtrack learn --motions DIR --out MODEL [--unsupervised --classes K]`.
+//! `voxtrack learn --motions DIR --out MODEL [--tracks DIR] [--unsupervised --classes K]`.
 //!
 //! Supervised: one HMM per movement class, the class read from each clip's Bandai Namco JSON
-//! label (else its file name) without the dataset prefix (`wave-left-hand`). Unsupervised:
+//! label (else its file name) without the dataset prefix (`wave-left-hand`). With `--tracks`,
+//! the tracker's poses of those clips (`<clip stem>.json`, as `voxtrack suite --save-tracks`
+//! writes them) are training sequences too, so the models learn the tracker's errors; a
+//! track whose clip is not in `--motions` is left out (held-out clips stay held out). Unsupervised:
 //! `K` classes discovered from the clips alone (labels, when the clips have them, are read
 //! only afterwards, to print the purity of the clusters).
 
@@ -11,8 +14,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use voxtrack_motion::emission::CovarianceKind;
 use voxtrack_motion::{
-    LearnConfig, ModelKind, MotionError, Topology, UnsupervisedConfig, learn_supervised, learn_unsupervised,
-    load_labelled_dir, load_motion_dir, purity,
+    LearnConfig, ModelKind, MotionError, Topology, UnsupervisedConfig, learn_supervised_with_tracks,
+    learn_unsupervised, load_labelled_dir, load_motion_dir, load_tracked_dir, purity,
 };
 
 /// Arguments of `voxtrack learn`.
@@ -25,6 +28,13 @@ pub struct LearnArgs {
     /// Model file to write (versioned JSON).
     #[arg(long)]
     out: PathBuf,
+    /// Also learn from these tracks of the clips in --motions (`<clip stem>.json`, e.g. from
+    /// `voxtrack suite --motions DIR --save-tracks TRACKS`); tracks of other clips are ignored.
+    #[arg(long, value_name = "DIR", conflicts_with = "unsupervised")]
+    tracks: Option<PathBuf>,
+    /// With --tracks: learn from the tracks alone, not from the clips' truth.
+    #[arg(long, requires = "tracks")]
+    tracks_only: bool,
     /// Discover the classes without labels.
     #[arg(long, requires = "classes")]
     unsupervised: bool,
@@ -88,8 +98,29 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<()> {
     }
     let clips = load_labelled_dir(&args.motions)?;
     anyhow::ensure!(!clips.is_empty(), "no .bvh clip in {}", args.motions.display());
+    let stems: std::collections::BTreeSet<String> =
+        clips.iter().filter_map(|c| c.path.as_ref()?.file_stem()?.to_str().map(String::from)).collect();
+    let tracked = match &args.tracks {
+        Some(dir) => load_tracked_dir(dir)?
+            .into_iter()
+            .filter(|t| {
+                t.path.as_ref().and_then(|p| p.file_stem()?.to_str()).is_some_and(|s| stems.contains(s))
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    if let Some(dir) = &args.tracks {
+        anyhow::ensure!(
+            !tracked.is_empty(),
+            "no track of a clip in {} under {}",
+            args.motions.display(),
+            dir.display()
+        );
+        println!("{} tracks of these clips from {}", tracked.len(), dir.display());
+    }
     let start = std::time::Instant::now();
-    let model = learn_supervised(&clips, &config)?;
+    let truth = if args.tracks_only { &[][..] } else { &clips[..] };
+    let model = learn_supervised_with_tracks(truth, &tracked, &config)?;
     model.save(&args.out)?;
     let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
     for c in &clips {

@@ -1,11 +1,15 @@
 //! `voxtrack suite --motions DIR [...]`: render every clip in memory, track, evaluate.
 
+use anyhow::Context;
 use clap::Args;
 use std::path::PathBuf;
+use std::sync::Arc;
 use voxtrack::mocap::Motion;
+use voxtrack::recognition::RecognitionConfig;
 use voxtrack::suite::{
     ClipResult, FeatureErrors, MaskSource, SuiteConfig, bvh_files, overall, recovery_frames, run_motion,
 };
+use voxtrack_motion::MotionModelSet;
 
 /// Error tolerance of the missing-measurement test: recovered when a frame's error is within
 /// this factor of the usual error (plus 10 mm).
@@ -50,6 +54,27 @@ pub struct SuiteArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Movement model (`voxtrack learn`): recognize each clip online from its tracked poses
+    /// and print the label (the recognizer does not steer the tracker).
+    #[arg(long, value_name = "MODEL", conflicts_with = "hmm_control")]
+    model: Option<PathBuf>,
+    /// Movement model whose prediction is the filter's control input (thesis §5.1): every
+    /// clip is tracked twice, with constant-velocity prediction alone and with the HMM's
+    /// control input, and both are printed with the change of MPJPE.
+    #[arg(long, value_name = "MODEL", conflicts_with_all = ["compare", "no_predict"])]
+    hmm_control: Option<PathBuf>,
+    /// With --hmm-control: how far the control moves the wrists from the constant-velocity
+    /// prediction towards the HMM's (0–1).
+    #[arg(long, default_value_t = voxtrack::recognition::DEFAULT_CONTROL_GAIN)]
+    control_gain: f64,
+    /// With --hmm-control: no control while the online label's posterior is below this.
+    #[arg(long, default_value_t = voxtrack::recognition::DEFAULT_MIN_CONFIDENCE)]
+    control_min_confidence: f64,
+    /// Write each clip's track (the first run's) to DIR/<clip stem>.json, the format of
+    /// `voxtrack track`'s track.json: e.g. to learn a movement model from tracked poses
+    /// (`voxtrack learn --tracks DIR`).
+    #[arg(long, value_name = "DIR")]
+    save_tracks: Option<PathBuf>,
 }
 
 fn clip_json(r: &ClipResult) -> serde_json::Value {
@@ -125,7 +150,37 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         hide_hands_s: args.hide_hands.map(|s| (s, 0.5)),
         ..SuiteConfig::default()
     };
+    let load = |path: &PathBuf| -> anyhow::Result<Arc<MotionModelSet>> {
+        Ok(Arc::new(MotionModelSet::load(path).with_context(|| format!("reading {}", path.display()))?))
+    };
+    let config = match (&args.model, &args.hmm_control) {
+        (Some(path), _) => {
+            SuiteConfig { recognition: Some((load(path)?, RecognitionConfig::default())), ..config }
+        }
+        _ => config,
+    };
     let mut runs = vec![Run { label: "", config: config.clone(), results: Vec::new() }];
+    if let Some(path) = &args.hmm_control {
+        let control = RecognitionConfig {
+            control: true,
+            gain: args.control_gain,
+            min_confidence: args.control_min_confidence,
+            ..RecognitionConfig::default()
+        };
+        runs[0].label = "cv:  ";
+        runs.push(Run {
+            label: "hmm: ",
+            config: SuiteConfig {
+                recognition: Some((load(path)?, control)),
+                overlay: None,
+                ..config.clone()
+            },
+            results: Vec::new(),
+        });
+    }
+    if let Some(dir) = &args.save_tracks {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     if args.compare {
         runs[0].label = "predict:    ";
         runs.push(Run {
@@ -139,8 +194,13 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             continue;
         }
         let motion = Motion::from_bvh_file(&path)?;
-        for run in &mut runs {
+        for (k, run) in runs.iter_mut().enumerate() {
             let result = run_motion(&motion, &run.config)?;
+            if let (Some(dir), 0) = (&args.save_tracks, k) {
+                let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+                let out = dir.join(format!("{stem}.json"));
+                result.track.write(&out).with_context(|| format!("writing {}", out.display()))?;
+            }
             if !args.json {
                 println!(
                     "{}{:58} {:5} frames  MPJPE {:7.1} mm  PCK50 {:5.1} %  lost {:4}  {:6.1} fps",
@@ -152,6 +212,23 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
                     result.lost_frames,
                     result.fps
                 );
+                if run.config.recognition.is_some() {
+                    println!(
+                        "{}  movement: {} (online: {}){}",
+                        run.label,
+                        result.label.as_deref().unwrap_or("-"),
+                        voxtrack::recognition::label_runs(&result.labels),
+                        if result.controlled_frames > 0 {
+                            format!(
+                                "; control input in {} of {} tracked frames",
+                                result.controlled_frames,
+                                result.labels.len()
+                            )
+                        } else {
+                            String::new()
+                        }
+                    );
+                }
                 if let Some((start, end)) = result.hidden_frames {
                     let frame_fps = motion.fps() / args.every as f64;
                     let window: Vec<String> = result
@@ -203,10 +280,22 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             print_features(run.label, &features);
         }
     }
+    if let [cv, hmm] = runs.as_slice()
+        && args.hmm_control.is_some()
+    {
+        let (a, b) = (overall(&cv.results).mpjpe_mm, overall(&hmm.results).mpjpe_mm);
+        if let (Some(a), Some(b), false) = (a, b, args.json) {
+            println!(
+                "HMM control vs constant velocity alone: MPJPE {b:.1} vs {a:.1} mm ({:+.1} %)",
+                100.0 * (b - a) / a.max(1e-9)
+            );
+        }
+    }
     if args.json {
         let mut first = json_runs.remove(0);
-        if let Some(without) = json_runs.pop() {
-            first["no_predict"] = without;
+        if let Some(second) = json_runs.pop() {
+            let key = if args.hmm_control.is_some() { "hmm_control" } else { "no_predict" };
+            first[key] = second;
         }
         println!("{first}");
     }
