@@ -18,7 +18,7 @@
 use crate::tracker::{TrackState, Tracker, TrackerConfig, TrackerError};
 use serde::Serialize;
 use std::time::Instant;
-use voxtrack_core::JointPositions;
+use voxtrack_core::{CanonicalJoint, JointPositions};
 use voxtrack_mocap::eval::LOST_FRAME_MEAN_ERROR_MM;
 use voxtrack_synth::{ClipTrack, RigSpec, SceneRenderer, SynthConfig, SynthError};
 
@@ -261,5 +261,507 @@ impl IntervalAccumulator {
             process_cpu_s: process_cpu_s(),
             tracker_ms: self.tracker_ms / self.frames.max(1) as f64,
         }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Camera failures
+// ---------------------------------------------------------------------------------------------
+
+/// How a simulated camera fails.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// The image is all black.
+    Black,
+    /// The image of the frame before the failure is repeated.
+    Frozen,
+    /// No frame: an empty image in the frame set.
+    Missing,
+}
+
+impl FailureKind {
+    /// Every kind, in a fixed order.
+    pub const ALL: [FailureKind; 3] = [FailureKind::Black, FailureKind::Frozen, FailureKind::Missing];
+
+    /// The kind's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureKind::Black => "black",
+            FailureKind::Frozen => "frozen",
+            FailureKind::Missing => "missing",
+        }
+    }
+}
+
+/// Options of [`run_camera_failures`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct FailureConfig {
+    /// The scene.
+    pub scene: SceneOptions,
+    /// Seconds of the clip tracked (from its start; at most the clip).
+    pub seconds: f64,
+    /// Frame rate rendered (`None`: the clip's own).
+    pub fps: Option<f64>,
+    /// The failing camera (rig order).
+    pub camera: usize,
+    /// When the failure starts (seconds from the clip's start).
+    pub start_s: f64,
+    /// How long it lasts (seconds).
+    pub duration_s: f64,
+    /// The failures tried (each in its own tracker, beside one healthy tracker).
+    pub kinds: Vec<FailureKind>,
+}
+
+impl Default for FailureConfig {
+    /// Camera 1 fails for 2 s from 10 s, each kind, at 30 fps.
+    fn default() -> Self {
+        Self {
+            scene: SceneOptions::default(),
+            seconds: 25.0,
+            fps: Some(30.0),
+            camera: 1,
+            start_s: 10.0,
+            duration_s: 2.0,
+            kinds: FailureKind::ALL.to_vec(),
+        }
+    }
+}
+
+/// Error figures of one run over some frames.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct ErrorSummary {
+    /// Frames.
+    pub frames: usize,
+    /// Frames with joints.
+    pub with_output: usize,
+    /// Mean per-joint error over the frames with joints (mm).
+    pub mpjpe_mm: Option<f64>,
+    /// Frames lost (no joints, or mean error above 150 mm).
+    pub lost_frames: usize,
+}
+
+impl ErrorSummary {
+    /// Summary of per-frame errors (`None`: no joints that frame).
+    pub fn of(errors_mm: &[Option<f64>]) -> Self {
+        let with: Vec<f64> = errors_mm.iter().flatten().copied().collect();
+        Self {
+            frames: errors_mm.len(),
+            with_output: with.len(),
+            mpjpe_mm: (!with.is_empty()).then(|| with.iter().sum::<f64>() / with.len() as f64),
+            lost_frames: errors_mm.iter().filter(|e| counts_as_lost(**e)).count(),
+        }
+    }
+
+    /// Lost frames as a fraction of the frames.
+    pub fn lost_fraction(&self) -> f64 {
+        self.lost_frames as f64 / self.frames.max(1) as f64
+    }
+}
+
+/// One failure kind's result against the healthy run of the same frames.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailureResult {
+    /// The failure.
+    pub kind: FailureKind,
+    /// The failing frames `start..end`.
+    pub window: (usize, usize),
+    /// The failing run in the window.
+    pub window_failing: ErrorSummary,
+    /// The healthy run in the same frames.
+    pub window_healthy: ErrorSummary,
+    /// The failing run over the clip.
+    pub clip_failing: ErrorSummary,
+    /// The healthy run over the clip.
+    pub clip_healthy: ErrorSummary,
+    /// Window frames in which the failing camera was not carving (detected).
+    pub detected_frames: usize,
+    /// Frames after the window until the camera carved again (`None`: never).
+    pub recovery_frames: Option<usize>,
+    /// Frames outside the window and its recovery in which some camera was not carving.
+    pub false_alarm_frames: usize,
+    /// Mean tracker milliseconds per frame (stages summed).
+    pub tracker_ms: f64,
+}
+
+/// Results of [`run_camera_failures`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailureReport {
+    /// The clip.
+    pub clip: String,
+    /// Frames tracked.
+    pub frames: usize,
+    /// Frame rate.
+    pub fps: f64,
+    /// Frames in which the healthy run had some camera not carving (false alarms).
+    pub healthy_false_alarm_frames: usize,
+    /// Mean tracker milliseconds per frame of the healthy run.
+    pub healthy_tracker_ms: f64,
+    /// One per failure kind.
+    pub results: Vec<FailureResult>,
+}
+
+/// Tracks `clip` once with every camera healthy and once per failure kind (the same rendered
+/// frames, in one pass), and compares them.
+pub fn run_camera_failures(
+    clip: ClipTrack,
+    config: &FailureConfig,
+) -> Result<FailureReport, RobustnessError> {
+    let name = clip.name.clone();
+    let synth_err = |source| RobustnessError::Synth { what: name.clone(), source };
+    let tracker_err = |source| RobustnessError::Tracker { what: name.clone(), source };
+    let clip_s = clip.frame_time_secs * clip.frames.len().saturating_sub(1) as f64;
+    let fps = config.fps.unwrap_or(1.0 / clip.frame_time_secs);
+    let frames = ((config.seconds.min(clip_s) * fps).floor() as usize + 1).max(1);
+    let mut synth = config.scene.synth(Some(frames));
+    synth.fps = config.fps;
+    let mut renderer = SceneRenderer::new(synth, clip).map_err(synth_err)?;
+    let fps = renderer.fps();
+    let frames = renderer.frame_count();
+    if config.camera >= renderer.rig().len() {
+        return Err(RobustnessError::Config {
+            field: "camera",
+            value: config.camera.to_string(),
+            reason: "no such camera in the rig",
+        });
+    }
+    let start = (config.start_s * fps).round() as usize;
+    let end = (start + (config.duration_s * fps).round() as usize).min(frames);
+    let plates = renderer.background_plates();
+    let tracker_config = TrackerConfig::with_resolution(config.scene.resolution).map_err(tracker_err)?;
+    let mut trackers = Vec::new();
+    for _ in 0..=config.kinds.len() {
+        let mut tracker = Tracker::new(renderer.rig(), tracker_config.clone()).map_err(tracker_err)?;
+        tracker.learn_background(&plates).map_err(tracker_err)?;
+        trackers.push(tracker);
+    }
+    let cam = config.camera;
+    let camera = &renderer.rig().cameras[cam];
+    let (w, h) = (camera.width as usize, camera.height as usize);
+    let mut substitutes: Vec<voxtrack_core::RgbImage> = config
+        .kinds
+        .iter()
+        .map(|k| match k {
+            FailureKind::Black | FailureKind::Frozen => voxtrack_core::RgbImage::new(w, h),
+            FailureKind::Missing => voxtrack_core::RgbImage::new(0, 0),
+        })
+        .collect();
+    let runs = trackers.len();
+    let mut errors: Vec<Vec<Option<f64>>> = vec![Vec::with_capacity(frames); runs];
+    // Per run and frame: whether the failing camera carved, whether every camera did.
+    let mut carved: Vec<Vec<(bool, bool)>> = vec![Vec::with_capacity(frames); runs];
+    let mut ms = vec![0.0; runs];
+    let mut frame = renderer.blank_frame();
+    for k in 0..frames {
+        renderer.render_into(k, &mut frame).map_err(synth_err)?;
+        if k + 1 == start || (k == 0 && start == 0) {
+            for (kind, image) in config.kinds.iter().zip(&mut substitutes) {
+                if *kind == FailureKind::Frozen {
+                    image.clone_from(&frame.frame_set.images[cam]);
+                }
+            }
+        }
+        let failing = (start..end).contains(&k);
+        for (run, tracker) in trackers.iter_mut().enumerate() {
+            let substitute = run.checked_sub(1).filter(|_| failing).map(|i| &mut substitutes[i]);
+            if let Some(image) = substitute {
+                std::mem::swap(image, &mut frame.frame_set.images[cam]);
+                let state = tracker.step(&frame.frame_set);
+                std::mem::swap(image, &mut frame.frame_set.images[cam]);
+                record(
+                    &state.map_err(tracker_err)?,
+                    &frame.truth,
+                    cam,
+                    &mut errors[run],
+                    &mut carved[run],
+                    &mut ms[run],
+                );
+            } else {
+                let state = tracker.step(&frame.frame_set).map_err(tracker_err)?;
+                record(&state, &frame.truth, cam, &mut errors[run], &mut carved[run], &mut ms[run]);
+            }
+        }
+    }
+    let healthy = &errors[0];
+    let results = config
+        .kinds
+        .iter()
+        .enumerate()
+        .map(|(i, &kind)| {
+            let run = i + 1;
+            let recovery_frames = carved[run][end..].iter().position(|c| c.0);
+            let recovered_at = end + recovery_frames.unwrap_or(frames - end);
+            let false_alarm_frames = carved[run]
+                .iter()
+                .enumerate()
+                .filter(|(k, c)| !(start..recovered_at).contains(k) && !c.1)
+                .count();
+            FailureResult {
+                kind,
+                window: (start, end),
+                window_failing: ErrorSummary::of(&errors[run][start..end]),
+                window_healthy: ErrorSummary::of(&healthy[start..end]),
+                clip_failing: ErrorSummary::of(&errors[run]),
+                clip_healthy: ErrorSummary::of(healthy),
+                detected_frames: carved[run][start..end].iter().filter(|c| !c.0).count(),
+                recovery_frames,
+                false_alarm_frames,
+                tracker_ms: ms[run] / frames.max(1) as f64,
+            }
+        })
+        .collect();
+    Ok(FailureReport {
+        clip: name.clone(),
+        frames,
+        fps,
+        healthy_false_alarm_frames: carved[0].iter().filter(|c| !c.1).count(),
+        healthy_tracker_ms: ms[0] / frames.max(1) as f64,
+        results,
+    })
+}
+
+/// Appends one frame's error and camera health to a run's records.
+fn record(
+    state: &TrackState,
+    truth: &JointPositions,
+    camera: usize,
+    errors: &mut Vec<Option<f64>>,
+    carved: &mut Vec<(bool, bool)>,
+    ms: &mut f64,
+) {
+    errors.push(state.joints.as_ref().map(|j| mean_joint_error_mm(j, truth)));
+    let camera_carved = state.cameras.get(camera).is_none_or(|c| c.is_active());
+    carved.push((camera_carved, state.cameras.iter().all(|c| c.is_active())));
+    *ms += state.timings.total_ms();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Leave and re-enter
+// ---------------------------------------------------------------------------------------------
+
+/// How the subject of [`leave_and_reenter_clip`] leaves the workspace and comes back.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaveConfig {
+    /// Seconds in the workspace before walking out.
+    pub inside_before_s: f64,
+    /// Walking speed out and back (m/s).
+    pub speed_m_s: f64,
+    /// How far the root is moved out (metres from its place in the workspace).
+    pub distance_m: f64,
+    /// Direction of the walk out, angle from world +x about z (radians).
+    pub direction_rad: f64,
+    /// Seconds spent at the far point.
+    pub outside_s: f64,
+    /// Seconds in the workspace after coming back.
+    pub inside_after_s: f64,
+}
+
+impl Default for LeaveConfig {
+    /// 3 s in, out along +x (between two cameras of the default ring) by 3 m at 1.2 m/s, 2 s
+    /// out, back, 4 s in.
+    fn default() -> Self {
+        Self {
+            inside_before_s: 3.0,
+            speed_m_s: 1.2,
+            distance_m: 3.0,
+            direction_rad: 0.0,
+            outside_s: 2.0,
+            inside_after_s: 4.0,
+        }
+    }
+}
+
+/// The root offset at `t_s` seconds of a leave-and-re-enter clip (0 inside, up to
+/// `distance_m` along the direction).
+fn leave_offset_m(config: &LeaveConfig, t_s: f64) -> f64 {
+    let walk_s = config.distance_m / config.speed_m_s.max(1e-6);
+    let t = t_s - config.inside_before_s;
+    if t <= 0.0 {
+        0.0
+    } else if t < walk_s {
+        t * config.speed_m_s
+    } else if t < walk_s + config.outside_s {
+        config.distance_m
+    } else if t < 2.0 * walk_s + config.outside_s {
+        config.distance_m - (t - walk_s - config.outside_s) * config.speed_m_s
+    } else {
+        0.0
+    }
+}
+
+/// A clip made from `source` (its frames looped back and forth when it is shorter) whose root
+/// walks out of the workspace and back: the whole body (joints, toes) is moved horizontally
+/// by an offset that ramps out, holds and ramps back ([`LeaveConfig`]). The source's pelvis
+/// path is centred on the workspace first, so render it with [`SynthConfig::recentre`] off
+/// (as [`run_leave_reenter`] does).
+pub fn leave_and_reenter_clip(source: &ClipTrack, config: &LeaveConfig) -> ClipTrack {
+    let dt = source.frame_time_secs;
+    let walk_s = config.distance_m / config.speed_m_s.max(1e-6);
+    let total_s = config.inside_before_s + 2.0 * walk_s + config.outside_s + config.inside_after_s;
+    let count = (total_s / dt).round() as usize + 1;
+    let n = source.frames.len();
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for k in 0..count {
+        let p = source.frames[ping_pong_frame(k, n)].joints.get(CanonicalJoint::Pelvis);
+        lo = [lo[0].min(p.x), lo[1].min(p.y)];
+        hi = [hi[0].max(p.x), hi[1].max(p.y)];
+    }
+    let centre = nalgebra::Vector3::new((lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, 0.0);
+    let direction = nalgebra::Vector3::new(config.direction_rad.cos(), config.direction_rad.sin(), 0.0);
+    let frames = (0..count)
+        .map(|k| {
+            let mut d = source.frames[ping_pong_frame(k, n)];
+            let shift = direction * leave_offset_m(config, k as f64 * dt) - centre;
+            for p in &mut d.joints.positions {
+                *p += shift;
+            }
+            for toe in [&mut d.left_toe, &mut d.right_toe].into_iter().flatten() {
+                *toe += shift;
+            }
+            d
+        })
+        .collect();
+    ClipTrack { name: format!("{} (leaves and re-enters)", source.name), frame_time_secs: dt, frames }
+}
+
+/// Where the subject is relative to the workspace box (horizontally).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Presence {
+    /// Every joint inside the box, [`PRESENCE_MARGIN_M`] from its sides.
+    Inside,
+    /// Neither inside nor outside.
+    Partly,
+    /// Every joint outside the box by more than [`PRESENCE_MARGIN_M`] (the body's surface
+    /// lies within about this of its joints).
+    Outside,
+}
+
+/// Margin between joints and the workspace's sides for [`Presence`] (metres).
+pub const PRESENCE_MARGIN_M: f64 = 0.25;
+
+/// Where `truth` is relative to the box `[min, max]` (x and y only).
+pub fn presence(
+    truth: &JointPositions,
+    min: &nalgebra::Point3<f64>,
+    max: &nalgebra::Point3<f64>,
+) -> Presence {
+    let m = PRESENCE_MARGIN_M;
+    let inside = truth
+        .positions
+        .iter()
+        .all(|p| p.x >= min.x + m && p.x <= max.x - m && p.y >= min.y + m && p.y <= max.y - m);
+    let outside = truth
+        .positions
+        .iter()
+        .all(|p| p.x < min.x - m || p.x > max.x + m || p.y < min.y - m || p.y > max.y + m);
+    match (inside, outside) {
+        (true, _) => Presence::Inside,
+        (_, true) => Presence::Outside,
+        _ => Presence::Partly,
+    }
+}
+
+/// Results of [`run_leave_reenter`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LeaveReport {
+    /// Frames tracked.
+    pub frames: usize,
+    /// Frame rate.
+    pub fps: f64,
+    /// Per frame: presence, whether the tracker reported lost, the mean joint error (mm) when
+    /// it gave joints.
+    #[serde(skip)]
+    pub per_frame: Vec<(Presence, bool, Option<f64>)>,
+    /// Frames with the subject outside.
+    pub outside_frames: usize,
+    /// Of those, frames reported lost.
+    pub outside_lost: usize,
+    /// Of those, frames with joints output (false output; the target is 0).
+    pub outside_false_output: usize,
+    /// Frames with the subject partly in.
+    pub partly_frames: usize,
+    /// Of those, frames with joints, and their mean error (mm).
+    pub partly_output: ErrorSummary,
+    /// Frames with the subject inside, and the error there.
+    pub inside: ErrorSummary,
+    /// The first frame after the last outside frame (the body starts to come back in).
+    pub entering_frame: Option<usize>,
+    /// The first frame inside after the last outside frame.
+    pub reentry_frame: Option<usize>,
+    /// Frames from re-entry to the first frame with joints.
+    pub first_output_latency_frames: Option<usize>,
+    /// Frames from re-entry to the first frame with joints within 150 mm (re-initialized
+    /// correctly).
+    pub reinit_latency_frames: Option<usize>,
+    /// Frames from [`LeaveReport::entering_frame`] to the first frame with joints within
+    /// 150 mm.
+    pub reinit_latency_from_entering_frames: Option<usize>,
+    /// Frames in which the model was (re-)initialized.
+    pub initializations: usize,
+}
+
+/// Renders the clip of [`leave_and_reenter_clip`] (without re-centring) and tracks it.
+pub fn run_leave_reenter(clip: ClipTrack, scene: &SceneOptions) -> Result<LeaveReport, RobustnessError> {
+    let name = clip.name.clone();
+    let synth_err = |source| RobustnessError::Synth { what: name.clone(), source };
+    let tracker_err = |source| RobustnessError::Tracker { what: name.clone(), source };
+    let synth = SynthConfig { recentre: false, ..scene.synth(None) };
+    let mut renderer = SceneRenderer::new(synth, clip).map_err(synth_err)?;
+    let tracker_config = TrackerConfig::with_resolution(scene.resolution).map_err(tracker_err)?;
+    let (min, max) = (tracker_config.grid.min_m(), tracker_config.grid.max_m());
+    let mut tracker = Tracker::new(renderer.rig(), tracker_config).map_err(tracker_err)?;
+    let plates = renderer.background_plates();
+    tracker.learn_background(&plates).map_err(tracker_err)?;
+    let mut frame = renderer.blank_frame();
+    let mut per_frame = Vec::with_capacity(renderer.frame_count());
+    let mut initializations = 0;
+    for k in 0..renderer.frame_count() {
+        renderer.render_into(k, &mut frame).map_err(synth_err)?;
+        let state = tracker.step(&frame.frame_set).map_err(tracker_err)?;
+        initializations += usize::from(state.initialized);
+        let error = state.joints.as_ref().map(|j| mean_joint_error_mm(j, &frame.truth));
+        per_frame.push((presence(&frame.truth, &min, &max), state.lost, error));
+    }
+    Ok(leave_report(per_frame, renderer.fps(), initializations))
+}
+
+/// The figures of a leave-and-re-enter run from its per-frame records.
+pub fn leave_report(
+    per_frame: Vec<(Presence, bool, Option<f64>)>,
+    fps: f64,
+    initializations: usize,
+) -> LeaveReport {
+    let of = |p: Presence| per_frame.iter().filter(move |f| f.0 == p);
+    let outside_frames = of(Presence::Outside).count();
+    let outside_lost = of(Presence::Outside).filter(|f| f.1).count();
+    let outside_false_output = of(Presence::Outside).filter(|f| f.2.is_some()).count();
+    let partly: Vec<Option<f64>> = of(Presence::Partly).map(|f| f.2).collect();
+    let inside: Vec<Option<f64>> = of(Presence::Inside).map(|f| f.2).collect();
+    let reentry_frame = per_frame.iter().rposition(|f| f.0 == Presence::Outside).and_then(|last_out| {
+        per_frame[last_out..].iter().position(|f| f.0 == Presence::Inside).map(|d| last_out + d)
+    });
+    let last_out = per_frame.iter().rposition(|f| f.0 == Presence::Outside);
+    let entering_frame = last_out.map(|k| k + 1).filter(|&k| k < per_frame.len());
+    let from = |start: Option<usize>, good: &dyn Fn(Option<f64>) -> bool| {
+        start.and_then(|r| per_frame[r..].iter().position(|f| good(f.2)))
+    };
+    let latency = |good: &dyn Fn(Option<f64>) -> bool| from(reentry_frame, good);
+    LeaveReport {
+        frames: per_frame.len(),
+        fps,
+        outside_frames,
+        outside_lost,
+        outside_false_output,
+        partly_frames: partly.len(),
+        partly_output: ErrorSummary::of(&partly),
+        inside: ErrorSummary::of(&inside),
+        reentry_frame,
+        first_output_latency_frames: latency(&|e| e.is_some()),
+        reinit_latency_frames: latency(&|e| !counts_as_lost(e)),
+        entering_frame,
+        reinit_latency_from_entering_frames: from(entering_frame, &|e| !counts_as_lost(e)),
+        initializations,
+        per_frame,
     }
 }
