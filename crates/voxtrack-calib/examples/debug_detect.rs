@@ -1,4 +1,5 @@
-//! Draws the detector's candidates (red) and largest grid (green) on an image.
+//! Draws the detector's candidates (red), its largest grid (green; missing corners are not
+//! drawn) and the board found with `--min-corners 0.5` (blue) on an image.
 //!
 //! `cargo run --release -p voxtrack-calib --example debug_detect IMAGE OUT.png`
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -10,8 +11,12 @@ fn main() {
     let img = image::open(&args[1]).unwrap().to_luma8();
     let board = Board::new(8, 6, 0.115).unwrap();
     let (cands, grid) = voxtrack_calib::detect::debug_detect(&img, &board, &DetectorConfig::default());
-    let found = voxtrack_calib::detect_board(&img, &board, &DetectorConfig::default());
-    println!("detect_board: {:?}", found.as_ref().map(|c| (c.len(), c[0], c[1], c[8])));
+    let partial = DetectorConfig { min_corner_fraction: 0.5, ..DetectorConfig::default() };
+    let found = voxtrack_calib::detect_board_corners(&img, &board, &partial);
+    println!(
+        "detect_board_corners: {:?}",
+        found.as_ref().map(|c| (c.corners_px.len(), c.corner_ids[0], c.corners_px[0]))
+    );
     let mut out = image::DynamicImage::ImageLuma8(img).to_rgb8();
     let mut dot = |x: f64, y: f64, c: [u8; 3], r: i64| {
         for dy in -r..=r {
@@ -26,11 +31,31 @@ fn main() {
     for p in &cands {
         dot(p.x, p.y, [255, 0, 0], 1);
     }
-    for row in &grid {
-        for p in row {
-            dot(p.x, p.y, [0, 255, 0], 2);
+    for p in grid.iter().flatten().flatten() {
+        dot(p.x, p.y, [0, 255, 0], 2);
+    }
+    if let Some(f) = &found {
+        for (i, p) in f.corner_ids.iter().zip(&f.corners_px) {
+            // The first row brighter, so the order shows.
+            let shade = if *i < board.cols { 255 } else { 160 };
+            dot(p.x, p.y, [0, 0, shade], 1);
         }
     }
-    println!("{} candidates, grid {}x{}", cands.len(), grid.first().map_or(0, Vec::len), grid.len());
+    if std::env::var_os("PRINT_GRID").is_some() {
+        for row in &grid {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|p| p.map_or("    -    ".to_string(), |p| format!("{:4.0},{:<4.0}", p.x, p.y)))
+                .collect();
+            println!("{}", cells.join(" "));
+        }
+    }
+    let present = grid.iter().flatten().filter(|p| p.is_some()).count();
+    println!(
+        "{} candidates, grid {}x{} with {present} corners",
+        cands.len(),
+        grid.first().map_or(0, Vec::len),
+        grid.len()
+    );
     out.save(&args[2]).unwrap();
 }

@@ -94,12 +94,11 @@ pub fn calibrate_opencv(
     width_px: u32,
     height_px: u32,
 ) -> Result<(Intrinsics, Distortion, f64), CalibError> {
-    let object: Vector<Point3f> =
-        board.object_points().iter().map(|p| Point3f::new(p.x as f32, p.y as f32, 0.0)).collect();
     let mut object_points = Vector::<Vector<Point3f>>::new();
     let mut image_points = Vector::<Vector<Point2f>>::new();
     for v in views {
-        object_points.push(object.clone());
+        object_points
+            .push(v.object_points(board).iter().map(|p| Point3f::new(p.x as f32, p.y as f32, 0.0)).collect());
         image_points.push(v.corners_px.iter().map(|p| Point2f::new(p.x as f32, p.y as f32)).collect());
     }
     let mut k = Mat::default();

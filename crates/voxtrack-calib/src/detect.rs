@@ -40,6 +40,10 @@ pub struct DetectorConfig {
     pub prediction_tolerance: f64,
     /// Sub-pixel refinement iterations (default [`DEFAULT_SUBPIXEL_ITERATIONS`]).
     pub subpixel_iterations: usize,
+    /// [`detect_board_corners`] accepts a board spanning the whole grid with at least this
+    /// fraction of its corners (the rest washed out by glare); default
+    /// [`DEFAULT_MIN_CORNER_FRACTION`]: complete boards only.
+    pub min_corner_fraction: f64,
 }
 
 /// Default [`DetectorConfig::blur_sigma_px`].
@@ -54,6 +58,8 @@ pub const DEFAULT_MIN_EDGE_CONTRAST: f64 = 25.0;
 pub const DEFAULT_PREDICTION_TOLERANCE: f64 = 0.35;
 /// Default [`DetectorConfig::subpixel_iterations`].
 pub const DEFAULT_SUBPIXEL_ITERATIONS: usize = 20;
+/// Default [`DetectorConfig::min_corner_fraction`]: complete boards only.
+pub const DEFAULT_MIN_CORNER_FRACTION: f64 = 1.0;
 
 /// Non-maximum suppression radius of the saddle response, pixels.
 const NMS_RADIUS_PX: i64 = 2;
@@ -98,6 +104,7 @@ impl Default for DetectorConfig {
             min_edge_contrast: DEFAULT_MIN_EDGE_CONTRAST,
             prediction_tolerance: DEFAULT_PREDICTION_TOLERANCE,
             subpixel_iterations: DEFAULT_SUBPIXEL_ITERATIONS,
+            min_corner_fraction: DEFAULT_MIN_CORNER_FRACTION,
         }
     }
 }
@@ -462,62 +469,108 @@ impl GridSearch<'_> {
         Some(grid)
     }
 
-    /// Predicts and finds a new line beyond `line` (from `prev`): one corner per element.
-    fn extend(&self, line: &[Point2<f64>], prev: &[Point2<f64>]) -> Option<Vec<Point2<f64>>> {
-        let mut out = Vec::with_capacity(line.len());
-        let mut unverified = 0usize;
-        for (l, p) in line.iter().zip(prev) {
-            let step = l - p;
-            let predicted = l + step;
-            match self.find_corner(predicted, l, step.norm()) {
-                Some(q) => out.push(q),
+    /// Finds the corner at grid cell (`row`, `col`) just beyond the grid's side: linearly
+    /// extrapolated from the two cells before it on the same column or row (`line`, `prev`)
+    /// when both are known, else predicted by a local homography ([`predict_cell`]). `Strong`
+    /// when it passes the X-corner test and is linked to `line`'s corner, `Weak` when it only
+    /// passes a relaxed X-corner test (a corner dimmed by glare), `None` when neither.
+    fn find_cell(
+        &self,
+        grid: &Grid,
+        (row, col): (i64, i64),
+        line: Option<Point2<f64>>,
+        prev: Option<Point2<f64>>,
+        (prev_row, prev_col): (i64, i64),
+    ) -> Option<(Point2<f64>, bool)> {
+        let (predicted, spacing) = match (line, prev) {
+            (Some(l), Some(p)) => (l + (l - p), (l - p).norm()),
+            _ => {
+                let q = predict_cell(grid, row, col)?;
+                let back = line.or_else(|| predict_cell(grid, prev_row, prev_col))?;
+                (q, (q - back).norm())
+            }
+        };
+        if spacing < MIN_LINK_PX {
+            return None;
+        }
+        if let Some(q) = line.and_then(|l| self.find_corner(predicted, &l, spacing)) {
+            return Some((q, true));
+        }
+        self.weak_corner(predicted, spacing).map(|q| (q, false))
+    }
+
+    /// A corner dimmed by glare: the refined prediction, if it stays within the tolerance and
+    /// passes the X-corner test at [`WEAK_CONTRAST_FRACTION`] of the contrast.
+    fn weak_corner(&self, predicted: Point2<f64>, spacing_px: f64) -> Option<Point2<f64>> {
+        let tol = self.config.prediction_tolerance * spacing_px;
+        let q = self.refine(predicted, spacing_px)?;
+        ((q - predicted).norm() <= tol
+            && is_x_corner(self.image, q, spacing_px, WEAK_CONTRAST_FRACTION * self.config.min_edge_contrast))
+        .then_some(q)
+    }
+
+    /// Predicts and finds a new line beyond one side of the grid; `None` when too few of its
+    /// corners are found (see [`MIN_LINE_STRONG_FRACTION`]).
+    fn extend(&self, grid: &Grid, side: Side) -> Option<Vec<Option<Point2<f64>>>> {
+        let (rows, cols) = (grid.len() as i64, grid[0].len() as i64);
+        let n = match side {
+            Side::Top | Side::Bottom => cols,
+            Side::Left | Side::Right => rows,
+        };
+        let at = |r: i64, c: i64| grid[r as usize][c as usize];
+        let mut out = Vec::with_capacity(n as usize);
+        let mut strong = Vec::with_capacity(n as usize);
+        for k in 0..n {
+            // (target cell, the cell before it, the one before that)
+            let (target, l, p) = match side {
+                Side::Bottom => ((rows, k), (rows - 1, k), (rows - 2, k)),
+                Side::Top => ((-1, k), (0, k), (1, k)),
+                Side::Right => ((k, cols), (k, cols - 1), (k, cols - 2)),
+                Side::Left => ((k, -1), (k, 0), (k, 1)),
+            };
+            match self.find_cell(grid, target, at(l.0, l.1), at(p.0, p.1), l) {
+                Some((q, s)) => {
+                    out.push(Some(q));
+                    strong.push(s);
+                }
                 None => {
-                    // A corner washed out by glare: keep its refined prediction, if few are.
-                    unverified += 1;
-                    let tol = self.config.prediction_tolerance * step.norm();
-                    let q = self.refine(predicted, step.norm()).filter(|q| (q - predicted).norm() <= tol);
-                    out.push(q.unwrap_or(predicted));
+                    out.push(None);
+                    strong.push(false);
                 }
             }
         }
-        if unverified as f64 > MAX_UNVERIFIED_FRACTION * line.len() as f64 {
+        let needed = ((MIN_LINE_STRONG_FRACTION * n as f64).ceil() as usize).max(MIN_LINE_STRONG);
+        if strong.iter().filter(|s| **s).count() < needed {
             return None;
         }
-        // Neighbours along the new line must be linked too, and not coincide.
-        let unlinked = out.windows(2).filter(|w| !self.linked(&w[0], &w[1])).count();
-        let too_close = out.windows(2).any(|w| (w[1] - w[0]).norm() < MIN_LINK_PX);
-        (!too_close && (unlinked + unverified) as f64 <= MAX_UNVERIFIED_FRACTION * line.len() as f64)
-            .then_some(out)
+        // Neighbours along the new line must not coincide, and strong ones must be linked.
+        let mut unlinked = 0usize;
+        for i in 1..out.len() {
+            if let (Some(a), Some(b)) = (out[i - 1], out[i]) {
+                if (b - a).norm() < MIN_LINK_PX {
+                    return None;
+                }
+                if strong[i - 1] && strong[i] && !self.linked(&a, &b) {
+                    unlinked += 1;
+                }
+            }
+        }
+        (unlinked as f64 <= MAX_UNVERIFIED_FRACTION * n as f64).then_some(out)
     }
 
     /// Grows a seed until no side extends; `None` once it is larger than `max_side`.
-    fn grow(&self, mut grid: Vec<Vec<Point2<f64>>>, max_side: usize) -> Option<Vec<Vec<Point2<f64>>>> {
+    fn grow(&self, mut grid: Grid, max_side: usize) -> Option<Grid> {
         loop {
             let mut grew = false;
-            for bottom in [true, false] {
-                let rows = grid.len();
-                let (line, prev) =
-                    if bottom { (&grid[rows - 1], &grid[rows - 2]) } else { (&grid[0], &grid[1]) };
-                if let Some(new) = self.extend(line, prev) {
-                    if bottom {
-                        grid.push(new)
-                    } else {
-                        grid.insert(0, new)
-                    }
-                    grew = true;
+            for side in [Side::Bottom, Side::Top, Side::Right, Side::Left] {
+                let Some(new) = self.extend(&grid, side) else { continue };
+                match side {
+                    Side::Bottom => grid.push(new),
+                    Side::Top => grid.insert(0, new),
+                    Side::Right => grid.iter_mut().zip(new).for_each(|(r, q)| r.push(q)),
+                    Side::Left => grid.iter_mut().zip(new).for_each(|(r, q)| r.insert(0, q)),
                 }
-            }
-            for right in [true, false] {
-                let cols = grid[0].len();
-                let (c, p) = if right { (cols - 1, cols - 2) } else { (0, 1) };
-                let line: Vec<Point2<f64>> = grid.iter().map(|r| r[c]).collect();
-                let prev: Vec<Point2<f64>> = grid.iter().map(|r| r[p]).collect();
-                if let Some(new) = self.extend(&line, &prev) {
-                    for (r, q) in grid.iter_mut().zip(new) {
-                        if right { r.push(q) } else { r.insert(0, q) }
-                    }
-                    grew = true;
-                }
+                grew = true;
             }
             if grid.len().max(grid[0].len()) > max_side {
                 return None;
@@ -527,6 +580,251 @@ impl GridSearch<'_> {
             }
         }
     }
+
+    /// Tries the grid's missing cells again, predicted from all their neighbours, and keeps
+    /// those found as [`GridSearch::weak_corner`]s.
+    fn fill_holes(&self, grid: &mut Grid) {
+        for r in 0..grid.len() {
+            for c in 0..grid[r].len() {
+                if grid[r][c].is_some() {
+                    continue;
+                }
+                let (ri, ci) = (r as i64, c as i64);
+                let Some(q) = predict_cell(grid, ri, ci) else { continue };
+                let spacing = local_spacing(grid, ri, ci, q);
+                if spacing.is_finite() {
+                    grid[r][c] = self.weak_corner(q, spacing);
+                }
+            }
+        }
+    }
+}
+
+impl GridSearch<'_> {
+    /// Clears the corners of a grown grid that cannot be trusted: two cells on one corner,
+    /// a corner far from where its neighbours put it (a weak corner taken on the wrong
+    /// junction; the worst first, one at a time), and — when `strict` — every corner that
+    /// fails the full X-corner test (a corner dimmed by glare, whose refined position is
+    /// biased by the glare's gradient).
+    fn verify(&self, grid: &mut Grid, strict: bool) {
+        let cells: Vec<(usize, usize)> =
+            (0..grid.len()).flat_map(|r| (0..grid[r].len()).map(move |c| (r, c))).collect();
+        for (i, &(r, c)) in cells.iter().enumerate() {
+            for &(r2, c2) in &cells[i + 1..] {
+                if let (Some(a), Some(b)) = (grid[r][c], grid[r2][c2])
+                    && (a - b).norm() < MIN_LINK_PX
+                {
+                    grid[r][c] = None;
+                    grid[r2][c2] = None;
+                }
+            }
+        }
+        loop {
+            let mut worst: Option<(f64, usize, usize)> = None;
+            for &(r, c) in &cells {
+                let Some(p) = grid[r][c].take() else { continue };
+                let (ri, ci) = (r as i64, c as i64);
+                if let Some(q) = predict_cell(grid, ri, ci) {
+                    let spacing = local_spacing(grid, ri, ci, q);
+                    let off = (p - q).norm() / spacing;
+                    if off > MAX_NEIGHBOUR_OFFSET_FRACTION && worst.is_none_or(|(w, _, _)| off > w) {
+                        worst = Some((off, r, c));
+                    }
+                }
+                grid[r][c] = Some(p);
+            }
+            match worst {
+                Some((_, r, c)) => grid[r][c] = None,
+                None => break,
+            }
+        }
+        if strict {
+            for &(r, c) in &cells {
+                let Some(p) = grid[r][c] else { continue };
+                let spacing = local_spacing(grid, r as i64, c as i64, p);
+                if !spacing.is_finite() || !self.x_corner(p, spacing) {
+                    grid[r][c] = None;
+                }
+            }
+        }
+    }
+}
+
+impl GridSearch<'_> {
+    /// Whether the cells just beyond the grid's `side` alternate dark and bright, as the
+    /// squares beyond a board's outermost inner corners do; beyond a false line along the
+    /// board's edge (a dark background touching the squares) lies the background or the
+    /// white margin.
+    fn squares_beyond(&self, grid: &Grid, side: Side) -> bool {
+        let (rows, cols) = (grid.len(), grid[0].len());
+        if rows < 2 || cols < 2 {
+            return false;
+        }
+        let n = match side {
+            Side::Top | Side::Bottom => cols,
+            Side::Left | Side::Right => rows,
+        };
+        let cell = |k: usize| match side {
+            Side::Top => (grid[0][k], grid[1][k]),
+            Side::Bottom => (grid[rows - 1][k], grid[rows - 2][k]),
+            Side::Left => (grid[k][0], grid[k][1]),
+            Side::Right => (grid[k][cols - 1], grid[k][cols - 2]),
+        };
+        let values: Vec<Option<f64>> = (0..n - 1)
+            .map(|k| match (cell(k), cell(k + 1)) {
+                ((Some(a), Some(ai)), (Some(b), Some(bi))) => {
+                    let outward = ((a - ai) + (b - bi)) * 0.5;
+                    self.image.sample(Point2::from((a.coords + b.coords) * 0.5) + outward * 0.5)
+                }
+                _ => None,
+            })
+            .collect();
+        let (mut pairs, mut alternating) = (0usize, 0usize);
+        for w in values.windows(2) {
+            if let [Some(a), Some(b)] = w {
+                pairs += 1;
+                if (a - b).abs() >= self.config.min_edge_contrast {
+                    alternating += 1;
+                }
+            }
+        }
+        pairs >= MIN_BEYOND_PAIRS && alternating as f64 >= MIN_BEYOND_FRACTION * pairs as f64
+    }
+
+    /// A grid one line longer than the board along one side: drops the end line beyond
+    /// which no squares lie (see [`GridSearch::squares_beyond`]), when exactly one end is
+    /// such a line and the new end has squares beyond it. Whether the grid now has the
+    /// board's shape.
+    fn trim_to_board(&self, grid: &mut Grid, board: &Board) -> bool {
+        let shape = |g: &Grid| (g[0].len(), g.len());
+        let fits =
+            |(w, h): (usize, usize)| (w, h) == (board.cols, board.rows) || (w, h) == (board.rows, board.cols);
+        let (w, h) = shape(grid);
+        if fits((w, h)) {
+            return true;
+        }
+        let rows_long = fits((w, h - 1));
+        let cols_long = fits((w - 1, h));
+        let (first, last) = match (rows_long, cols_long) {
+            (true, false) => (Side::Top, Side::Bottom),
+            (false, true) => (Side::Left, Side::Right),
+            _ => return false,
+        };
+        let drop_side = match (self.squares_beyond(grid, first), self.squares_beyond(grid, last)) {
+            (true, false) => last,
+            (false, true) => first,
+            _ => return false,
+        };
+        match drop_side {
+            Side::Top => {
+                grid.remove(0);
+            }
+            Side::Bottom => {
+                grid.pop();
+            }
+            Side::Left => grid.iter_mut().for_each(|r| {
+                r.remove(0);
+            }),
+            Side::Right => grid.iter_mut().for_each(|r| {
+                r.pop();
+            }),
+        }
+        self.squares_beyond(grid, drop_side)
+    }
+}
+
+/// [`GridSearch::squares_beyond`] needs this many pairs of neighbouring cells sampled …
+const MIN_BEYOND_PAIRS: usize = 2;
+/// … and this fraction of them differing by the edge contrast.
+const MIN_BEYOND_FRACTION: f64 = 0.6;
+
+/// The distance from `q` to the nearest predicted 4-neighbour of cell (`row`, `col`), pixels
+/// (infinite when none is predicted).
+fn local_spacing(grid: &Grid, row: i64, col: i64, q: Point2<f64>) -> f64 {
+    [(row - 1, col), (row + 1, col), (row, col - 1), (row, col + 1)]
+        .iter()
+        .filter_map(|&(a, b)| predict_cell(grid, a, b))
+        .map(|p| (p - q).norm())
+        .filter(|d| *d >= MIN_LINK_PX)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// [`GridSearch::verify`] clears a corner farther than this fraction of the local spacing
+/// from the prediction of its neighbours.
+const MAX_NEIGHBOUR_OFFSET_FRACTION: f64 = 0.2;
+
+/// A grid of corners under construction, `grid[row][col]`; `None` where a corner is missing.
+pub type Grid = Vec<Vec<Option<Point2<f64>>>>;
+
+/// A side of the grid.
+#[derive(Debug, Clone, Copy)]
+enum Side {
+    Top,
+    Bottom,
+    Left,
+    Right,
+}
+
+/// A new line needs at least this fraction of strong corners (linked X-corners) …
+const MIN_LINE_STRONG_FRACTION: f64 = 0.4;
+/// … and at least this many.
+const MIN_LINE_STRONG: usize = 2;
+/// A weak corner (dimmed by glare) passes the X-corner test at this fraction of
+/// [`DetectorConfig::min_edge_contrast`].
+const WEAK_CONTRAST_FRACTION: f64 = 0.4;
+/// The local homography of [`predict_cell`] uses the known corners within this many cells …
+const PREDICT_WINDOWS: [i64; 3] = [2, 3, 4];
+/// … and needs at least this many of them.
+const PREDICT_MIN_POINTS: usize = 6;
+
+/// The grid's corner at (`row`, `col`) if known, else its prediction by a homography from
+/// grid indices to pixels fitted to the known corners nearby (the smallest window of
+/// [`PREDICT_WINDOWS`] with [`PREDICT_MIN_POINTS`] corners over at least two rows and two
+/// columns); `row`/`col` may lie outside the grid.
+fn predict_cell(grid: &Grid, row: i64, col: i64) -> Option<Point2<f64>> {
+    if row >= 0
+        && col >= 0
+        && let Some(Some(p)) = grid.get(row as usize).and_then(|r| r.get(col as usize))
+    {
+        return Some(*p);
+    }
+    for w in PREDICT_WINDOWS {
+        let mut from = Vec::new();
+        let mut to = Vec::new();
+        let (mut rows_seen, mut cols_seen) = (Vec::new(), Vec::new());
+        for (r, line) in grid.iter().enumerate() {
+            for (c, p) in line.iter().enumerate() {
+                let Some(p) = p else { continue };
+                if (r as i64 - row).abs() <= w && (c as i64 - col).abs() <= w {
+                    from.push(Point2::new(c as f64, r as f64));
+                    to.push(*p);
+                    if !rows_seen.contains(&r) {
+                        rows_seen.push(r);
+                    }
+                    if !cols_seen.contains(&c) {
+                        cols_seen.push(c);
+                    }
+                }
+            }
+        }
+        // Well supported: three rows and three columns, the target at most one cell beyond.
+        let near = |seen: &[usize], i: i64| {
+            let lo = seen.iter().min().map_or(i64::MAX, |&v| v as i64);
+            let hi = seen.iter().max().map_or(i64::MIN, |&v| v as i64);
+            i >= lo - 1 && i <= hi + 1
+        };
+        if from.len() >= PREDICT_MIN_POINTS
+            && rows_seen.len() >= 3
+            && cols_seen.len() >= 3
+            && near(&rows_seen, row)
+            && near(&cols_seen, col)
+        {
+            let h = crate::geometry::homography_dlt(&from, &to).ok()?;
+            let q = crate::geometry::apply_homography(&h, &Point2::new(col as f64, row as f64));
+            return (q.x.is_finite() && q.y.is_finite()).then_some(q);
+        }
+    }
+    None
 }
 
 /// Orders a grid of image points (`grid[row][col]`, any of its 8 symmetries) into the board's
@@ -534,14 +832,46 @@ impl GridSearch<'_> {
 /// image means x then y turn counter-clockwise (image y points down); of the orders left,
 /// the one whose first corner is highest in the image (smallest y, then smallest x). `None`
 /// when the grid's shape is not `cols × rows` or `rows × cols`.
+///
+/// The plain reference of the order [`detect_board_corners`] gives grids with missing corners.
 pub fn canonical_order(grid: &[Vec<Point2<f64>>], cols: usize, rows: usize) -> Option<Vec<Point2<f64>>> {
+    let t = canonical_symmetry(grid, cols, rows)?;
+    Some((0..rows).flat_map(|r| (0..cols).map(move |c| (r, c))).map(|(r, c)| t.get(grid, r, c)).collect())
+}
+
+/// One of the 8 symmetries of a grid, as an index map from the board's (row, col) to the grid's.
+#[derive(Debug, Clone, Copy)]
+struct Symmetry {
+    transpose: bool,
+    flip_x: bool,
+    flip_y: bool,
+    /// The board's corners per row and per column.
+    cols: usize,
+    rows: usize,
+}
+
+impl Symmetry {
+    /// The grid cell of board corner (`row`, `col`).
+    fn cell(&self, row: usize, col: usize) -> (usize, usize) {
+        let col = if self.flip_x { self.cols - 1 - col } else { col };
+        let row = if self.flip_y { self.rows - 1 - row } else { row };
+        if self.transpose { (col, row) } else { (row, col) }
+    }
+
+    fn get<T: Copy>(&self, grid: &[Vec<T>], row: usize, col: usize) -> T {
+        let (r, c) = self.cell(row, col);
+        grid[r][c]
+    }
+}
+
+/// The symmetry [`canonical_order`] applies.
+fn canonical_symmetry(grid: &[Vec<Point2<f64>>], cols: usize, rows: usize) -> Option<Symmetry> {
     let h = grid.len();
     let w = grid.first()?.len();
     if grid.iter().any(|r| r.len() != w) {
         return None;
     }
-    // Every symmetry of the grid as an index map (row, col) of the output → input point.
-    let mut best: Option<Vec<Point2<f64>>> = None;
+    let mut best: Option<(Symmetry, Point2<f64>)> = None;
     for transpose in [false, true] {
         let (gw, gh) = if transpose { (h, w) } else { (w, h) };
         if (gw, gh) != (cols, rows) {
@@ -549,30 +879,76 @@ pub fn canonical_order(grid: &[Vec<Point2<f64>>], cols: usize, rows: usize) -> O
         }
         for flip_x in [false, true] {
             for flip_y in [false, true] {
-                let get = |row: usize, col: usize| {
-                    let col = if flip_x { gw - 1 - col } else { col };
-                    let row = if flip_y { gh - 1 - row } else { row };
-                    if transpose { grid[col][row] } else { grid[row][col] }
-                };
-                let o = get(0, 0);
-                let dx = get(0, 1) - o;
-                let dy = get(1, 0) - o;
+                let t = Symmetry { transpose, flip_x, flip_y, cols, rows };
+                let o = t.get(grid, 0, 0);
+                let dx = t.get(grid, 0, 1) - o;
+                let dy = t.get(grid, 1, 0) - o;
                 if dx.x * dy.y - dx.y * dy.x >= 0.0 {
                     continue;
                 }
-                let points: Vec<Point2<f64>> =
-                    (0..rows).flat_map(|r| (0..cols).map(move |c| (r, c))).map(|(r, c)| get(r, c)).collect();
-                let better = match &best {
-                    None => true,
-                    Some(b) => (o.y, o.x) < (b[0].y, b[0].x),
-                };
-                if better {
-                    best = Some(points);
+                if best.is_none_or(|(_, b)| (o.y, o.x) < (b.y, b.x)) {
+                    best = Some((t, o));
                 }
             }
         }
     }
-    best
+    best.map(|(t, _)| t)
+}
+
+/// A board found in an image: the corners seen, with their board indices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoardCorners {
+    /// Board index (`row * cols + col`, see [`Board`]) of each corner, ascending.
+    pub corner_ids: Vec<usize>,
+    /// The corners' pixels, in the order of `corner_ids`.
+    pub corners_px: Vec<Point2<f64>>,
+}
+
+impl BoardCorners {
+    /// Whether every corner of `board` was found.
+    pub fn is_complete(&self, board: &Board) -> bool {
+        self.corners_px.len() == board.corner_count()
+    }
+}
+
+/// Cell (`row`, `col`) by one homography fitted to every known corner of the grid.
+fn predict_global(grid: &Grid, row: usize, col: usize) -> Option<Point2<f64>> {
+    let mut from = Vec::new();
+    let mut to = Vec::new();
+    for (r, line) in grid.iter().enumerate() {
+        for (c, p) in line.iter().enumerate() {
+            if let Some(p) = p {
+                from.push(Point2::new(c as f64, r as f64));
+                to.push(*p);
+            }
+        }
+    }
+    let h = crate::geometry::homography_dlt(&from, &to).ok()?;
+    let q = crate::geometry::apply_homography(&h, &Point2::new(col as f64, row as f64));
+    (q.x.is_finite() && q.y.is_finite()).then_some(q)
+}
+
+/// Orders a grid with missing corners as [`canonical_order`] does, deciding the order on the
+/// grid completed by [`predict_cell`].
+fn canonical_partial(grid: &Grid, board: &Board) -> Option<BoardCorners> {
+    let mut full = Vec::with_capacity(grid.len());
+    for r in 0..grid.len() {
+        let line: Option<Vec<Point2<f64>>> = (0..grid[r].len())
+            .map(|c| predict_cell(grid, r as i64, c as i64).or_else(|| predict_global(grid, r, c)))
+            .collect();
+        full.push(line?);
+    }
+    let t = canonical_symmetry(&full, board.cols, board.rows)?;
+    let mut out = BoardCorners { corner_ids: Vec::new(), corners_px: Vec::new() };
+    for row in 0..board.rows {
+        for col in 0..board.cols {
+            if let Some(p) = t.get(grid, row, col) {
+                out.corner_ids.push(row * board.cols + col);
+                out.corners_px.push(p);
+            }
+        }
+    }
+    Some(out)
 }
 
 /// Refines a corner to sub-pixel (see the module docs), on the blurred image's gradient;
@@ -621,30 +997,55 @@ pub(crate) fn refine_corner(
 /// `None` when no full board is seen. Small boards (squares of a few pixels, a board on the
 /// floor far away) are looked for again by their black squares
 /// ([`crate::detect_board_blobs`]), then in the image upsampled ×2 and ×3
-/// ([`UPSAMPLE_FACTORS`]).
+/// ([`UPSAMPLE_FACTORS`]). Ignores [`DetectorConfig::min_corner_fraction`]: see
+/// [`detect_board_corners`] for boards partly hidden by glare.
 pub fn detect_board(image: &GrayImage, board: &Board, config: &DetectorConfig) -> Option<Vec<Point2<f64>>> {
+    let complete = DetectorConfig { min_corner_fraction: 1.0, ..*config };
+    detect_board_corners(image, board, &complete).map(|b| b.corners_px)
+}
+
+/// Finds the board in a grey image as [`detect_board`] does, and also a board with missing
+/// corners (washed out by glare): its grid must span the whole board (so every corner's
+/// index is known), with at least [`DetectorConfig::min_corner_fraction`] of the corners.
+/// A complete board at any scale is preferred to a partial one.
+pub fn detect_board_corners(
+    image: &GrayImage,
+    board: &Board,
+    config: &DetectorConfig,
+) -> Option<BoardCorners> {
     let raw = FloatImage::from_gray(image);
-    if let Some(corners) = detect_in(&raw, board, config) {
-        return Some(corners);
+    let min_corners = ((config.min_corner_fraction.clamp(0.0, 1.0) * board.corner_count() as f64).ceil()
+        as usize)
+        .max(MIN_PARTIAL_CORNERS)
+        .min(board.corner_count());
+    let mut partial = None;
+    match detect_in(&raw, board, config, min_corners) {
+        Some(found) if found.is_complete(board) => return Some(found),
+        found => partial = partial.or(found),
     }
-    if let Some(corners) = crate::blobs::detect_board_blobs(image, board) {
-        return Some(corners);
+    if let Some(corners_px) = crate::blobs::detect_board_blobs(image, board) {
+        return Some(BoardCorners { corner_ids: (0..corners_px.len()).collect(), corners_px });
+    }
+    if partial.is_some() {
+        return partial;
     }
     for &factor in UPSAMPLE_FACTORS {
-        let scaled = if factor == 1 { raw.clone() } else { upsample(&raw, factor) };
-        if let Some(corners) = detect_in(&scaled, board, config) {
+        let scaled = upsample(&raw, factor);
+        if let Some(mut found) = detect_in(&scaled, board, config, min_corners) {
             let s = factor as f64;
             // Pixel centres at integers in both images: x = (x' + 0.5) / s − 0.5.
-            return Some(
-                corners
-                    .into_iter()
-                    .map(|p| Point2::new((p.x + 0.5) / s - 0.5, (p.y + 0.5) / s - 0.5))
-                    .collect(),
-            );
+            for p in &mut found.corners_px {
+                *p = Point2::new((p.x + 0.5) / s - 0.5, (p.y + 0.5) / s - 0.5);
+            }
+            return Some(found);
         }
     }
     None
 }
+
+/// A partial board needs at least this many corners whatever
+/// [`DetectorConfig::min_corner_fraction`] says (a pose needs well over 4).
+pub const MIN_PARTIAL_CORNERS: usize = 8;
 
 /// Upsampling factors [`detect_board`] tries after the image itself, in order.
 pub const UPSAMPLE_FACTORS: &[usize] = &[2, 3];
@@ -673,42 +1074,189 @@ fn upsample(image: &FloatImage, factor: usize) -> FloatImage {
     FloatImage { width: w, height: h, data }
 }
 
-fn detect_in(raw: &FloatImage, board: &Board, config: &DetectorConfig) -> Option<Vec<Point2<f64>>> {
+/// Grows grids from the strongest candidates; the first complete board, else the partial
+/// board with the most corners (at least `min_corners`).
+fn detect_in(
+    raw: &FloatImage,
+    board: &Board,
+    config: &DetectorConfig,
+    min_corners: usize,
+) -> Option<BoardCorners> {
     let blurred = gaussian_blur(raw, config.blur_sigma_px);
     let response = saddle_response(&blurred);
     let points = x_candidates(&blurred, &response, config);
     let search = GridSearch { image: &blurred, points: &points, config };
     let max_side = board.cols.max(board.rows);
+    let mut best: Option<BoardCorners> = None;
+    // Corners of the boards already grown: seeds among them would grow the same board.
+    let mut covered: Vec<Point2<f64>> = Vec::new();
     for &seed in points.iter().take(MAX_SEEDS) {
+        if covered.iter().any(|q| (q - seed).norm() < SEED_COVERED_PX) {
+            continue;
+        }
         let Some(grid) = search.seed(seed) else { continue };
-        let Some(grid) = search.grow(grid, max_side) else { continue };
-        let (h, w) = (grid.len(), grid[0].len());
-        if (w, h) == (board.cols, board.rows) || (w, h) == (board.rows, board.cols) {
-            return canonical_order(&grid, board.cols, board.rows);
+        let grid: Grid = grid.into_iter().map(|r| r.into_iter().map(Some).collect()).collect();
+        // One line more than the board: a false line along its edge, trimmed below.
+        let Some(mut grid) = search.grow(grid, max_side + 1) else { continue };
+        if !search.trim_to_board(&mut grid, board) {
+            continue;
+        }
+        search.fill_holes(&mut grid);
+        search.verify(&mut grid, STRICT_OUTPUT);
+        let Some(found) = canonical_partial(&grid, board) else { continue };
+        if found.is_complete(board) {
+            return Some(found);
+        }
+        covered.extend(found.corners_px.iter().copied());
+        if found.corners_px.len() >= min_corners
+            && best.as_ref().is_none_or(|b| found.corners_px.len() > b.corners_px.len())
+        {
+            best = Some(found);
         }
     }
-    None
+    best
 }
+
+/// Whether the boards found keep only corners that pass the full X-corner test.
+const STRICT_OUTPUT: bool = true;
+
+/// A seed within this distance of a corner of a board already grown is skipped, pixels.
+const SEED_COVERED_PX: f64 = 2.0;
 
 /// What the detector saw, for debugging: the candidates and the largest grid grown.
 #[doc(hidden)]
-pub fn debug_detect(
-    image: &GrayImage,
-    board: &Board,
-    config: &DetectorConfig,
-) -> (Vec<Point2<f64>>, Vec<Vec<Point2<f64>>>) {
+pub fn debug_detect(image: &GrayImage, board: &Board, config: &DetectorConfig) -> (Vec<Point2<f64>>, Grid) {
     let raw = FloatImage::from_gray(image);
     let blurred = gaussian_blur(&raw, config.blur_sigma_px);
     let response = saddle_response(&blurred);
     let points = x_candidates(&blurred, &response, config);
     let search = GridSearch { image: &blurred, points: &points, config };
-    let mut best: Vec<Vec<Point2<f64>>> = Vec::new();
+    let mut best: Grid = Vec::new();
+    let count = |g: &Grid| g.iter().flatten().filter(|p| p.is_some()).count();
     for &seed in points.iter().take(MAX_SEEDS) {
         let Some(grid) = search.seed(seed) else { continue };
-        let Some(grid) = search.grow(grid, 2 * board.cols.max(board.rows)) else { continue };
-        if grid.len() * grid[0].len() > best.len() * best.first().map_or(0, Vec::len) {
+        let grid: Grid = grid.into_iter().map(|r| r.into_iter().map(Some).collect()).collect();
+        let Some(mut grid) = search.grow(grid, 2 * board.cols.max(board.rows)) else { continue };
+        search.fill_holes(&mut grid);
+        if count(&grid) > count(&best) {
             best = grid;
         }
     }
     (points, best)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A `rows × cols` grid of a random homography of the integer lattice.
+    fn lattice(h: &[f64], rows: usize, cols: usize) -> Vec<Vec<Point2<f64>>> {
+        let m = nalgebra::Matrix3::new(
+            30.0 + 10.0 * h[0],
+            8.0 * h[1],
+            300.0,
+            8.0 * h[2],
+            30.0 + 10.0 * h[3],
+            200.0,
+            0.01 * h[4],
+            0.01 * h[5],
+            1.0,
+        );
+        (0..rows)
+            .map(|r| {
+                (0..cols)
+                    .map(|c| crate::geometry::apply_homography(&m, &Point2::new(c as f64, r as f64)))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The grid turned by one of its symmetries (transpose, mirror x, mirror y).
+    fn symmetric(grid: &[Vec<Point2<f64>>], s: u8) -> Vec<Vec<Point2<f64>>> {
+        let mut g: Vec<Vec<Point2<f64>>> = grid.to_vec();
+        if s & 1 != 0 {
+            g = (0..g[0].len()).map(|c| g.iter().map(|r| r[c]).collect()).collect();
+        }
+        if s & 2 != 0 {
+            g.iter_mut().for_each(|r| r.reverse());
+        }
+        if s & 4 != 0 {
+            g.reverse();
+        }
+        g
+    }
+
+    proptest! {
+        /// On complete grids the order with missing corners allowed (the fast path of
+        /// `detect_board_corners`) equals `canonical_order` (the plain reference), whatever
+        /// symmetry the grid was grown in.
+        #[test]
+        fn partial_order_matches_the_reference_on_full_grids(
+            h in prop::collection::vec(-1.0f64..1.0, 6),
+            s in 0u8..8,
+        ) {
+            let board = Board::new(8, 6, 0.1).unwrap();
+            let grid = symmetric(&lattice(&h, 6, 8), s);
+            let reference = canonical_order(&grid, 8, 6).unwrap();
+            let full: Grid = grid.iter().map(|r| r.iter().copied().map(Some).collect()).collect();
+            let fast = canonical_partial(&full, &board).unwrap();
+            prop_assert_eq!(fast.corner_ids, (0..48).collect::<Vec<_>>());
+            prop_assert_eq!(fast.corners_px, reference);
+        }
+
+        /// With corners missing, every corner left keeps the index it has in the full grid.
+        #[test]
+        fn missing_corners_keep_their_indices(
+            h in prop::collection::vec(-1.0f64..1.0, 6),
+            s in 0u8..8,
+            holes in prop::collection::vec((0usize..6, 0usize..8), 0..12),
+        ) {
+            let board = Board::new(8, 6, 0.1).unwrap();
+            let lat = lattice(&h, 6, 8);
+            let reference = canonical_order(&symmetric(&lat, s), 8, 6).unwrap();
+            let mut holed: Vec<Vec<Option<Point2<f64>>>> =
+                lat.iter().map(|r| r.iter().copied().map(Some).collect()).collect();
+            // Keep the four grid corners so the order is decided on the same points.
+            for &(r, c) in &holes {
+                if !((r == 0 || r == 5) && (c == 0 || c == 7)) {
+                    holed[r][c] = None;
+                }
+            }
+            let grid = symmetric_options(&holed, s);
+            let found = canonical_partial(&grid, &board).unwrap();
+            for (id, p) in found.corner_ids.iter().zip(&found.corners_px) {
+                prop_assert!((reference[*id] - p).norm() < 1e-9);
+            }
+        }
+    }
+
+    fn symmetric_options(grid: &Grid, s: u8) -> Grid {
+        let mut g = grid.clone();
+        if s & 1 != 0 {
+            g = (0..g[0].len()).map(|c| g.iter().map(|r| r[c]).collect()).collect();
+        }
+        if s & 2 != 0 {
+            g.iter_mut().for_each(|r| r.reverse());
+        }
+        if s & 4 != 0 {
+            g.reverse();
+        }
+        g
+    }
+
+    #[test]
+    fn predict_cell_interpolates_a_hole_of_a_homography() {
+        let h = [0.3, -0.2, 0.1, 0.2, 0.5, -0.4];
+        let lat = lattice(&h, 6, 8);
+        let mut grid: Grid = lat.iter().map(|r| r.iter().copied().map(Some).collect()).collect();
+        grid[2][3] = None;
+        let q = predict_cell(&grid, 2, 3).unwrap();
+        assert!((q - lat[2][3]).norm() < 1e-6);
+        // Beyond the grid by one line, too.
+        let q = predict_cell(&grid, 6, 3).unwrap();
+        let truth = lattice(&h, 7, 8)[6][3];
+        assert!((q - truth).norm() < 1e-6);
+    }
 }

@@ -197,6 +197,7 @@ pub fn calibrate_extrinsics(
         crate::intrinsics::check_views(
             board,
             &input.views.iter().map(|(_, v)| v.clone()).collect::<Vec<_>>(),
+            true,
         )?;
     }
     let boards = inputs.iter().flat_map(|i| i.views.iter().map(|(b, _)| *b + 1)).max().unwrap_or(0);

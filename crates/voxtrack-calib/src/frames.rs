@@ -217,7 +217,7 @@ pub enum Detector {
 /// The boards found in a set of frames.
 #[derive(Debug, Clone)]
 pub struct Detections {
-    /// One view per frame with a full board, in frame order.
+    /// One view per frame with a board, in frame order.
     pub views: Vec<crate::BoardView>,
     /// Names of the frames without one.
     pub missed: Vec<String>,
@@ -234,7 +234,14 @@ impl Detections {
     }
 }
 
-/// Runs `detector` on every frame (all of one size).
+/// OpenCV's corners as a complete [`crate::BoardCorners`].
+#[cfg(feature = "opencv")]
+fn complete(corners_px: Vec<nalgebra::Point2<f64>>) -> crate::BoardCorners {
+    crate::BoardCorners { corner_ids: (0..corners_px.len()).collect(), corners_px }
+}
+
+/// Runs `detector` on every frame (all of one size); with ours, boards with missing corners
+/// count when [`crate::DetectorConfig::min_corner_fraction`] allows them.
 pub fn detect_all(
     frames: &[NamedFrame],
     board: &crate::Board,
@@ -257,17 +264,17 @@ pub fn detect_all(
             });
         }
         let found = match detector {
-            Detector::Ours => crate::detect_board(&f.image, board, config),
+            Detector::Ours => crate::detect_board_corners(&f.image, board, config),
             #[cfg(feature = "opencv")]
-            Detector::OpenCv => crate::cv::detect_board_opencv(&f.image, board)?,
+            Detector::OpenCv => crate::cv::detect_board_opencv(&f.image, board)?.map(complete),
             #[cfg(feature = "opencv")]
-            Detector::OursThenOpenCv => match crate::detect_board(&f.image, board, config) {
+            Detector::OursThenOpenCv => match crate::detect_board_corners(&f.image, board, config) {
                 Some(c) => Some(c),
-                None => crate::cv::detect_board_opencv(&f.image, board)?,
+                None => crate::cv::detect_board_opencv(&f.image, board)?.map(complete),
             },
         };
         match found {
-            Some(corners_px) => views.push(crate::BoardView { name: f.name.clone(), corners_px }),
+            Some(corners) => views.push(crate::BoardView::partial(f.name.clone(), corners)),
             None => missed.push(f.name.clone()),
         }
     }

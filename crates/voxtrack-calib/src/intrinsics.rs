@@ -13,14 +13,40 @@ use crate::geometry::{
 };
 use crate::lm::{LmSettings, Problem, minimize};
 
-/// The board's inner corners as seen in one image, in the board's corner-index order
-/// (see [`Board`]).
+/// The board's inner corners as seen in one image: all of them ([`BoardView::complete`]) or
+/// those a glare left visible ([`BoardView::partial`]), each with its board index (see
+/// [`Board`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoardView {
     /// A name for messages and reports (the image file, or `video.avi#17`).
     pub name: String,
-    /// One pixel position per inner corner, `row * cols + col` order.
+    /// Board index (`row * cols + col`) of each corner, ascending; `0..n` for a complete view.
+    pub corner_ids: Vec<usize>,
+    /// One pixel position per entry of `corner_ids`.
     pub corners_px: Vec<Point2<f64>>,
+}
+
+impl BoardView {
+    /// A view of every corner, `corners_px` in `row * cols + col` order.
+    pub fn complete(name: impl Into<String>, corners_px: Vec<Point2<f64>>) -> Self {
+        Self { name: name.into(), corner_ids: (0..corners_px.len()).collect(), corners_px }
+    }
+
+    /// A view of the corners a detector found ([`crate::detect_board_corners`]).
+    pub fn partial(name: impl Into<String>, corners: crate::BoardCorners) -> Self {
+        Self { name: name.into(), corner_ids: corners.corner_ids, corners_px: corners.corners_px }
+    }
+
+    /// Whether every corner of `board` is seen.
+    pub fn is_complete(&self, board: &Board) -> bool {
+        self.corners_px.len() == board.corner_count()
+    }
+
+    /// The seen corners in the board frame, in the order of `corners_px`.
+    pub fn object_points(&self, board: &Board) -> Vec<Point3<f64>> {
+        let all = board.object_points();
+        self.corner_ids.iter().filter_map(|&i| all.get(i).copied()).collect()
+    }
 }
 
 /// Settings of [`calibrate_intrinsics`], with documented defaults.
@@ -33,6 +59,13 @@ pub struct IntrinsicsConfig {
     pub reject_factor: f64,
     /// … and this absolute RMS (default [`DEFAULT_REJECT_MIN_RMS_PX`]).
     pub reject_min_rms_px: f64,
+    /// A view is also rejected whenever its RMS exceeds this (default
+    /// [`DEFAULT_MAX_VIEW_RMS_PX`]; infinity keeps only the rule above).
+    pub max_view_rms_px: f64,
+    /// Before the views are judged, a corner whose reprojection error exceeds this is dropped
+    /// from its view (a corner the detector put on glare or blur; default
+    /// [`DEFAULT_CORNER_OUTLIER_PX`]).
+    pub corner_outlier_px: f64,
     /// Rounds of rejection and refit (default [`DEFAULT_REJECT_ROUNDS`]).
     pub reject_rounds: usize,
     /// Keep k3 at zero (OpenCV's `CALIB_FIX_K3`); default false.
@@ -47,8 +80,12 @@ pub const DEFAULT_MIN_VIEWS: usize = 3;
 pub const DEFAULT_REJECT_FACTOR: f64 = 3.0;
 /// Default [`IntrinsicsConfig::reject_min_rms_px`].
 pub const DEFAULT_REJECT_MIN_RMS_PX: f64 = 0.5;
+/// Default [`IntrinsicsConfig::max_view_rms_px`]: the per-view target.
+pub const DEFAULT_MAX_VIEW_RMS_PX: f64 = 0.5;
+/// Default [`IntrinsicsConfig::corner_outlier_px`].
+pub const DEFAULT_CORNER_OUTLIER_PX: f64 = 2.0;
 /// Default [`IntrinsicsConfig::reject_rounds`].
-pub const DEFAULT_REJECT_ROUNDS: usize = 3;
+pub const DEFAULT_REJECT_ROUNDS: usize = 8;
 /// Default [`IntrinsicsConfig::max_iterations`].
 pub const DEFAULT_MAX_ITERATIONS: usize = 200;
 
@@ -58,6 +95,8 @@ impl Default for IntrinsicsConfig {
             min_views: DEFAULT_MIN_VIEWS,
             reject_factor: DEFAULT_REJECT_FACTOR,
             reject_min_rms_px: DEFAULT_REJECT_MIN_RMS_PX,
+            max_view_rms_px: DEFAULT_MAX_VIEW_RMS_PX,
+            corner_outlier_px: DEFAULT_CORNER_OUTLIER_PX,
             reject_rounds: DEFAULT_REJECT_ROUNDS,
             fix_k3: false,
             max_iterations: DEFAULT_MAX_ITERATIONS,
@@ -75,6 +114,9 @@ pub struct ViewFit {
     pub rms_px: f64,
     /// Whether it was left out of the final fit.
     pub rejected: bool,
+    /// Its corners in the fit (those detected, less the outliers dropped, see
+    /// [`IntrinsicsConfig::corner_outlier_px`]).
+    pub corners_used: usize,
     /// The board's pose in the camera frame.
     #[serde(skip)]
     pub camera_from_board: Isometry3<f64>,
@@ -169,9 +211,12 @@ pub(crate) fn rms_of(residuals: &[f64]) -> f64 {
     (residuals.iter().map(|v| v * v).sum::<f64>() / pairs).sqrt()
 }
 
+/// One view's corners in the board frame and their pixels.
+type ViewPoints<'a> = (&'a [Point3<f64>], &'a [Point2<f64>]);
+
 struct IntrinsicsProblem<'a> {
-    object: &'a [Point3<f64>],
-    views: Vec<&'a [Point2<f64>]>,
+    /// Per view: its corners in the board frame and their pixels.
+    views: Vec<ViewPoints<'a>>,
     fix_k3: bool,
 }
 
@@ -195,8 +240,8 @@ impl Problem for IntrinsicsProblem<'_> {
         push_residuals(
             &params[..INTRINSIC_PARAMS],
             &params[base..base + 6],
-            self.object,
-            self.views[group],
+            self.views[group].0,
+            self.views[group].1,
             out,
         );
     }
@@ -229,16 +274,44 @@ impl Problem for PoseProblem<'_> {
     }
 }
 
-/// Checks that every view has one corner per board corner.
-pub(crate) fn check_views(board: &Board, views: &[BoardView]) -> Result<(), CalibError> {
+/// Checks that every view's corner indices are ascending board indices, one per pixel, and
+/// at least [`crate::MIN_PARTIAL_CORNERS`] (all of them when `complete`).
+pub(crate) fn check_views(board: &Board, views: &[BoardView], complete: bool) -> Result<(), CalibError> {
     for v in views {
-        if v.corners_px.len() != board.corner_count() {
-            return Err(CalibError::ViewMismatch {
-                view: v.name.clone(),
-                field: "corners",
-                value: v.corners_px.len().to_string(),
-                expected: format!("{} ({}x{})", board.corner_count(), board.cols, board.rows),
-            });
+        let mismatch = |field: &'static str, value: String, expected: String| CalibError::ViewMismatch {
+            view: v.name.clone(),
+            field,
+            value,
+            expected,
+        };
+        if v.corner_ids.len() != v.corners_px.len() {
+            return Err(mismatch(
+                "corner_ids",
+                v.corner_ids.len().to_string(),
+                format!("one per pixel ({})", v.corners_px.len()),
+            ));
+        }
+        if complete && !v.is_complete(board) {
+            return Err(mismatch(
+                "corners",
+                v.corners_px.len().to_string(),
+                format!("{} ({}x{}): every corner", board.corner_count(), board.cols, board.rows),
+            ));
+        }
+        if v.corners_px.len() < crate::MIN_PARTIAL_CORNERS.min(board.corner_count()) {
+            return Err(mismatch(
+                "corners",
+                v.corners_px.len().to_string(),
+                format!("at least {}", crate::MIN_PARTIAL_CORNERS.min(board.corner_count())),
+            ));
+        }
+        let ascending = v.corner_ids.windows(2).all(|w| w[0] < w[1]);
+        if !ascending || v.corner_ids.last().is_some_and(|&i| i >= board.corner_count()) {
+            return Err(mismatch(
+                "corner_ids",
+                format!("{:?}", v.corner_ids),
+                format!("ascending indices below {}", board.corner_count()),
+            ));
         }
     }
     Ok(())
@@ -269,7 +342,7 @@ pub fn calibrate_intrinsics(
     height_px: u32,
     config: &IntrinsicsConfig,
 ) -> Result<IntrinsicCalibration, CalibError> {
-    check_views(board, views)?;
+    check_views(board, views, false)?;
     let needed = config.min_views.max(DEFAULT_MIN_VIEWS);
     if views.len() < needed {
         return Err(CalibError::TooFewViews {
@@ -287,10 +360,16 @@ pub fn calibrate_intrinsics(
             },
         });
     }
-    let object = board.object_points();
-    let board_xy: Vec<Point2<f64>> = object.iter().map(|p| Point2::new(p.x, p.y)).collect();
-    let homographies: Vec<Matrix3<f64>> =
-        views.iter().map(|v| homography_dlt(&board_xy, &v.corners_px)).collect::<Result<_, _>>()?;
+    let mut objects: Vec<Vec<Point3<f64>>> = views.iter().map(|v| v.object_points(board)).collect();
+    // The corners kept per view (outliers dropped as the fit goes), and how many were dropped.
+    let mut pixels: Vec<Vec<Point2<f64>>> = views.iter().map(|v| v.corners_px.clone()).collect();
+    let board_xys: Vec<Vec<Point2<f64>>> =
+        objects.iter().map(|o| o.iter().map(|p| Point2::new(p.x, p.y)).collect()).collect();
+    let homographies: Vec<Matrix3<f64>> = views
+        .iter()
+        .zip(&board_xys)
+        .map(|(v, xy)| homography_dlt(xy, &v.corners_px))
+        .collect::<Result<_, _>>()?;
     let centre = Point2::new((f64::from(width_px) - 1.0) / 2.0, (f64::from(height_px) - 1.0) / 2.0);
     let scale = f64::from(width_px.max(height_px));
     let in_middle = |k: &Matrix3<f64>| {
@@ -303,16 +382,18 @@ pub fn calibrate_intrinsics(
     };
 
     let mut used: Vec<bool> = vec![true; views.len()];
-    let mut poses: Vec<[f64; 6]> =
-        views.iter().map(|v| initial_pose(&board_xy, &v.corners_px, &k0)).collect::<Result<_, _>>()?;
+    let mut poses: Vec<[f64; 6]> = views
+        .iter()
+        .zip(&board_xys)
+        .map(|(v, xy)| initial_pose(xy, &v.corners_px, &k0))
+        .collect::<Result<_, _>>()?;
     let mut k = [k0[(0, 0)], k0[(1, 1)], k0[(0, 2)], k0[(1, 2)], 0.0, 0.0, 0.0, 0.0, 0.0];
     let settings = LmSettings { max_iterations: config.max_iterations, ..LmSettings::default() };
 
     for round in 0..=config.reject_rounds {
         let active: Vec<usize> = (0..views.len()).filter(|&i| used[i]).collect();
         let problem = IntrinsicsProblem {
-            object: &object,
-            views: active.iter().map(|&i| views[i].corners_px.as_slice()).collect(),
+            views: active.iter().map(|&i| (objects[i].as_slice(), pixels[i].as_slice())).collect(),
             fix_k3: config.fix_k3,
         };
         let mut params: Vec<f64> = k.to_vec();
@@ -328,16 +409,27 @@ pub fn calibrate_intrinsics(
         if round == config.reject_rounds {
             break;
         }
+        // One kind of change per round, grossest first, so that a bad view spoiling the fit
+        // does not get good views or corners rejected with it: views far above the median,
+        // then outlier corners, then views above the absolute cap.
         let rms: Vec<f64> =
-            active.iter().map(|&i| view_rms(&k, &poses[i], &object, &views[i].corners_px)).collect();
+            active.iter().map(|&i| view_rms(&k, &poses[i], &objects[i], &pixels[i])).collect();
         let median = median_of(&rms);
-        let limit = (config.reject_factor * median).max(config.reject_min_rms_px);
-        let mut changed = false;
-        for (j, &i) in active.iter().enumerate() {
-            if rms[j] > limit && used.iter().filter(|u| **u).count() > needed {
-                used[i] = false;
-                changed = true;
+        let relative = (config.reject_factor * median).max(config.reject_min_rms_px);
+        let mut changed = reject_views(&active, &rms, relative, &mut used, needed);
+        if !changed {
+            for &i in &active {
+                changed |= drop_outlier_corners(
+                    &k,
+                    &poses[i],
+                    &mut objects[i],
+                    &mut pixels[i],
+                    config.corner_outlier_px,
+                );
             }
+        }
+        if !changed {
+            changed = reject_views(&active, &rms, config.max_view_rms_px, &mut used, needed);
         }
         if !changed {
             break;
@@ -346,7 +438,7 @@ pub fn calibrate_intrinsics(
 
     // Rejected views: refit their pose to the final camera, for their RMS.
     for i in (0..views.len()).filter(|&i| !used[i]) {
-        let problem = PoseProblem { k: &k, object: &object, observed: &views[i].corners_px };
+        let problem = PoseProblem { k: &k, object: &objects[i], observed: &pixels[i] };
         minimize(&problem, &mut poses[i], settings);
     }
     let mut total_sq = 0.0;
@@ -355,14 +447,15 @@ pub fn calibrate_intrinsics(
     let mut r = Vec::new();
     for (i, v) in views.iter().enumerate() {
         r.clear();
-        push_residuals(&k, &poses[i], &object, &v.corners_px, &mut r);
+        push_residuals(&k, &poses[i], &objects[i], &pixels[i], &mut r);
         if used[i] {
             total_sq += r.iter().map(|x| x * x).sum::<f64>();
-            total_corners += v.corners_px.len();
+            total_corners += pixels[i].len();
         }
         fits.push(ViewFit {
             name: v.name.clone(),
             rms_px: rms_of(&r),
+            corners_used: pixels[i].len(),
             rejected: !used[i],
             camera_from_board: pose_from_slice(&poses[i]),
         });
@@ -380,6 +473,44 @@ pub fn calibrate_intrinsics(
         rms_px,
         views: fits,
     })
+}
+
+/// Marks the active views whose RMS exceeds `limit_px` as unused, keeping at least `needed`
+/// views; whether any was.
+fn reject_views(active: &[usize], rms: &[f64], limit_px: f64, used: &mut [bool], needed: usize) -> bool {
+    let mut changed = false;
+    for (j, &i) in active.iter().enumerate() {
+        if rms[j] > limit_px && used.iter().filter(|u| **u).count() > needed {
+            used[i] = false;
+            changed = true;
+        }
+    }
+    changed
+}
+
+/// Drops the corners of one view whose reprojection error exceeds `limit_px`, keeping at least
+/// [`crate::MIN_PARTIAL_CORNERS`]; whether any was dropped.
+fn drop_outlier_corners(
+    k: &[f64],
+    pose: &[f64],
+    object: &mut Vec<Point3<f64>>,
+    pixels: &mut Vec<Point2<f64>>,
+    limit_px: f64,
+) -> bool {
+    let keep: Vec<bool> = object
+        .iter()
+        .zip(pixels.iter())
+        .map(|(o, p)| project(k, pose, o).is_some_and(|q| (q - p).norm() <= limit_px))
+        .collect();
+    let kept = keep.iter().filter(|k| **k).count();
+    if kept == keep.len() || kept < crate::MIN_PARTIAL_CORNERS {
+        return false;
+    }
+    let mut flags = keep.iter();
+    object.retain(|_| flags.next().copied().unwrap_or(true));
+    let mut flags = keep.iter();
+    pixels.retain(|_| flags.next().copied().unwrap_or(true));
+    true
 }
 
 fn view_rms(k: &[f64], pose: &[f64], object: &[Point3<f64>], observed: &[Point2<f64>]) -> f64 {

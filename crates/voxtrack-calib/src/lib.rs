@@ -46,13 +46,16 @@ mod lm;
 
 pub use blobs::detect_board_blobs;
 pub use board::{Board, MIN_CORNERS_PER_SIDE};
-pub use detect::{DetectorConfig, canonical_order, detect_board};
+pub use detect::{
+    BoardCorners, DetectorConfig, MIN_PARTIAL_CORNERS, canonical_order, detect_board, detect_board_corners,
+};
 pub use error::CalibError;
 pub use extrinsics::{
     CameraFit, CameraObservations, ExtrinsicCalibration, ExtrinsicsConfig, board_pose, calibrate_extrinsics,
 };
 pub use frames::{Detections, Detector, NamedFrame, detect_all, read_inputs};
 pub use intrinsics::{
-    BoardView, DEFAULT_MAX_ITERATIONS, DEFAULT_MIN_VIEWS, DEFAULT_REJECT_FACTOR, DEFAULT_REJECT_MIN_RMS_PX,
-    DEFAULT_REJECT_ROUNDS, IntrinsicCalibration, IntrinsicsConfig, ViewFit, calibrate_intrinsics,
+    BoardView, DEFAULT_CORNER_OUTLIER_PX, DEFAULT_MAX_ITERATIONS, DEFAULT_MAX_VIEW_RMS_PX, DEFAULT_MIN_VIEWS,
+    DEFAULT_REJECT_FACTOR, DEFAULT_REJECT_MIN_RMS_PX, DEFAULT_REJECT_ROUNDS, IntrinsicCalibration,
+    IntrinsicsConfig, ViewFit, calibrate_intrinsics,
 };

@@ -4,7 +4,9 @@
 
 mod common;
 
-use voxtrack_calib::{BoardView, DetectorConfig, IntrinsicsConfig, calibrate_intrinsics, detect_board};
+use voxtrack_calib::{
+    BoardView, DetectorConfig, IntrinsicsConfig, calibrate_intrinsics, detect_board, detect_board_corners,
+};
 
 #[test]
 fn rendered_boards_are_detected_and_calibrate() {
@@ -24,7 +26,7 @@ fn rendered_boards_are_detected_and_calibrate() {
         let turned: f64 = corners.iter().zip(truth.iter().rev()).map(|(a, b)| (a - b).norm()).sum();
         let n = corners.len() as f64;
         errors.push(direct.min(turned) / n);
-        views.push(BoardView { name: format!("render{i}"), corners_px: corners });
+        views.push(BoardView::complete(format!("render{i}"), corners));
     }
     println!("found {}/{}, mean corner error per view {errors:.3?} px", views.len(), poses.len());
     assert!(views.len() >= 9, "found {}", views.len());
@@ -90,4 +92,49 @@ fn a_small_floor_board_is_found_by_its_black_squares() {
     let mean = direct.min(turned) / corners.len() as f64;
     println!("blob corners: mean error {mean:.3} px");
     assert!(mean < 0.3, "{mean}");
+}
+
+/// Adds a saturated glare blob (a Gaussian of `radius_px` on top of the image) at `centre`.
+fn glare(image: &mut image::GrayImage, centre: nalgebra::Point2<f64>, radius_px: f64) {
+    for (x, y, p) in image.enumerate_pixels_mut() {
+        let d2 = (f64::from(x) - centre.x).powi(2) + (f64::from(y) - centre.y).powi(2);
+        let v = f64::from(p.0[0]) + 400.0 * (-d2 / (2.0 * radius_px * radius_px)).exp();
+        p.0[0] = v.min(255.0) as u8;
+    }
+}
+
+#[test]
+fn a_board_under_glare_is_found_with_its_corners_indexed() {
+    let camera = common::camera();
+    let board = common::board();
+    let poses = common::board_poses(&camera, &board, 6, 31);
+    let partial = DetectorConfig { min_corner_fraction: 0.5, ..DetectorConfig::default() };
+    let mut found_partial = 0;
+    for (i, pose) in poses.iter().enumerate() {
+        let truth = common::true_corners(&camera, &board, pose);
+        let mut image = common::render(&camera, &board, pose, 40 + i as u64);
+        // Over an inner corner, so that its neighbours wash out too.
+        let spacing = (truth[10] - truth[11]).norm();
+        glare(&mut image, truth[board.cols + 2], 0.8 * spacing);
+        let Some(corners) = detect_board_corners(&image, &board, &partial) else { continue };
+        assert!(corners.corners_px.len() >= 24, "view {i}: {} corners", corners.corners_px.len());
+        // Every corner at its true index (or all at the 180° turn's).
+        let n = truth.len();
+        let err = |turn: bool| -> f64 {
+            corners
+                .corner_ids
+                .iter()
+                .zip(&corners.corners_px)
+                .map(|(&id, p)| (p - truth[if turn { n - 1 - id } else { id }]).norm())
+                .fold(0.0, f64::max)
+        };
+        let worst = err(false).min(err(true));
+        println!("view {i}: {} corners, worst error {worst:.3} px", corners.corners_px.len());
+        assert!(worst < 0.5, "view {i}: worst corner error {worst} px");
+        if !corners.is_complete(&board) {
+            found_partial += 1;
+            assert!(detect_board(&image, &board, &DetectorConfig::default()).is_none_or(|c| c.len() == n));
+        }
+    }
+    assert!(found_partial >= 3, "{found_partial} partial boards");
 }

@@ -38,6 +38,46 @@ fn a_bad_view_is_rejected() {
 }
 
 #[test]
+fn partial_views_calibrate_and_an_outlier_corner_is_dropped() {
+    let camera = common::camera();
+    let board = common::board();
+    let poses = common::board_poses(&camera, &board, 12, 3);
+    let mut views = common::views(&camera, &board, &poses, 0.1, 4);
+    // Views 0–5 lose a block of corners (glare); view 7 has one corner 3 px off (a view far worse than
+    // the others is rejected whole instead, see a_bad_view_is_rejected).
+    for (i, v) in views.iter_mut().enumerate().take(6) {
+        let keep: Vec<bool> = (0..v.corners_px.len())
+            .map(|id| !(id % 8 >= i % 4 && id % 8 < i % 4 + 3 && id / 8 < 3))
+            .collect();
+        let mut k = keep.iter();
+        v.corners_px.retain(|_| *k.next().unwrap());
+        let mut k = keep.iter();
+        v.corner_ids.retain(|_| *k.next().unwrap());
+        assert_eq!(v.corners_px.len(), 48 - 9);
+    }
+    views[7].corners_px[20].x += 3.0;
+    let calib = calibrate_intrinsics(&board, &views, 644, 486, &IntrinsicsConfig::default()).unwrap();
+    let (k, t) = (calib.intrinsics, camera.intrinsics);
+    assert!((k.fx_px / t.fx_px - 1.0).abs() < 0.005, "fx {}", k.fx_px);
+    assert!((k.cx_px - t.cx_px).abs() < 2.0 && (k.cy_px - t.cy_px).abs() < 2.0, "{k:?}");
+    assert_eq!(calib.views_rejected(), 0);
+    assert_eq!(calib.views[7].corners_used, 47);
+    assert_eq!(calib.views[0].corners_used, 39);
+    assert!(calib.rms_px < 0.15, "rms {}", calib.rms_px);
+}
+
+#[test]
+fn corner_indices_out_of_order_are_refused() {
+    let camera = common::camera();
+    let board = common::board();
+    let poses = common::board_poses(&camera, &board, 4, 3);
+    let mut views = common::views(&camera, &board, &poses, 0.1, 4);
+    views[1].corner_ids.swap(3, 4);
+    let err = calibrate_intrinsics(&board, &views, 644, 486, &IntrinsicsConfig::default()).unwrap_err();
+    assert!(err.to_string().contains("corner_ids"), "{err}");
+}
+
+#[test]
 fn a_single_view_is_a_clear_error() {
     let camera = common::camera();
     let board = common::board();

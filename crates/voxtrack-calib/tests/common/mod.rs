@@ -89,7 +89,7 @@ pub fn views(
                     }
                 })
                 .collect();
-            BoardView { name: format!("view{i}"), corners_px }
+            BoardView::complete(format!("view{i}"), corners_px)
         })
         .collect()
 }
