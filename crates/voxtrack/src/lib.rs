@@ -3,7 +3,10 @@
 //! [`Tracker`] runs the pipeline one frame set at a time: silhouettes → voxel hull → body fit
 //! (with automatic initialization and re-initialization when lost), with motion prediction by
 //! an extended Kalman filter fed by the hands and head found by skin colour and by the fitted
-//! pose ([`prediction`]). The stage crates are re-exported for direct use.
+//! pose ([`prediction`]). A camera that goes black, freezes, drops its frames or floods its
+//! silhouette is excluded from carving until it recovers ([`health`]); [`robustness`] measures
+//! that, a subject who leaves the workspace and comes back, and long runs. The stage crates are
+//! re-exported for direct use.
 //!
 //! # Conventions
 //! World frame right-handed, metres, z up, floor at z = 0; see each stage crate for its own.

@@ -6,7 +6,7 @@
 //! compared with the renderer's truth. The examples `robustness` and `long_run` print the
 //! figures; the functions here return them.
 //!
-//! - [`run_camera_failure`]: one camera goes black, freezes or drops its frames for a window;
+//! - [`run_camera_failures`]: one camera goes black, freezes or drops its frames for a window;
 //!   the same clip is tracked once with every camera healthy, and the error in the window is
 //!   compared frame for frame.
 //! - [`leave_and_reenter_clip`] + [`run_leave_reenter`]: an existing motion whose root is
