@@ -84,7 +84,7 @@ pub use contact::{contact_sheet, contact_sheet_with_joints};
 pub use dataset::{DatasetSummary, write_dataset, write_dataset_from_track};
 pub use error::SynthError;
 pub use motion::{clip_track_from_motion, demo_choreography};
-pub use rig::{CameraPlacement, RigSpec, camera_from_world_looking_at};
+pub use rig::{ALL_ROUND_4_AZIMUTHS_DEG, CameraPlacement, RigSpec, RingLayout, camera_from_world_looking_at};
 pub use room::RoomSpec;
 pub use scene::{
     AvatarChoice, ClipTrack, DistractorSpec, DriftSpec, LightSpec, NEAR_PLANE_M, RenderedFrame,

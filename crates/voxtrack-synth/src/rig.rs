@@ -1,4 +1,13 @@
 //! The virtual camera rig: a ring of cameras aimed at the workspace centre.
+//!
+//! With four cameras the default ring is not even: cameras at azimuths 0°, 90°, 225° and
+//! 315° ([`RingLayout::AllRound`], the middles of two adjacent walls and the two corners
+//! opposite them). Every direction is then seen from within 45°, no two cameras look along
+//! one line, and the visual hull is tighter than with four cameras 90° apart: in
+//! `voxtrack-hull`'s rig study (exact masks, 128³) the hull's IoU against the body is 0.772 on
+//! average against 0.655 for the four room corners, and the fitter started from the truth
+//! errs 39.0 mm instead of 50.5 mm (`fit_from_truth` on CMU 131_01). Other camera counts are
+//! spread evenly.
 
 use crate::SynthError;
 use nalgebra::{Isometry3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -22,6 +31,21 @@ pub const DEFAULT_TARGET_HEIGHT_M: f64 = 1.0;
 pub const DEFAULT_K1: f64 = -0.05;
 /// Default second radial distortion coefficient.
 pub const DEFAULT_K2: f64 = 0.01;
+
+/// Default azimuths (degrees, from `first_azimuth_rad`) of the four cameras of
+/// [`RingLayout::AllRound`].
+pub const ALL_ROUND_4_AZIMUTHS_DEG: [f64; 4] = [0.0, 90.0, 225.0, 315.0];
+
+/// How the ring's cameras are spread in azimuth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RingLayout {
+    /// `camera_count` cameras evenly spaced from `first_azimuth_rad`.
+    Even,
+    /// Four cameras at [`ALL_ROUND_4_AZIMUTHS_DEG`] from `first_azimuth_rad` (the
+    /// recommended four-camera layout); any other count falls back to [`RingLayout::Even`].
+    #[default]
+    AllRound,
+}
 
 /// Where one camera stands and what it looks at (world metres, z up).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,8 +73,10 @@ pub struct RigSpec {
     pub camera_height_m: f64,
     /// The point every ring camera aims at.
     pub target_m: Point3<f64>,
-    /// Azimuth of the first camera (radians from +x towards +y); the others follow evenly.
+    /// Azimuth of the first camera (radians from +x towards +y).
     pub first_azimuth_rad: f64,
+    /// How the others follow (default [`RingLayout::AllRound`], even for counts other than 4).
+    pub layout: RingLayout,
     /// Lens distortion, the same for every camera.
     pub distortion: Distortion,
     /// Explicit placements; when `Some`, they replace the ring (one camera each).
@@ -67,8 +93,8 @@ impl Default for RigSpec {
             ring_radius_m: DEFAULT_RING_RADIUS_M,
             camera_height_m: DEFAULT_CAMERA_HEIGHT_M,
             target_m: Point3::new(0.0, 0.0, DEFAULT_TARGET_HEIGHT_M),
-            // Cameras at the room's diagonals, so no camera looks straight at another.
-            first_azimuth_rad: -3.0 * std::f64::consts::FRAC_PI_4,
+            first_azimuth_rad: 0.0,
+            layout: RingLayout::AllRound,
             distortion: Distortion { k1: DEFAULT_K1, k2: DEFAULT_K2, p1: 0.0, p2: 0.0, k3: 0.0 },
             placements: None,
         }
@@ -89,9 +115,15 @@ impl RigSpec {
             return p.clone();
         }
         let n = self.camera_count;
+        let all_round = self.layout == RingLayout::AllRound && n == ALL_ROUND_4_AZIMUTHS_DEG.len();
         (0..n)
             .map(|i| {
-                let azimuth = self.first_azimuth_rad + std::f64::consts::TAU * i as f64 / n as f64;
+                let step = if all_round {
+                    ALL_ROUND_4_AZIMUTHS_DEG[i].to_radians()
+                } else {
+                    std::f64::consts::TAU * i as f64 / n as f64
+                };
+                let azimuth = self.first_azimuth_rad + step;
                 CameraPlacement {
                     centre_m: Point3::new(
                         self.target_m.x + self.ring_radius_m * azimuth.cos(),
