@@ -71,7 +71,14 @@ struct IntrinsicsArgs {
     /// Keep k3 at zero.
     #[arg(long)]
     fix_k3: bool,
+    /// A view may miss corners (washed out by glare) if it keeps this fraction of them and
+    /// its grid spans the whole board; 1 takes complete boards only.
+    #[arg(long, default_value_t = DEFAULT_INTRINSICS_MIN_CORNERS)]
+    min_corners: f64,
 }
+
+/// Default `--min-corners` of `calibrate intrinsics`: half the board.
+const DEFAULT_INTRINSICS_MIN_CORNERS: f64 = 0.5;
 
 #[derive(Debug, Args)]
 struct ExtrinsicsArgs {
@@ -130,11 +137,21 @@ fn detector_of(name: &str) -> anyhow::Result<Detector> {
     }
 }
 
-fn detect(common: &BoardArgs, board: &Board, inputs: &[PathBuf]) -> anyhow::Result<Detections> {
+fn detect(
+    common: &BoardArgs,
+    board: &Board,
+    inputs: &[PathBuf],
+    min_corner_fraction: f64,
+) -> anyhow::Result<Detections> {
+    if !(min_corner_fraction > 0.0 && min_corner_fraction <= 1.0) {
+        bail!("--min-corners must be a fraction in (0, 1]; got {min_corner_fraction}");
+    }
     let frames = read_inputs(inputs, common.every)?;
-    let detections = detect_all(&frames, board, detector_of(&common.detector)?, &DetectorConfig::default())?;
+    let config = DetectorConfig { min_corner_fraction, ..DetectorConfig::default() };
+    let detections = detect_all(&frames, board, detector_of(&common.detector)?, &config)?;
+    let partial = detections.views.iter().filter(|v| !v.is_complete(board)).count();
     eprintln!(
-        "board {}x{} found in {} of {} frames",
+        "board {}x{} found in {} of {} frames ({partial} with corners hidden)",
         board.cols,
         board.rows,
         detections.views.len(),
@@ -155,7 +172,7 @@ fn no_board_hint(board: &Board) -> String {
 
 fn intrinsics(args: &IntrinsicsArgs) -> anyhow::Result<()> {
     let board = board_of(&args.common)?;
-    let detections = detect(&args.common, &board, &args.inputs)?;
+    let detections = detect(&args.common, &board, &args.inputs, args.min_corners)?;
     if detections.views.is_empty() {
         return Err(voxtrack_calib::CalibError::TooFewViews {
             context: "intrinsics".into(),
@@ -186,6 +203,7 @@ fn intrinsics(args: &IntrinsicsArgs) -> anyhow::Result<()> {
             "views_rejected": calib.views_rejected(),
             "frames": detections.total(),
             "frames_with_board": detections.views.len(),
+            "frames_with_partial_board": detections.views.iter().filter(|v| !v.is_complete(&board)).count(),
             "width_px": calib.width_px,
             "height_px": calib.height_px,
             "views": calib.views,
@@ -237,7 +255,9 @@ fn extrinsics(args: &ExtrinsicsArgs) -> anyhow::Result<()> {
             let known: Vec<&str> = intrinsics.cameras.iter().map(|c| c.name.as_str()).collect();
             bail!("camera {name}: not in the --intrinsics files (they hold {known:?})");
         };
-        let detections = detect(&args.common, &board, paths).with_context(|| format!("camera {name}"))?;
+        // Extrinsics take complete boards only.
+        let detections =
+            detect(&args.common, &board, paths, 1.0).with_context(|| format!("camera {name}"))?;
         if (detections.width_px, detections.height_px) != (camera.width, camera.height) {
             bail!(
                 "camera {name}: frames are {}x{} but its intrinsics are for {}x{}",
