@@ -28,7 +28,9 @@ pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{
     Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,
 };
-pub use init::{InitConfig, Initialization, estimate_radii, initialize};
+pub use init::{
+    InitConfig, Initialization, Posture, estimate_radii, initialize, seated_pose, seated_top_fraction,
+};
 pub use skeleton::{Bone, Dof, DofKind, Marker, Skeleton};
 
 /// Errors of the body crate.
