@@ -4,14 +4,15 @@
 //! ```sh
 //! cargo build --release -p voxtrack --example robustness
 //! B=target/release/examples/robustness
-//! $B failures [--clip demo|CLIP.bvh] [--seconds 25] [--start 10] [--duration 2] [--camera 1]
+//! $B failures [--clip demo|CLIP.bvh] [--seconds 25] [--start 10] [--duration 2] [--camera 1] \
+//!     [--kinds black,frozen,missing]
 //! $B leave [--clip demo|CLIP.bvh] [--distance 3] [--speed 1.2] [--outside 2]
 //! ```
 //! Options common to both: `--cameras N --width W --height H --resolution R --seed S`.
 
 use voxtrack::mocap::Motion;
 use voxtrack::robustness::{
-    ErrorSummary, FailureConfig, LeaveConfig, Presence, SceneOptions, leave_and_reenter_clip,
+    ErrorSummary, FailureConfig, FailureKind, LeaveConfig, Presence, SceneOptions, leave_and_reenter_clip,
     run_camera_failures, run_leave_reenter,
 };
 
@@ -55,6 +56,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--start" => failure.start_s = value()?.parse()?,
             "--duration" => failure.duration_s = value()?.parse()?,
             "--camera" => failure.camera = value()?.parse()?,
+            "--kinds" => {
+                failure.kinds = value()?
+                    .split(',')
+                    .map(|k| match k {
+                        "black" => Ok(FailureKind::Black),
+                        "frozen" => Ok(FailureKind::Frozen),
+                        "missing" => Ok(FailureKind::Missing),
+                        other => Err(format!("unknown failure kind {other}")),
+                    })
+                    .collect::<Result<_, _>>()?
+            }
             "--distance" => leave.distance_m = value()?.parse()?,
             "--speed" => leave.speed_m_s = value()?.parse()?,
             "--outside" => leave.outside_s = value()?.parse()?,
@@ -91,6 +103,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "healthy run: false alarms {} frames, tracker {:.1} ms/frame",
                 report.healthy_false_alarm_frames, report.healthy_tracker_ms
             );
+            let code = |e: Option<f64>| match e {
+                None => '-',
+                Some(e) if e > 150.0 => 'x',
+                Some(_) => 'o',
+            };
+            let healthy: String = report.healthy_per_frame.iter().step_by(5).map(|e| code(*e)).collect();
+            println!("every 5th frame (- lost, x > 150 mm, o tracked; ! failing camera not carving):");
+            println!("  healthy: {healthy}");
+            for r in &report.results {
+                let line: String = r
+                    .per_frame
+                    .iter()
+                    .step_by(5)
+                    .map(|(e, carved)| if *carved { code(*e) } else { '!' })
+                    .collect();
+                println!("  {:<7}: {line}", r.kind.name());
+            }
             for r in &report.results {
                 let window = r.window.1 - r.window.0;
                 println!("--- {} ---", r.kind.name());

@@ -24,9 +24,10 @@
 //! # What the tracker does with a failed camera
 //! - Its background model is neither updated nor used while its image is bad
 //!   ([`GuardedModel`]): a static scene's model is still right when the camera comes back, so
-//!   it is kept. When a recovered image keeps flooding the silhouette for
-//!   [`HealthConfig::relearn_flooded_frames`] frames, the model is reset and learns the scene
-//!   again from the stream.
+//!   it is kept. A recovered image that floods the silhouette (the light changed during the
+//!   outage) keeps the camera out while the model adapts at its own learning rate; optionally
+//!   ([`HealthConfig::relearn_flooded_frames`], off by default) the model is reset after that
+//!   many flooded frames and learns the scene again from the stream.
 //! - It is excluded from carving ([`voxtrack_hull::OctreeCarver::carve_active`]: treated as
 //!   not seeing any voxel, so the k-of-n view policy counts only the healthy cameras; fewer
 //!   than `min_views` healthy cameras carve nothing and the frame is lost).
@@ -50,8 +51,13 @@ pub const DEFAULT_FROZEN_MAX_MEAN_DIFF_LEVELS: f64 = 0.25;
 pub const DEFAULT_FLOODED_MIN_FRACTION: f64 = 0.6;
 /// Default [`HealthConfig::recover_frames`].
 pub const DEFAULT_RECOVER_FRAMES: usize = 3;
-/// Default [`HealthConfig::relearn_flooded_frames`].
-pub const DEFAULT_RELEARN_FLOODED_FRAMES: usize = 30;
+/// Default [`HealthConfig::relearn_flooded_frames`]: never. A reset model learns the scene
+/// from the stream, the person included, and then misses the person where it stood: measured
+/// on the demo (camera 1 black for 2 s from 10 s, the image 19 % brighter when it came back
+/// because of the synthetic illumination drift), a reset after 30 flooded frames left 43 % of
+/// the clip lost, against the mixture's own adaptation (learning rate 0.02), which takes the
+/// camera back after about 35 frames.
+pub const DEFAULT_RELEARN_FLOODED_FRAMES: usize = 0;
 /// Weight of a healthy frame in the running mean level of a camera.
 const MEAN_LEVEL_RATE: f64 = 0.05;
 

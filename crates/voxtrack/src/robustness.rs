@@ -382,6 +382,10 @@ pub struct FailureResult {
     pub false_alarm_frames: usize,
     /// Mean tracker milliseconds per frame (stages summed).
     pub tracker_ms: f64,
+    /// Per frame of the failing run: mean joint error (mm, `None`: no joints) and whether the
+    /// failing camera carved.
+    #[serde(skip)]
+    pub per_frame: Vec<(Option<f64>, bool)>,
 }
 
 /// Results of [`run_camera_failures`].
@@ -397,6 +401,9 @@ pub struct FailureReport {
     pub healthy_false_alarm_frames: usize,
     /// Mean tracker milliseconds per frame of the healthy run.
     pub healthy_tracker_ms: f64,
+    /// Per frame of the healthy run: mean joint error (mm, `None`: no joints).
+    #[serde(skip)]
+    pub healthy_per_frame: Vec<Option<f64>>,
     /// One per failure kind.
     pub results: Vec<FailureResult>,
 }
@@ -507,6 +514,7 @@ pub fn run_camera_failures(
                 recovery_frames,
                 false_alarm_frames,
                 tracker_ms: ms[run] / frames.max(1) as f64,
+                per_frame: errors[run].iter().zip(&carved[run]).map(|(e, c)| (*e, c.0)).collect(),
             }
         })
         .collect();
@@ -516,6 +524,7 @@ pub fn run_camera_failures(
         fps,
         healthy_false_alarm_frames: carved[0].iter().filter(|c| !c.1).count(),
         healthy_tracker_ms: ms[0] / frames.max(1) as f64,
+        healthy_per_frame: errors[0].clone(),
         results,
     })
 }
