@@ -9,7 +9,9 @@
 //!   `voxtrack_export` for axes and units;
 //! - with `--save-hull`, `DIR/hull/NNNNNN.ply` (the person's hull as a marching-tetrahedra
 //!   mesh, world metres), and with `--save-masks`, `DIR/masks/<camera>/NNNNNN.png` (the
-//!   silhouettes at the camera's image size); each written to a temporary name and renamed.
+//!   silhouettes at the camera's image size); each written to a temporary name and renamed;
+//! - with `--overlay FILE.png`, one frame set's views with the hull's reprojection, the
+//!   silhouettes' outlines and the tracked skeleton (`voxtrack::overlay::hull_skeleton_overlay`).
 //!
 //! Ctrl-C stops after the current frame and prints the summary (a second Ctrl-C exits at
 //! once; the files are still valid). A progress bar (indicatif) shows on a terminal; the run
@@ -97,6 +99,14 @@ pub struct TrackArgs {
     /// the cargo feature `rerun`.
     #[arg(long, conflicts_with = "rerun")]
     rerun_viewer: bool,
+    /// Write a PNG of one frame set: every view cropped around the person, the hull's
+    /// reprojection tinted green, the silhouette's outline in yellow and the tracked skeleton
+    /// (red left side, magenta right side and trunk).
+    #[arg(long, value_name = "FILE.png")]
+    overlay: Option<PathBuf>,
+    /// The frame drawn by `--overlay` (the first tracked one at or after it).
+    #[arg(long, default_value_t = 0)]
+    overlay_frame: usize,
 }
 
 /// What one frame's outputs see (the place a rerun logger hooks in, too).
@@ -180,6 +190,56 @@ impl FrameSink for RerunSink {
 
     fn finish(&mut self) -> anyhow::Result<()> {
         self.recorder.flush()?;
+        Ok(())
+    }
+}
+
+/// `--overlay FILE.png`: the hull and the skeleton over the views of one frame set.
+struct OverlaySink {
+    path: PathBuf,
+    frame: usize,
+    written: bool,
+    rig: voxtrack::camera::CameraRig,
+    grid: VoxelGrid,
+}
+
+impl OverlaySink {
+    /// Whether frame `index` is the one to draw.
+    fn wants(&self, index: usize) -> bool {
+        !self.written && index >= self.frame
+    }
+}
+
+impl FrameSink for OverlaySink {
+    fn stage(&self) -> &'static str {
+        "overlay (PNG)"
+    }
+
+    fn frame(&mut self, view: &FrameView) -> anyhow::Result<()> {
+        if !self.wants(view.index) {
+            return Ok(());
+        }
+        let sheet = voxtrack::overlay::hull_skeleton_overlay(
+            &view.frames.images,
+            view.masks,
+            &self.rig,
+            &self.grid,
+            view.tracker.hull(),
+            view.state.joints.as_ref(),
+            &voxtrack::overlay::HullOverlayConfig::default(),
+        );
+        if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        voxtrack::overlay::write_png(&sheet, &self.path)
+            .with_context(|| format!("writing {}", self.path.display()))?;
+        eprintln!(
+            "wrote {} (frame {}, {})",
+            self.path.display(),
+            view.index,
+            if view.state.lost { "lost: hull only" } else { "tracked" }
+        );
+        self.written = true;
         Ok(())
     }
 }
@@ -435,6 +495,17 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         }
         sinks.push(Box::new(MaskSink { dirs }));
     }
+    // With given masks the images are read only for the overlay's frame.
+    let mut overlay_frame = args.overlay.as_ref().map(|_| args.overlay_frame);
+    if let Some(path) = &args.overlay {
+        sinks.push(Box::new(OverlaySink {
+            path: path.clone(),
+            frame: args.overlay_frame,
+            written: false,
+            rig: rig.clone(),
+            grid,
+        }));
+    }
     #[cfg(feature = "rerun")]
     if let Some(sink) = RerunSink::open(args, &rig, &grid)? {
         sinks.push(Box::new(sink));
@@ -457,6 +528,12 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         let state = if given_masks {
             let masks =
                 dataset.masks(index)?.with_context(|| format!("frame {index}: no masks for every camera"))?;
+            if overlay_frame.is_some_and(|f| index >= f) {
+                dataset.read_into(index, &mut frames).with_context(|| format!("reading frame {index}"))?;
+                overlay_frame = None;
+            } else {
+                frames.images.clear();
+            }
             frames.index = index;
             frames.timestamp = voxtrack::core::Timestamp { secs: index as f64 / dataset.fps() };
             clock.add("read masks", ms_since(t));
