@@ -116,6 +116,10 @@ const HEAD_OFFSET_RATE: f64 = 0.05;
 
 /// The face's skin must lie at least this far behind the head centre to turn the model round.
 const FACE_BEHIND_MARGIN_M: f64 = 0.01;
+/// Thighs further than this from hanging straight down (radians; seated, crouching): the
+/// legs point forward and tell front from back, so the face check leaves the model alone (half
+/// a turn would put the legs through the chair's back).
+const FACE_CHECK_MAX_THIGH_RAD: f64 = std::f64::consts::FRAC_PI_4;
 
 /// Default period of the re-initialization race (frames).
 pub const DEFAULT_REINIT_EVERY: usize = 10;
@@ -450,6 +454,16 @@ impl Tracker {
     fn check_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
         let Some(subject) = self.subject.as_mut() else { return };
         let world = subject.skeleton.forward(&subject.q);
+        let joints = subject.skeleton.canonical_positions(&world);
+        let thigh_down = |hip, knee| {
+            let thigh = joints.get(knee) - joints.get(hip);
+            -thigh.z / thigh.norm().max(f64::EPSILON)
+        };
+        use voxtrack_core::CanonicalJoint as J;
+        let hanging = 0.5 * (thigh_down(J::LHip, J::LKnee) + thigh_down(J::RHip, J::RKnee));
+        if hanging < FACE_CHECK_MAX_THIGH_RAD.cos() {
+            return;
+        }
         let marker = subject.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
         let head = subject.skeleton.marker_position(&world, &marker);
         let forward = world[marker.dof].rotation * Vector3::x();
