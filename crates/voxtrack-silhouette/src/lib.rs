@@ -9,6 +9,8 @@
 //! - [`SilhouetteExtractor`]: every camera of a [`FrameSet`](voxtrack_core::FrameSet) in
 //!   parallel into pre-allocated masks.
 //! - [`quality()`] / [`QualityAccumulator`] / [`QualityReport`]: precision, recall, F.
+//! - [`plate_from_recording`]: a background plate from a recording in which the person is
+//!   always in view (median over the samples in which each pixel is away from the person).
 //! - [`bench`](mod@bench): timings for `voxtrack bench`; [`synthetic`]: a seeded test scene.
 //!
 //! # Conventions
@@ -60,6 +62,7 @@ pub mod mixture;
 mod model;
 pub mod planes;
 pub mod quality;
+pub mod recording_plate;
 pub mod running_average;
 pub mod synthetic;
 
@@ -72,4 +75,5 @@ pub use model::{
     rgb_from_raw, validate_plate,
 };
 pub use quality::{CameraQuality, Quality, QualityAccumulator, QualityCounts, QualityReport, quality};
+pub use recording_plate::{RecordingPlate, RecordingPlateConfig, plate_from_recording};
 pub use running_average::{RunningAverage, RunningAverageConfig};

@@ -1,12 +1,13 @@
 //! RGB bytes into channel planes, 64 pixels (one mask word) at a time.
 //!
-//! The fast form gathers eight pixels as eight little-endian u32 loads at a 3-byte stride
-//! (each holds one pixel's R, G, B and the next byte), masks and shifts the channels out
-//! in i32 lanes and packs them to i16 (SSE2 `packssdw`). It reads one byte past the 64th
-//! pixel, so it is used only when that byte exists; [`deinterleave_plain`] is the plain
-//! loop, and a property test checks that the two agree.
+//! The fast form loads 16 pixels as three 16-byte vectors, splits them into one vector
+//! per channel with four rounds of SSE2 byte interleaving (`punpcklbw` / `punpckhqdq`,
+//! 24 shuffles per 16 pixels) and widens each to two i16x8 (`punpck*bw` with zero).
+//! [`deinterleave_plain`] is the plain loop, and a property test checks that the two
+//! agree.
 
-use wide::{i16x8, i32x8};
+use wide::bytemuck::cast;
+use wide::{i16x8, u8x16, u64x2};
 
 /// Pixels per block: one mask word.
 pub(crate) const LANES: usize = 64;
@@ -16,28 +17,54 @@ pub(crate) const VECS: usize = LANES / 8;
 /// Channel planes of one block, each channel value in `0..=255` as an i16.
 pub type Planes = [[i16x8; VECS]; 3];
 
+/// `x`'s upper 8 bytes, in both halves (SSE2 `punpckhqdq x, x`).
 #[inline(always)]
-fn load_u32(rgb: &[u8], at: usize) -> i32 {
-    let mut b = [0u8; 4];
-    b.copy_from_slice(&rgb[at..at + 4]);
-    i32::from_le_bytes(b)
+fn high_half(x: u8x16) -> u8x16 {
+    let q: u64x2 = cast(x);
+    cast(q.unpack_hi(q))
+}
+
+/// Bytes `[a0, b0, a1, b1, …, a7, b7]` (SSE2 `punpcklbw`).
+#[inline(always)]
+fn zip_low(a: u8x16, b: u8x16) -> u8x16 {
+    u8x16::unpack_low(a, b)
+}
+
+/// 16 RGB pixels (48 bytes in three vectors) into one vector per channel: four rounds of
+/// byte interleaving (the SSE2 form of OpenCV's `v_load_deinterleave` for 3 × u8, which
+/// needs no `pshufb`). Each round maps byte `i` of the stream to a position that, after
+/// four rounds, groups the bytes by `i mod 3`.
+#[inline(always)]
+pub(crate) fn split16(t0: u8x16, t1: u8x16, t2: u8x16) -> [u8x16; 3] {
+    let round = |t0: u8x16, t1: u8x16, t2: u8x16| {
+        [zip_low(t0, high_half(t1)), zip_low(high_half(t0), t2), zip_low(t1, high_half(t2))]
+    };
+    let [a, b, c] = round(t0, t1, t2);
+    let [a, b, c] = round(a, b, c);
+    let [a, b, c] = round(a, b, c);
+    round(a, b, c)
 }
 
 /// The first `n ≤ 64` pixels of `rgb` into `planes` (lanes past `n` are zero). Uses the
-/// fast form when `rgb` holds at least `3·64 + 1` bytes.
+/// fast form when `n` is 64 (and `rgb` holds the 192 bytes).
 #[inline(always)]
 pub fn deinterleave(rgb: &[u8], n: usize, planes: &mut Planes) {
-    if n == LANES && rgb.len() > 3 * LANES {
-        let byte = i32x8::splat(0xFF);
-        for v in 0..VECS {
-            let base = 24 * v;
-            let x = i32x8::new(std::array::from_fn(|l| load_u32(rgb, base + 3 * l)));
-            planes[0][v] = i16x8::from_i32x8_saturate(x & byte);
-            planes[1][v] = i16x8::from_i32x8_saturate((x >> 8) & byte);
-            planes[2][v] = i16x8::from_i32x8_saturate((x >> 16) & byte);
+    match rgb.first_chunk::<{ 3 * LANES }>() {
+        Some(block) if n == LANES => {
+            let (vectors, _) = block.as_chunks::<16>();
+            for g in 0..LANES / 16 {
+                let split = split16(
+                    u8x16::new(vectors[3 * g]),
+                    u8x16::new(vectors[3 * g + 1]),
+                    u8x16::new(vectors[3 * g + 2]),
+                );
+                for c in 0..3 {
+                    planes[c][2 * g] = i16x8::from_u8x16_low(split[c]);
+                    planes[c][2 * g + 1] = i16x8::from_u8x16_high(split[c]);
+                }
+            }
         }
-    } else {
-        deinterleave_plain(rgb, n, planes);
+        _ => deinterleave_plain(rgb, n, planes),
     }
 }
 

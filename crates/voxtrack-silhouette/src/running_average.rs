@@ -17,15 +17,21 @@
 //!
 //! # Fast path
 //! Structure-of-arrays i16 planes in blocks of 64 pixels (one mask word, 8 bytes a pixel),
-//! branch-free fixed-length loops that the compiler vectorizes with SSE2 (i16 multiplies
-//! widened to i32); [`reference`](mod@reference) is the plain per-pixel loop. Both perform
-//! the same integer operations, so they agree bit for bit (property test).
+//! branch-free fixed-length loops on SSE2 i16x8 vectors; [`reference`](mod@reference) is the
+//! plain per-pixel loop. Both perform the same integer operations, so they agree bit for
+//! bit (property test). A whole block is split into channels 16 pixels at a time straight
+//! from its RGB bytes ([`crate::planes`]' byte-interleaving split) and processed from
+//! registers; the last, partial block of a row goes through the plain deinterleave. About
+//! 3.5 M instructions per VGA frame (callgrind, `examples/instructions.rs`), against 5.1 M
+//! with the earlier gather of 32-bit loads and an unsigned multiply that LLVM lowered to
+//! 32-bit multiplies.
 
 use crate::SilhouetteError;
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
-use crate::planes::{LANES, Planes, VECS, deinterleave, mul_round, mul_round_v, mulhi};
+use crate::planes::{LANES, Planes, VECS, deinterleave_plain, mul_round, mul_round_v, mulhi, split16};
 use voxtrack_core::{Mask, RgbImage};
-use wide::{i16x8, u16x8};
+use wide::bytemuck::cast;
+use wide::{i8x16, i16x8, u8x16, u16x8};
 
 /// Settings of the [`RunningAverage`] model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -266,16 +272,25 @@ impl RunningAverage {
 
     fn run(&mut self, image: &RgbImage, step: &AverageStep, mut mask: Option<&mut Mask>) {
         let width = image.width();
-        let raw = image.as_raw();
+        if width == 0 {
+            return;
+        }
+        let k = AverageVectors::new(step);
         let mut px: Planes = [[i16x8::splat(0); VECS]; 3];
-        for y in 0..image.height() {
+        for (y, row) in image.as_raw().chunks_exact(3 * width).enumerate() {
             for j in 0..self.words_per_row {
                 let x0 = j * LANES;
                 let n = LANES.min(width - x0);
-                let i0 = y * width + x0;
-                deinterleave(&raw[3 * i0..], n, &mut px);
-                let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
-                let word = average_block(&px, &mut self.blocks[y * self.words_per_row + j], step) & valid;
+                let block = &mut self.blocks[y * self.words_per_row + j];
+                let rgb = &row[3 * x0..];
+                let word = match rgb.first_chunk::<{ 3 * LANES }>() {
+                    Some(whole) if n == LANES => average_block_rgb(whole, block, &k),
+                    _ => {
+                        deinterleave_plain(rgb, n, &mut px);
+                        let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
+                        average_block(&px, block, &k) & valid
+                    }
+                };
                 if let Some(mask) = mask.as_deref_mut() {
                     mask.row_mut(y)[j] = word;
                 }
@@ -328,31 +343,81 @@ impl BackgroundModel for RunningAverage {
     }
 }
 
-/// 64 lanes (8 × i16x8, SSE2), branch-free: the same integer operations as
-/// [`PixelAverage::step`]; returns the foreground bits (padding lanes included: mask them).
+/// The per-frame vector constants of [`average_vec`].
+#[derive(Debug, Clone, Copy)]
+struct AverageVectors {
+    floor: i16x8,
+    inv_k2: u16x8,
+    alpha: i16x8,
+    foreground_alpha: i16x8,
+}
+
+impl AverageVectors {
+    fn new(s: &AverageStep) -> Self {
+        Self {
+            floor: i16x8::splat(s.variance_floor),
+            inv_k2: u16x8::splat(s.inv_threshold2_q16),
+            alpha: i16x8::splat(s.alpha_q16),
+            foreground_alpha: i16x8::splat(s.foreground_alpha_q16),
+        }
+    }
+}
+
+/// 8 lanes (one i16x8, SSE2) of vector `v` of `block`, branch-free: the same integer
+/// operations as [`PixelAverage::step`]; returns the foreground lanes (all ones).
 #[inline(always)]
-fn average_block(px: &Planes, block: &mut Block, s: &AverageStep) -> u64 {
-    let floor = i16x8::splat(s.variance_floor);
-    let inv_k2 = u16x8::splat(s.inv_threshold2_q16);
-    let (alpha, foreground_alpha) = (i16x8::splat(s.alpha_q16), i16x8::splat(s.foreground_alpha_q16));
+fn average_vec(px: [i16x8; 3], block: &mut Block, v: usize, k: &AverageVectors) -> i16x8 {
+    let (mr, mg, mb) = (block.mean[0][v], block.mean[1][v], block.mean[2][v]);
+    let var = block.variance[v];
+    let dr = (px[0] << MEAN_FRAC_BITS) - mr;
+    let dg = (px[1] << MEAN_FRAC_BITS) - mg;
+    let db = (px[2] << MEAN_FRAC_BITS) - mb;
+    let (er, eg, eb) = (dr.saturating_add(dr), dg.saturating_add(dg), db.saturating_add(db));
+    let d2 = er.mul_keep_high(er).saturating_add(eg.mul_keep_high(eg)).saturating_add(eb.mul_keep_high(eb));
+    // `black_box`: with the loop-invariant splat visible, LLVM hoists its zero extension
+    // and lowers the product as four 32-bit multiplies and shuffles (about 20
+    // instructions) instead of one `pmulhuw`.
+    let scaled = d2.cast_unsigned().mul_keep_high(std::hint::black_box(k.inv_k2)).cast_signed();
+    let foreground = scaled.simd_gt(var.max(k.floor));
+    let a = foreground.bitselect(k.foreground_alpha, k.alpha);
+    block.mean[0][v] = mr + mul_round_v(a, dr);
+    block.mean[1][v] = mg + mul_round_v(a, dg);
+    block.mean[2][v] = mb + mul_round_v(a, db);
+    block.variance[v] = var + mul_round_v(a, d2 - var);
+    foreground
+}
+
+/// 64 lanes from channel planes: returns the foreground bits (padding lanes included:
+/// mask them).
+#[inline(always)]
+fn average_block(px: &Planes, block: &mut Block, k: &AverageVectors) -> u64 {
     let mut bits = 0u64;
     for v in 0..VECS {
-        let (mr, mg, mb) = (block.mean[0][v], block.mean[1][v], block.mean[2][v]);
-        let var = block.variance[v];
-        let dr = (px[0][v] << MEAN_FRAC_BITS) - mr;
-        let dg = (px[1][v] << MEAN_FRAC_BITS) - mg;
-        let db = (px[2][v] << MEAN_FRAC_BITS) - mb;
-        let (er, eg, eb) = (dr.saturating_add(dr), dg.saturating_add(dg), db.saturating_add(db));
-        let d2 =
-            er.mul_keep_high(er).saturating_add(eg.mul_keep_high(eg)).saturating_add(eb.mul_keep_high(eb));
-        let scaled = d2.cast_unsigned().mul_keep_high(inv_k2).cast_signed();
-        let foreground = scaled.simd_gt(var.max(floor));
-        let a = foreground.bitselect(foreground_alpha, alpha);
-        block.mean[0][v] = mr + mul_round_v(a, dr);
-        block.mean[1][v] = mg + mul_round_v(a, dg);
-        block.mean[2][v] = mb + mul_round_v(a, db);
-        block.variance[v] = var + mul_round_v(a, d2 - var);
+        let foreground = average_vec([px[0][v], px[1][v], px[2][v]], block, v, k);
         bits |= u64::from(foreground.to_bitmask() & 0xFF) << (8 * v);
+    }
+    bits
+}
+
+/// 64 whole pixels straight from their RGB bytes: each 16 pixels are split into channels
+/// ([`split16`]) and processed from registers, without a planes buffer; returns the
+/// foreground bits.
+#[inline(always)]
+fn average_block_rgb(rgb: &[u8; 3 * LANES], block: &mut Block, k: &AverageVectors) -> u64 {
+    let (vectors, _) = rgb.as_chunks::<16>();
+    let mut bits = 0u64;
+    for g in 0..LANES / 16 {
+        let [r, gr, b] = split16(
+            u8x16::new(vectors[3 * g]),
+            u8x16::new(vectors[3 * g + 1]),
+            u8x16::new(vectors[3 * g + 2]),
+        );
+        let low = [r, gr, b].map(i16x8::from_u8x16_low);
+        let high = [r, gr, b].map(i16x8::from_u8x16_high);
+        let f_low = average_vec(low, block, 2 * g, k);
+        let f_high = average_vec(high, block, 2 * g + 1, k);
+        let both = i8x16::from_i16x16_saturate(cast([f_low, f_high]));
+        bits |= u64::from(both.to_bitmask() & 0xFFFF) << (16 * g);
     }
     bits
 }
