@@ -34,6 +34,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--clips" => clips = args.next().map(PathBuf::from),
             "--train-tracks" => train_tracks = args.next().map(PathBuf::from),
             "--tracks-only" => tracks_only = true,
+            "--path-turn" => config.features.path_turn = true,
+            "--no-heading-turn" => config.features.heading_turn = false,
+            "--no-root-motion" => config.features.root_motion = false,
+            "--turn-window" => {
+                config.features.turn_window_secs = args.next().ok_or("--turn-window S")?.parse()?
+            }
             "--seconds" => seconds = args.next().ok_or("--seconds S")?.parse()?,
             "--save-model" => save_model = args.next().map(PathBuf::from),
             "--states" => config.states = args.next().ok_or("--states N")?.parse()?,

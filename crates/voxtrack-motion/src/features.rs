@@ -44,6 +44,8 @@
 //!    pose does not count as a turn.
 //! 4. if [`FeatureConfig::joint_angles`]: flexion angles (rad, 0 = straight) of the left and
 //!    right elbow and knee.
+//! 5. if [`FeatureConfig::path_turn`]: the path's turn rate (rad/s), the change of the
+//!    direction of travel over the turn window.
 //!
 //! Every frame also gives the *pose vector* ([`FrameFeatures::pose_values`]): body-frame
 //! positions of all five joints and their unsmoothed windowed velocities, whatever the
@@ -99,6 +101,10 @@ pub const OSCILLATION_MIN_SPEED: f64 = 0.12;
 /// Window over which wrist reversals are counted (s).
 pub const OSCILLATION_WINDOW_SECS: f64 = 1.0;
 
+/// Below this horizontal pelvis speed (m/s) the direction of travel is undefined and the
+/// path's turn rate is 0 ([`FeatureConfig::path_turn`]).
+pub const PATH_TURN_MIN_SPEED_MPS: f64 = 0.3;
+
 /// Scale of the log compression of the invariant wrist velocities (body-scale units per s).
 pub const VELOCITY_LOG_SCALE: f64 = 0.2;
 
@@ -140,6 +146,22 @@ pub struct FeatureConfig {
     /// else (tracked poses jitter); 0 = none. Restarts after a gap longer than
     /// [`FeatureConfig::max_gap_secs`]. Default 0.
     pub pose_smoothing_secs: f64,
+    /// Append the path's turn rate `path_turn_rate` (rad/s, positive = turning left): the
+    /// change of the direction of travel (the smoothed horizontal pelvis velocity) over
+    /// [`FeatureConfig::turn_window_secs`], 0 while slower than [`PATH_TURN_MIN_SPEED_MPS`].
+    /// It needs only the pelvis, which a tracker places far better than the hips' and
+    /// shoulders' heading. Default false.
+    #[serde(default)]
+    pub path_turn: bool,
+    /// With [`FeatureConfig::root_motion`]: include the heading's turn rate `turn_rate`.
+    /// Default true (false: the root velocity alone, e.g. with [`FeatureConfig::path_turn`]
+    /// for tracked poses, whose hips and shoulders give a noisy heading).
+    #[serde(default = "default_true")]
+    pub heading_turn: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 impl Default for FeatureConfig {
@@ -153,6 +175,8 @@ impl Default for FeatureConfig {
             arms: ArmFeatures::Invariant,
             turn_window_secs: 1.0,
             pose_smoothing_secs: 0.0,
+            path_turn: false,
+            heading_turn: true,
         }
     }
 }
@@ -164,7 +188,9 @@ impl FeatureConfig {
             ArmFeatures::Positions => POSE_DIMS,
             ArmFeatures::Invariant => 6 * NON_WRIST_SLOTS.len() + INVARIANT_WRIST_DIMS * WRIST_SLOTS.len(),
         };
-        body + if self.root_motion { 4 } else { 0 } + if self.joint_angles { 4 } else { 0 }
+        body + if self.root_motion { 3 + usize::from(self.heading_turn) } else { 0 }
+            + if self.joint_angles { 4 } else { 0 }
+            + usize::from(self.path_turn)
     }
 
     /// Number of leading body-frame position coordinates in a feature vector (15 with
@@ -220,12 +246,18 @@ pub fn feature_names(config: &FeatureConfig) -> Vec<String> {
         }
     }
     if config.root_motion {
-        names.extend(["root.vx", "root.vy", "root.vz", "turn_rate"].map(String::from));
+        names.extend(["root.vx", "root.vy", "root.vz"].map(String::from));
+        if config.heading_turn {
+            names.push("turn_rate".into());
+        }
     }
     if config.joint_angles {
         names.extend(
             ["l_elbow.flexion", "r_elbow.flexion", "l_knee.flexion", "r_knee.flexion"].map(String::from),
         );
+    }
+    if config.path_turn {
+        names.push("path_turn_rate".into());
     }
     names
 }
@@ -340,6 +372,8 @@ pub struct FeatureExtractor {
     turn_window_frames: usize,
     /// `(frame, heading)` of the valid frames within the turn window.
     headings: VecDeque<(usize, f64)>,
+    /// `(frame, direction of travel)` of the moving frames within the turn window.
+    travel: VecDeque<(usize, f64)>,
     pose_alpha: f64,
     /// Last smoothed pose and its frame.
     smoothed_pose: Option<(usize, JointPositions)>,
@@ -413,6 +447,7 @@ impl FeatureExtractor {
             oscillation: Default::default(),
             turn_window_frames: ((config.turn_window_secs * fps).round() as usize).max(1),
             headings: VecDeque::new(),
+            travel: VecDeque::new(),
             pose_alpha: if config.pose_smoothing_secs > 0.0 {
                 1.0 - (-dt_secs / config.pose_smoothing_secs).exp()
             } else {
@@ -532,6 +567,22 @@ impl FeatureExtractor {
             0.5 * wrap_angle(2.0 * (heading - h)) / ((index - i) as f64 * self.dt_secs)
         });
         self.headings.push_back((index, heading));
+        while self.travel.front().is_some_and(|(i, _)| index - i > self.turn_window_frames) {
+            self.travel.pop_front();
+        }
+        let horizontal = Vector3::new(velocity.root_world.x, velocity.root_world.y, 0.0);
+        let path_turn_rate = if horizontal.norm() > PATH_TURN_MIN_SPEED_MPS {
+            let direction = horizontal.y.atan2(horizontal.x);
+            let rate = self
+                .travel
+                .front()
+                .map_or(0.0, |(i, d)| wrap_angle(direction - d) / ((index - i) as f64 * self.dt_secs));
+            self.travel.push_back((index, direction));
+            rate
+        } else {
+            self.travel.clear();
+            0.0
+        };
 
         // Keep at most what the window and gap need.
         self.history.push_back(ValidFrame { index, body_positions, pelvis, heading_rad: heading });
@@ -564,7 +615,9 @@ impl FeatureExtractor {
         if self.config.root_motion {
             let root_body = frame.world_from_body_rotation().inverse() * velocity.root_world / scale_m;
             values.extend_from_slice(root_body.as_slice());
-            values.push(turn_rate);
+            if self.config.heading_turn {
+                values.push(turn_rate);
+            }
         }
         if self.config.joint_angles {
             use CanonicalJoint as J;
@@ -576,6 +629,9 @@ impl FeatureExtractor {
             ] {
                 values.push(flexion_rad(pose.get(a), pose.get(b), pose.get(c)));
             }
+        }
+        if self.config.path_turn {
+            values.push(path_turn_rate);
         }
         Some(FrameFeatures {
             values,
@@ -907,6 +963,40 @@ mod tests {
         let f = extractor.push(Some(&standing(Vector3::zeros(), 0.0))).unwrap();
         assert_eq!(f.pose_values.len(), POSE_DIMS);
         assert!((f.pose_values[3 + 2] * f.frame.scale_m - (0.95 - 1.0)).abs() < 1e-9);
+    }
+
+    #[test]
+    fn path_turn_follows_the_direction_of_travel_not_the_heading() {
+        let config = FeatureConfig { path_turn: true, heading_turn: false, ..FeatureConfig::default() };
+        let names = feature_names(&config);
+        assert_eq!(names.len(), config.dimension());
+        assert!(!names.iter().any(|n| n == "turn_rate"));
+        assert_eq!(names.last().map(String::as_str), Some("path_turn_rate"));
+        let fps = 30.0;
+        // Walking a circle of radius 2 m at 1 m/s, turning left (0.5 rad/s), while the
+        // pose's heading stays fixed (a tracker's heading that does not follow).
+        let (radius_m, rate) = (2.0, 0.5);
+        let poses: Vec<Option<JointPositions>> = (0..90)
+            .map(|t| {
+                let a = rate * t as f64 / fps;
+                Some(standing(Vector3::new(radius_m * a.sin(), radius_m * (1.0 - a.cos()), 0.0), 0.3))
+            })
+            .collect();
+        let features = sequence_features(&poses, fps, &config).unwrap();
+        let last = features.last().unwrap().as_ref().unwrap();
+        assert!((last[last.len() - 1] - rate).abs() < 0.05, "path turn rate {}", last[last.len() - 1]);
+        // Standing still: no direction of travel, rate 0.
+        let still: Vec<Option<JointPositions>> =
+            (0..40).map(|_| Some(standing(Vector3::zeros(), 0.0))).collect();
+        let features = sequence_features(&still, fps, &config).unwrap();
+        assert_eq!(features.last().unwrap().as_ref().unwrap().last().copied(), Some(0.0));
+        // Old model files (no such fields) read with the defaults.
+        let json = serde_json::to_value(FeatureConfig::default()).unwrap();
+        let mut object = json.as_object().unwrap().clone();
+        object.remove("path_turn");
+        object.remove("heading_turn");
+        let back: FeatureConfig = serde_json::from_value(serde_json::Value::Object(object)).unwrap();
+        assert_eq!(back, FeatureConfig::default());
     }
 
     #[test]

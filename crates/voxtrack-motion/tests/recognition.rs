@@ -8,8 +8,8 @@ use voxtrack_core::{CanonicalJoint as J, JointPositions};
 use voxtrack_motion::emission::CovarianceKind;
 use voxtrack_motion::{
     LabelledClip, LearnConfig, ModelKind, MotionModelSet, OnlineRecognizer, UnsupervisedConfig,
-    learn_supervised, learn_unsupervised, load_labelled_dir, predict_ahead, predict_next, purity, recognize,
-    recognize_with_gaps,
+    learn_supervised, learn_supervised_with_tracks, learn_unsupervised, load_labelled_dir, load_tracked_dir,
+    predict_ahead, predict_next, purity, recognize, recognize_with_gaps,
 };
 
 const FPS: f64 = 30.0;
@@ -366,4 +366,49 @@ fn tracking_noise_is_seeded_and_of_the_asked_size() {
     let train: Vec<LabelledClip> = (0..3).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
     let model = learn_supervised(&train, &noisy).unwrap();
     assert_eq!(recognize(&model, &clip(1, 9).poses, FPS).unwrap().label, "walk");
+}
+
+/// Issue #9: models learned from tracked poses (track files with lost frames), the held-out
+/// clips' tracks left out by name.
+#[test]
+fn learns_from_track_files_with_lost_frames() {
+    use voxtrack_mocap::{Track, TrackFrame};
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["dataset-2_wave-right-hand_normal_00", "dataset-2_walk_normal_00"];
+    for take in 0..4u64 {
+        for kind in 0..2 {
+            let c = clip(kind, take);
+            let noisy = voxtrack_motion::add_tracking_noise(&c.poses, FPS, 0.03, take);
+            let frames = noisy
+                .iter()
+                .enumerate()
+                .map(|(index, p)| {
+                    let lost = index % 4 == 3;
+                    TrackFrame { index, time_s: index as f64 / FPS, lost, positions: (!lost).then_some(*p) }
+                })
+                .collect();
+            let track = Track { fps: FPS, tracker_fps: None, source: None, frames };
+            track.write(dir.path().join(format!("{}{take}.json", names[kind]))).unwrap();
+        }
+    }
+    std::fs::write(dir.path().join("notes.json"), "{}").unwrap();
+    let tracked = load_tracked_dir(dir.path()).unwrap();
+    assert_eq!(tracked.len(), 8, "files whose names hold no class are skipped");
+    assert!(tracked.iter().all(|t| t.poses.len() >= 75 && t.poses[3].is_none() && t.poses[4].is_some()));
+    assert_eq!(tracked[0].label, "walk");
+    assert_eq!(tracked[0].style.as_deref(), Some("normal"));
+    let model = learn_supervised_with_tracks(&[], &tracked, &small_config()).unwrap();
+    assert_eq!(model.labels(), vec!["walk", "wave-right-hand"]);
+    for take in 10..12 {
+        for kind in 0..2 {
+            let test = clip(kind, take);
+            let gaps: Vec<Option<JointPositions>> =
+                test.poses.iter().enumerate().map(|(i, p)| (i % 4 != 3).then_some(*p)).collect();
+            assert_eq!(recognize_with_gaps(&model, &gaps, FPS).unwrap().label, test.label);
+        }
+    }
+    // Truth and tracks together; nothing at all is an error.
+    let truth: Vec<LabelledClip> = (0..2).flat_map(|k| [clip(0, k), clip(1, k)]).collect();
+    assert!(learn_supervised_with_tracks(&truth, &tracked, &small_config()).is_ok());
+    assert!(learn_supervised_with_tracks(&[], &[], &small_config()).is_err());
 }
