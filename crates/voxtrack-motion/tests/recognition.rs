@@ -376,7 +376,7 @@ fn learns_from_track_files_with_lost_frames() {
     let dir = tempfile::tempdir().unwrap();
     let names = ["dataset-2_wave-right-hand_normal_00", "dataset-2_walk_normal_00"];
     for take in 0..4u64 {
-        for kind in 0..2 {
+        for (kind, name) in names.iter().enumerate() {
             let c = clip(kind, take);
             let noisy = voxtrack_motion::add_tracking_noise(&c.poses, FPS, 0.03, take);
             let frames = noisy
@@ -388,7 +388,7 @@ fn learns_from_track_files_with_lost_frames() {
                 })
                 .collect();
             let track = Track { fps: FPS, tracker_fps: None, source: None, frames };
-            track.write(dir.path().join(format!("{}{take}.json", names[kind]))).unwrap();
+            track.write(dir.path().join(format!("{name}{take}.json"))).unwrap();
         }
     }
     std::fs::write(dir.path().join("notes.json"), "{}").unwrap();
