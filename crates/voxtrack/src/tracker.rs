@@ -81,7 +81,8 @@ pub struct TrackerConfig {
     /// behind its head.
     pub face_check: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
-    /// the voxels better than the tracked one (recovers from drift); `None`: never.
+    /// the voxels better than the tracked one (recovers from drift); `None` (the default):
+    /// never, re-initialize only when lost.
     pub reinit_every: Option<usize>,
     /// Background model options (Gaussian mixture with shadow detection).
     pub mixture: MixtureConfig,
@@ -121,7 +122,8 @@ const FACE_BEHIND_MARGIN_M: f64 = 0.01;
 /// a turn would put the legs through the chair's back).
 const FACE_CHECK_MAX_THIGH_RAD: f64 = std::f64::consts::FRAC_PI_4;
 
-/// Default period of the re-initialization race (frames).
+/// A period of the re-initialization race that worked before the all-round rig (frames), for
+/// callers that turn it on ([`TrackerConfig::reinit_every`] is `None` by default).
 pub const DEFAULT_REINIT_EVERY: usize = 10;
 
 /// Default cap on fit points.
@@ -145,7 +147,10 @@ impl TrackerConfig {
             max_mean_distance_m: 0.04,
             predict: true,
             prediction: PredictionConfig::default(),
-            reinit_every: Some(DEFAULT_REINIT_EVERY),
+            // Measured with the all-round rig: the periodic race made things worse (demo 43.4 mm
+            // without, 47.5 mm with it every 10 frames; CMU 131_01, 8 s: 111.3 vs 170.8 mm) and
+            // cost most of the fit time (each race is a full initialization); off.
+            reinit_every: None,
             // Measured on 5 clips with background subtraction: 105.3 mm without, 108.2 mm with
             // (the predicted hands come from a model that has already drifted, so blobs are
             // assigned wrongly); off until the filter's prediction feeds them.
@@ -677,10 +682,28 @@ impl Tracker {
                         Some(&self.field),
                         &self.config.fit,
                     );
-                    if init.score < tracked_score * REINIT_MARGIN {
+                    // The fresh pose on the subject's own body: people do not change size
+                    // between frames, and a body measured from this frame's height is wrong
+                    // whenever the person crouches, lunges or raises the arms.
+                    let mut own = init.q.clone();
+                    subject.skeleton.clamp(&mut own);
+                    fit_levenberg_marquardt(
+                        &subject.skeleton,
+                        &mut own,
+                        &self.all_points,
+                        Some(&self.field),
+                        &self.config.fit,
+                    );
+                    let own_score =
+                        fit_score(&subject.skeleton, &own, &self.all_points, Some(&self.field), &self.config.fit);
+                    if init.score < tracked_score.min(own_score) * REINIT_MARGIN {
                         // A different model (new proportions): the filter starts over.
                         *subject = init.into();
                         self.predictor = None;
+                        initialized = true;
+                    } else if own_score < tracked_score * REINIT_MARGIN {
+                        // The same body in a fresh pose: the filter restarts from it.
+                        subject.q = own;
                         initialized = true;
                     }
                 }
