@@ -17,7 +17,7 @@
 //!
 //! The standing search runs first and alone decides when it explains the voxels well
 //! ([`InitConfig::seated_below_inlier_fraction`], [`InitConfig::seated_above_mean_distance_m`]);
-//! otherwise the seated search runs too and the lower score wins. A seated person's chair is part of their hull: its voxels are
+//! otherwise the seated search runs too and wins when its score is clearly lower. A seated person's chair is part of their hull: its voxels are
 //! outliers to every hypothesis alike.
 
 use crate::fit::{
@@ -107,6 +107,10 @@ const SEATED_LEG_HYPOTHESES_DEG: [(f64, f64); 3] = [(90.0, 90.0), (85.0, 65.0), 
 /// Seated statures tried in the second stage, as factors of the one the top gives (a hat, a
 /// mask or hair make the top higher; a slouch makes it lower).
 const SEATED_STATURE_FACTORS: [f64; 2] = [1.0, 0.93];
+/// A seated result replaces the standing one only when its score is below this fraction of the
+/// standing one's: near-ties stay standing (a person half out of the box at the end of a walk
+/// is not seated; on the Bandai Namco suite a plain comparison changed one clip by 2 mm).
+const SEATED_MARGIN: f64 = 0.8;
 /// Points used to score the first stage of hypotheses.
 const HYPOTHESIS_POINTS: usize = 400;
 /// Hypotheses carried from the first stage to the second.
@@ -205,7 +209,7 @@ pub fn initialize(
         .then(|| search_seated(points, shape, fit, config, seated_m, &place))
         .flatten();
     match (standing, seated) {
-        (Some(a), Some(b)) => Some(if b.score < a.score { b } else { a }),
+        (Some(a), Some(b)) => Some(if b.score < SEATED_MARGIN * a.score { b } else { a }),
         (a, b) => a.or(b),
     }
 }
