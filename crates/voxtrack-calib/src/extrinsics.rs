@@ -30,9 +30,11 @@ pub struct CameraObservations {
 /// Settings of [`calibrate_extrinsics`].
 #[derive(Debug, Clone, Default)]
 pub struct ExtrinsicsConfig {
-    /// A rough earlier calibration in the same world (z up): for each camera found there by
-    /// name, the board orientation whose camera centre lies nearer to it is taken (the
-    /// 180° ambiguity of [`CameraObservations::turn_board`]).
+    /// A rough earlier calibration (z up) that settles the 180° ambiguity of
+    /// [`CameraObservations::turn_board`]: with two or more of the cameras in it, their
+    /// orientations are chosen together so that the distances between camera centres match
+    /// it (its world may label the board differently); with one, the orientation whose
+    /// centre lies nearer its reference centre.
     pub reference: Option<CameraRig>,
 }
 
@@ -164,6 +166,72 @@ fn reprojection_cost(
     r.iter().map(|v| v * v).sum()
 }
 
+/// Fewest cameras in the reference for [`joint_reference_turns`]; with more than
+/// [`MAX_JOINT_CAMERAS`] the per-camera rule is used.
+const MIN_JOINT_CAMERAS: usize = 2;
+/// See [`MIN_JOINT_CAMERAS`].
+const MAX_JOINT_CAMERAS: usize = 12;
+
+/// The board orientations (turned or not, see [`CameraObservations::turn_board`]) of the
+/// cameras that see board pose 0 and are in the reference, chosen together so that the
+/// distances between their centres best match the reference's (a test that does not depend
+/// on how the reference labels the board: its origin may sit at another corner, its x along
+/// the other side). The first such camera keeps the per-camera rule (the orientation whose
+/// centre is nearer its reference centre), which only picks the world's origin corner. `None`
+/// per camera where the per-camera rule applies.
+fn joint_reference_turns(
+    board: &Board,
+    inputs: &[CameraObservations],
+    config: &ExtrinsicsConfig,
+) -> Result<Vec<Option<bool>>, CalibError> {
+    let mut out = vec![None; inputs.len()];
+    let Some(reference) = &config.reference else { return Ok(out) };
+    // (camera index, plain centre, turned centre, reference centre)
+    let mut cams = Vec::new();
+    for (c, input) in inputs.iter().enumerate() {
+        let Some((_, view)) = input.views.iter().find(|(b, _)| *b == 0) else { continue };
+        let Some((_, reference_camera)) = reference.find(&input.camera.name) else { continue };
+        let centre = |corners: &[Point2<f64>]| -> Result<Point3<f64>, CalibError> {
+            Ok(board_pose(&input.camera, board, corners)?.inverse() * Point3::origin())
+        };
+        cams.push((
+            c,
+            centre(&view.corners_px)?,
+            centre(&turned(&view.corners_px))?,
+            reference_camera.centre(),
+        ));
+    }
+    if cams.len() < MIN_JOINT_CAMERAS || cams.len() > MAX_JOINT_CAMERAS {
+        return Ok(out);
+    }
+    let first_turned = {
+        let (_, plain, other, r) = &cams[0];
+        (other - r).norm() < (plain - r).norm()
+    };
+    let mut best: Option<(f64, usize)> = None;
+    for mask in 0..(1usize << (cams.len() - 1)) {
+        let turn_of = |i: usize| if i == 0 { first_turned } else { mask >> (i - 1) & 1 == 1 };
+        let centre_of = |i: usize| if turn_of(i) { cams[i].2 } else { cams[i].1 };
+        let mut cost = 0.0;
+        for i in 0..cams.len() {
+            for j in i + 1..cams.len() {
+                let ours = (centre_of(i) - centre_of(j)).norm();
+                let theirs = (cams[i].3 - cams[j].3).norm();
+                cost += (ours - theirs).powi(2);
+            }
+        }
+        if best.is_none_or(|(b, _)| cost < b) {
+            best = Some((cost, mask));
+        }
+    }
+    if let Some((_, mask)) = best {
+        for (i, (c, ..)) in cams.iter().enumerate() {
+            out[*c] = Some(if i == 0 { first_turned } else { mask >> (i - 1) & 1 == 1 });
+        }
+    }
+    Ok(out)
+}
+
 /// Solves every camera's pose in the world of board pose 0 (origin at its first corner, x
 /// along its rows, z up out of its face, metres), then refines all camera poses and the other
 /// board poses jointly (bundle adjustment; intrinsics fixed).
@@ -208,6 +276,8 @@ pub fn calibrate_extrinsics(
         });
     }
 
+    let joint_turns = joint_reference_turns(board, inputs, config)?;
+
     // Initialization: place cameras and boards in turn.
     let mut camera_from_world: Vec<Option<Isometry3<f64>>> = vec![None; inputs.len()];
     let mut world_from_board: Vec<Option<Isometry3<f64>>> = vec![None; boards];
@@ -233,7 +303,9 @@ pub fn calibrate_extrinsics(
                 .as_ref()
                 .and_then(|r| r.find(&input.camera.name))
                 .map(|(_, cam)| cam.centre());
-            if let Some(reference_centre) = reference {
+            if let Some(t) = joint_turns[c] {
+                turn = t;
+            } else if let Some(reference_centre) = reference {
                 let plain = pose_of(false)?;
                 let other = pose_of(true)?;
                 let d = |p: &Isometry3<f64>| (p.inverse() * Point3::origin() - reference_centre).norm();

@@ -236,3 +236,51 @@ fn a_reference_rig_resolves_the_board_symmetry() {
     }
     assert_eq!(result.cameras.iter().map(|f| f.turned).collect::<Vec<_>>(), [false, true, false, true]);
 }
+
+#[test]
+fn a_reference_that_labels_the_board_differently_still_makes_the_cameras_agree() {
+    use voxtrack_calib::{CameraObservations, ExtrinsicsConfig, calibrate_extrinsics};
+    let board = common::board();
+    let cameras = rig();
+    let inputs: Vec<CameraObservations> = cameras
+        .iter()
+        .enumerate()
+        .map(|(c, cam)| {
+            let mut v = observe(cam, &nalgebra::Isometry3::identity(), 10 + c as u64);
+            if c % 2 == 1 {
+                v.corners_px.reverse();
+            }
+            CameraObservations {
+                camera: voxtrack_camera::Camera {
+                    camera_from_world: nalgebra::Isometry3::identity(),
+                    ..cam.clone()
+                },
+                views: vec![(0, v)],
+                turn_board: false,
+            }
+        })
+        .collect();
+    // The reference's world: origin at another corner of the board, x along its other side
+    // (as utrecht's config.xml), so no camera's orientation is simply "nearer" to it.
+    let world_from_reference = nalgebra::Isometry3::new(
+        nalgebra::Vector3::new(0.8, 0.0, 0.0),
+        nalgebra::Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+    );
+    let mut reference = voxtrack_camera::CameraRig::new(cameras.clone());
+    for cam in &mut reference.cameras {
+        cam.camera_from_world *= world_from_reference;
+    }
+    let config = ExtrinsicsConfig { reference: Some(reference) };
+    let result = calibrate_extrinsics(&board, &inputs, &config).unwrap();
+    // Every pair of cameras as far apart as in truth (consistent orientations).
+    let centres: Vec<nalgebra::Point3<f64>> =
+        result.cameras.iter().map(|f| nalgebra::Point3::from(nalgebra::Vector3::from(f.centre_m))).collect();
+    for i in 0..cameras.len() {
+        for j in i + 1..cameras.len() {
+            let ours = (centres[i] - centres[j]).norm();
+            let truth = (cameras[i].centre() - cameras[j].centre()).norm();
+            assert!((ours - truth).abs() < 0.02, "cameras {i}, {j}: {ours} vs {truth}");
+        }
+    }
+    assert!(result.rms_px < 0.5, "rms {}", result.rms_px);
+}
