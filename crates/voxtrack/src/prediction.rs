@@ -20,17 +20,39 @@
 //!   accepted predicts its own next position), hands found on the wrong sides of the body are
 //!   swapped, and the head's skin offset from the model's head marker is learnt online.
 //!
-//! # Measured (2-core machine shared with other builds; with vs `--no-predict`)
-//! Defaults as committed (goals on, fitted-angle σ 0.15 rad), by
-//! `VT_ONLY=1 cargo run --release -p voxtrack --example predict_tune -- SECONDS CLIPS…`;
-//! the `--no-predict` figures by `voxtrack … --compare` (prediction plays no part in them):
-//! - demo (766 frames): 70.7 mm, lost 0 vs 74.2 mm, lost 17.
-//! - CMU, 10 s: 92.8 mm, lost 27.34 % vs 109.0 mm, 27.82 % (the hops leave the 2.5 m box).
-//! - Bandai Namco `normal_001`, 3 s: 81.0 mm, lost 11.78 % vs 102.4 mm, 18.05 %.
-//! - 14 Bandai clips that stay in the box, 6 s, every 4th frame: 88.3 mm, lost 30 vs
-//!   105.7 mm, lost 55 of 453.
-//! - Features (skin centroid vs the truth's skin point): hands median 10–15 mm, head 46–92 mm
-//!   from the truth's head joint (the face's skin is not at the head joint).
+//! - After an initialization the next [`PredictionConfig::race_after_init_frames`] frames race
+//!   a fresh initialization against the tracked pose (besides the tracker's periodic race): a
+//!   bad first model otherwise survives until the periodic race, and its skin features follow
+//!   it (blob identities come from the model's predicted hands).
+//!
+//! # Measured (2-core machine shared with other builds; with vs `--no-predict`, same run)
+//! By `RAYON_NUM_THREADS=1 cargo run --release -p voxtrack --example predict_study -- 5 4 CLIPS…`
+//! (trackers in lockstep on the same rendered frames; lost = lost or over 150 mm; CPU = the
+//! tracker steps' thread CPU time):
+//! - 14 Bandai Namco clips that stay in the box (dataset-1 bow, bye, byebye, call, guide,
+//!   punch, respond, slash; dataset-2 raise-up-* and wave-* `normal_001`), 5 s, every 4th
+//!   frame: 79.6 mm, lost 10 of 413 vs 107.5 mm, lost 53 (ratio 0.19), CPU 1.41× (without the
+//!   races after an initialization: 89.1 mm, lost 18, ratio 0.34, CPU 1.03×; those races
+//!   without prediction: 102.8 mm, lost 58).
+//! - Held out (the 12 dataset-2 raise-up-* and wave-* `normal_002`/`normal_003` clips), same
+//!   settings: 81.4 mm, lost 22 of 316 vs 126.9 mm, lost 81 (ratio 0.27), CPU 1.57× (without
+//!   the races: 89.8 mm, lost 34, ratio 0.42; the races without prediction: 111.0 mm, 41).
+//! - Measured worse on the 14 clips and left off: velocity damping 4 / 10 / 25 s⁻¹ (lost 52 /
+//!   46 / 35 of 413), angle density 5 (lost 28), the per-DOF densities of
+//!   [`MOTION_ACCEL_DENSITIES`] ×1 / ×0.3 (lost 25 / 27); a second fit from the last pose,
+//!   kept when it scored better (lost 47: the voxel score prefers wrong arms), an IK step
+//!   of an arm to its far hand feature and a race triggered by features far from the model
+//!   (no change: after a bad initialization the features follow the wrong model).
+//! - The prediction as a start pose is worse than the last fitted pose at every 4th frame
+//!   (96.0 vs 85.4 mm over the joints, 14 clips): the gain comes from the features (fit goals,
+//!   filter update) and the races, not from extrapolation.
+//! - Features (skin centroid): hands median 14 mm from the truth's skin point; head 34–74 mm
+//!   from the truth's head joint but 2–24 mm (median per clip) from the head joint moved by
+//!   the clip's mean offset of the feature in the head frame (the face's skin: 0–66 mm
+//!   forward, 25–44 mm up of the head joint, depending on the skeleton and the head's pose).
+//! - Earlier figures (before the races, `predict_tune`): demo 70.7 mm, lost 0 vs 74.2 mm, 17;
+//!   CMU 10 s 92.8 mm, 27.34 % vs 109.0 mm, 27.82 %; Bandai `normal_001` 3 s 81.0 mm,
+//!   11.78 % vs 102.4 mm, 18.05 %.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Point3, Vector3};
 use voxtrack_body::{Goal, Marker, Skeleton, goal_jacobian};
@@ -46,6 +68,68 @@ use voxtrack_filter::{
 /// (measured on three skeletons by voxtrack-features' accuracy example).
 pub const HAND_SKIN_BEYOND_WRIST_M: f64 = 0.036;
 
+/// White-noise acceleration density per DOF (rad² / s³, root position m² / s³) that a
+/// constant-velocity model needs at a tracking step of 4 clip frames (0.133 s), estimated
+/// from the motion capture by `examples/predict_q.rs`: the model posed on the truth joints by
+/// IK every 4th frame of the first 10 s of the 15 Bandai Namco dataset-1 clips and the 20
+/// dataset-2 `normal_001`/`normal_002` clips, `q = 1.5 E[(Δ²q)²] / h³` (all clips pooled;
+/// walks and runs included, so legs and root get large figures). Used with
+/// [`PredictionConfig::motion_accel_densities`]; measured worse than the uniform default (see
+/// the module docs).
+/// DOFs the canonical joints do not determine (wrists, ankles) measure 0 and get
+/// [`MIN_MOTION_ACCEL_DENSITY`]; shoulder twists are only loosely determined by the joints (their
+/// figure includes IK noise).
+pub const MOTION_ACCEL_DENSITIES: [(&str, f64); 43] = [
+    ("root_x", 0.1),
+    ("root_y", 0.4),
+    ("root_z", 0.6),
+    ("root_yaw", 10.6),
+    ("root_pitch", 18.2),
+    ("root_roll", 6.1),
+    ("lumbar_twist", 113.8),
+    ("lumbar_flex", 21.4),
+    ("lumbar_bend", 79.6),
+    ("thoracic_twist", 38.7),
+    ("thoracic_flex", 4.3),
+    ("thoracic_bend", 11.2),
+    ("neck_twist", 4.9),
+    ("neck_flex", 6.8),
+    ("neck_bend", 4.5),
+    ("l_clavicle_elevate", 4.0),
+    ("l_clavicle_protract", 4.8),
+    ("l_shoulder_flex", 27.4),
+    ("l_shoulder_abduct", 6.6),
+    ("l_shoulder_twist", 138.1),
+    ("l_elbow_flex", 57.6),
+    ("l_wrist_flex", 0.0),
+    ("l_wrist_deviate", 0.0),
+    ("l_hip_flex", 22.7),
+    ("l_hip_abduct", 6.8),
+    ("l_hip_twist", 65.5),
+    ("l_knee_flex", 115.5),
+    ("l_ankle_flex", 0.0),
+    ("l_ankle_invert", 0.0),
+    ("r_clavicle_elevate", 3.3),
+    ("r_clavicle_protract", 5.2),
+    ("r_shoulder_flex", 25.0),
+    ("r_shoulder_abduct", 4.6),
+    ("r_shoulder_twist", 124.1),
+    ("r_elbow_flex", 23.2),
+    ("r_wrist_flex", 0.0),
+    ("r_wrist_deviate", 0.0),
+    ("r_hip_flex", 22.1),
+    ("r_hip_abduct", 6.0),
+    ("r_hip_twist", 42.1),
+    ("r_knee_flex", 97.0),
+    ("r_ankle_flex", 0.0),
+    ("r_ankle_invert", 0.0),
+];
+
+/// Floor of the per-DOF densities of [`MOTION_ACCEL_DENSITIES`] (rad² / s³).
+pub const MIN_MOTION_ACCEL_DENSITY: f64 = 2.0;
+/// Floor of the per-DOF root-position densities (m² / s³).
+pub const MIN_MOTION_ROOT_ACCEL_DENSITY: f64 = 0.1;
+
 /// Options of the motion prediction, with documented defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PredictionConfig {
@@ -54,6 +138,11 @@ pub struct PredictionConfig {
     pub angle_accel_density: f64,
     /// Same for the root position (m² / s³).
     pub root_accel_density: f64,
+    /// Use the per-DOF densities measured from motion capture ([`MOTION_ACCEL_DENSITIES`],
+    /// times [`PredictionConfig::motion_accel_scale`]) instead of the two uniform ones.
+    pub motion_accel_densities: bool,
+    /// Factor on [`MOTION_ACCEL_DENSITIES`].
+    pub motion_accel_scale: f64,
     /// Standard deviation of a fitted joint angle (rad).
     pub fit_sigma_rad: f64,
     /// Standard deviation of the fitted root position (m).
@@ -83,6 +172,12 @@ pub struct PredictionConfig {
     pub feature_gate_probability: Option<f64>,
     /// Adapt each source's `R` to its recent consistency.
     pub adaptive: bool,
+    /// The rates decay at this rate between frames (1/s; 0: constant velocity), see
+    /// [`ConstantVelocity::with_velocity_damping`].
+    pub velocity_damping_per_s: f64,
+    /// After an initialization, race a fresh initialization against the tracked pose in this
+    /// many of the next tracked frames (besides the periodic race); 0: only the periodic race.
+    pub race_after_init_frames: usize,
 }
 
 impl Default for PredictionConfig {
@@ -90,6 +185,8 @@ impl Default for PredictionConfig {
         Self {
             angle_accel_density: 20.0,
             root_accel_density: 2.0,
+            motion_accel_densities: false,
+            motion_accel_scale: 1.0,
             // 0.15 rad measured better than 0.05 rad: quick set 68.2 vs 69.4 mm, Bandai subset
             // (24 clips, 3 s) 81.0 vs 85.9 mm and lost 11.78 vs 13.09 %.
             fit_sigma_rad: 0.15,
@@ -107,6 +204,11 @@ impl Default for PredictionConfig {
             control: ControlInput::PositionOffset,
             feature_gate_probability: Some(voxtrack_filter::DEFAULT_GATE_PROBABILITY),
             adaptive: true,
+            velocity_damping_per_s: 0.0,
+            // 14 in-box Bandai clips, 5 s, every 4th frame (examples/predict_study.rs): lost 18 →
+            // 10 of 413 frames, 89.1 → 79.6 mm (no prediction: 53, 107.5 mm); a bad first
+            // model no longer waits for the periodic race (its skin features follow it).
+            race_after_init_frames: 2,
         }
     }
 }
@@ -227,11 +329,25 @@ impl Predictor {
         let n = skeleton.dof_count();
         let prismatic: Vec<bool> =
             skeleton.dofs().iter().map(|d| d.kind == voxtrack_body::DofKind::Prismatic).collect();
-        let densities = prismatic
+        let densities = skeleton
+            .dofs()
             .iter()
-            .map(|&p| if p { config.root_accel_density } else { config.angle_accel_density })
+            .zip(&prismatic)
+            .map(|(dof, &p)| {
+                let uniform = if p { config.root_accel_density } else { config.angle_accel_density };
+                if !config.motion_accel_densities {
+                    return uniform;
+                }
+                let floor = if p { MIN_MOTION_ROOT_ACCEL_DENSITY } else { MIN_MOTION_ACCEL_DENSITY };
+                MOTION_ACCEL_DENSITIES
+                    .iter()
+                    .find(|(name, _)| *name == dof.name)
+                    .map_or(uniform, |&(_, q)| (q * config.motion_accel_scale).max(floor))
+            })
             .collect();
-        let process = ConstantVelocity::with_noise_densities(densities)?.with_control(config.control);
+        let process = ConstantVelocity::with_noise_densities(densities)?
+            .with_control(config.control)
+            .with_velocity_damping(config.velocity_damping_per_s)?;
         let fit_variances: Vec<f64> = prismatic
             .iter()
             .map(|&p| if p { config.fit_root_sigma_m.powi(2) } else { config.fit_sigma_rad.powi(2) })
@@ -423,6 +539,23 @@ mod tests {
         let diff = (&analytic - &numeric).abs().max();
         assert!(diff < 1e-6, "max difference {diff}");
         assert!(analytic.columns(n, n).abs().max() == 0.0);
+    }
+
+    #[test]
+    fn motion_densities_name_every_dof_of_the_model() {
+        let dims = BodyDimensions::from_height(1.7);
+        let skeleton = human_skeleton(&dims).unwrap();
+        for dof in skeleton.dofs() {
+            let entry = MOTION_ACCEL_DENSITIES.iter().find(|(name, _)| *name == dof.name);
+            assert!(entry.is_some_and(|(_, q)| q.is_finite() && *q >= 0.0), "{}", dof.name);
+        }
+        let config = PredictionConfig { motion_accel_densities: true, ..PredictionConfig::default() };
+        let predictor = Predictor::new(&skeleton, config).unwrap();
+        let densities = predictor.process().accel_noise_densities();
+        let elbow = skeleton.dof_index("l_elbow_flex").unwrap();
+        let wrist = skeleton.dof_index("l_wrist_flex").unwrap();
+        assert!(densities[elbow] > MIN_MOTION_ACCEL_DENSITY);
+        assert_eq!(densities[wrist], MIN_MOTION_ACCEL_DENSITY);
     }
 
     #[test]

@@ -266,6 +266,9 @@ pub struct Tracker {
     previous_features: Option<(Features3d, [bool; 3])>,
     /// Where the head's skin sits relative to the model's head marker (head frame, m).
     head_offset_m: Option<Vector3<f64>>,
+    /// Race a fresh initialization against the tracked pose in this many of the next frames
+    /// (a new model is unverified: [`PredictionConfig::race_after_init_frames`]).
+    race_next: usize,
 }
 
 impl Tracker {
@@ -292,6 +295,7 @@ impl Tracker {
             prepared: None,
             previous_features: None,
             head_offset_m: None,
+            race_next: 0,
             silhouettes,
             health,
             masks,
@@ -656,7 +660,9 @@ impl Tracker {
         self.field.rebuild(self.component.iter().map(|[i, j, k]| grid.centre(i, j, k)));
         let mut initialized = false;
         let race = self.subject.is_some()
-            && self.config.reinit_every.is_some_and(|n| n > 0 && index.is_multiple_of(n));
+            && (self.race_next > 0
+                || self.config.reinit_every.is_some_and(|n| n > 0 && index.is_multiple_of(n)));
+        self.race_next = self.race_next.saturating_sub(1);
         if self.subject.is_none() || race {
             // Initialization searches many hypotheses: twice the points of a frame-to-frame fit.
             let all_stride = surface_count.div_ceil(2 * self.config.max_fit_points.max(1)).max(1);
@@ -791,6 +797,11 @@ impl Tracker {
             self.previous_features = None;
         }
         self.learn_head_offset(&skeleton, &q);
+        if initialized && self.config.predict {
+            // A new model is unverified (and the skin features follow it): race it against
+            // fresh initializations in the next frames instead of waiting for the periodic race.
+            self.race_next = self.config.prediction.race_after_init_frames;
+        }
         self.previous_features = self.last_features.map(|f| (f, prepared.verdicts.map(|v| v.accepted)));
         let Some(subject) = self.subject.as_mut() else {
             return Ok(lost_state(timings));
