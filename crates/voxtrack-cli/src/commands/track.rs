@@ -1,5 +1,5 @@
 //! `voxtrack track DATASET --out DIR [--resolution R] [--no-predict] [--every K] [--save-hull]
-//! [--save-masks] [--formats …]`.
+//! [--save-masks] [--formats …] [--model MODEL [--hmm-control]]`.
 //!
 //! DATASET is a dataset directory, a `dataset.toml` manifest or a directory holding one
 //! (`voxtrack_capture::open`). Every output is written as the run goes, so a run stopped
@@ -7,6 +7,9 @@
 //! - `DIR/track.json` (`voxtrack eval --track DIR` reads it), `DIR/joints.csv`,
 //!   `DIR/track.trc` (OpenSim), `DIR/track.c3d`, `DIR/track.bvh` (Blender): see
 //!   `voxtrack_export` for axes and units;
+//! - with `--model MODEL` (from `voxtrack learn`), the movement recognizer's online label of
+//!   every frame: a `"label"` field in track.json's frames and a last `label` column in
+//!   joints.csv (`--hmm-control`: its predicted pose is also the filter's control input);
 //! - with `--save-hull`, `DIR/hull/NNNNNN.ply` (the person's hull as a marching-tetrahedra
 //!   mesh, world metres), and with `--save-masks`, `DIR/masks/<camera>/NNNNNN.png` (the
 //!   silhouettes at the camera's image size); each written to a temporary name and renamed;
@@ -107,6 +110,13 @@ pub struct TrackArgs {
     /// The frame drawn by `--overlay` (the first tracked one at or after it).
     #[arg(long, default_value_t = 0)]
     overlay_frame: usize,
+    /// Movement model (`voxtrack learn`): recognize the movement online from the tracked
+    /// poses; every frame of track.json gets a `"label"` and joints.csv a last `label` column.
+    #[arg(long, value_name = "MODEL")]
+    model: Option<PathBuf>,
+    /// With --model: the model's predicted pose is the motion filter's control input.
+    #[arg(long, requires = "model")]
+    hmm_control: bool,
 }
 
 /// What one frame's outputs see (the place a rerun logger hooks in, too).
@@ -121,6 +131,8 @@ pub struct FrameView<'a> {
     pub tracker: &'a Tracker,
     /// The tracker's output for this frame.
     pub state: &'a TrackState,
+    /// The movement recognizer's online label after this frame (with `--model`).
+    pub label: Option<&'a str>,
 }
 
 /// One kind of per-frame output.
@@ -268,7 +280,7 @@ impl FrameSink for MotionSink {
             (Some(skeleton), Some(q)) if !state.lost => Some((skeleton, q.as_slice())),
             _ => None,
         };
-        self.outputs.write_frame(&frame, pose)?;
+        self.outputs.write_labelled_frame(&frame, pose, view.label)?;
         self.tracker_ms += state.timings.total_ms();
         self.tracked += 1;
         self.outputs.set_tracker_fps(Some(1000.0 * self.tracked as f64 / self.tracker_ms.max(1e-9)))?;
@@ -338,6 +350,20 @@ fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> anyhow::Result<()>
     let tmp = path.with_file_name(format!(".{name}.part"));
     write(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}
+
+/// Feeds the frame's tracked pose to the movement recognizer (`--model`); its online label.
+fn observe(
+    online: &mut Option<voxtrack::recognition::OnlineMotion>,
+    state: &TrackState,
+    clock: &mut StageClock,
+) -> Option<String> {
+    let online = online.as_mut()?;
+    let t = Instant::now();
+    let joints = if state.lost { None } else { state.joints.as_ref() };
+    let label = online.observe(state.index, joints).map(String::from);
+    clock.add("movement recognition", ms_since(t));
+    label
 }
 
 /// Per-stage milliseconds, accumulated over the run.
@@ -444,6 +470,16 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
     let config = tracker_config(args, dataset.as_ref())?;
     let grid = config.grid;
     let mut tracker = Tracker::new(&rig, config)?;
+    let mut online = match &args.model {
+        Some(path) => {
+            let model = voxtrack_motion::MotionModelSet::load(path)
+                .with_context(|| format!("reading {}", path.display()))?;
+            let config =
+                voxtrack::recognition::RecognitionConfig { control: args.hmm_control, ..Default::default() };
+            Some(voxtrack::recognition::OnlineMotion::new(&model, dataset.fps(), args.every, config)?)
+        }
+        None => None,
+    };
     // A manifest that gives silhouettes and no background (dancer-8view) is tracked from its
     // silhouettes; a synthetic directory's masks/ are ground truth and used only on request.
     let given_masks = args.given_masks
@@ -476,7 +512,7 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
         bvh: has(Format::Bvh),
     };
     let mut motion = MotionSink {
-        outputs: MotionOutputs::create(&args.out, &output_config)?,
+        outputs: MotionOutputs::create_with_labels(&args.out, &output_config, args.model.is_some())?,
         tracker_ms: 0.0,
         tracked: 0,
     };
@@ -539,7 +575,15 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
             clock.add("read masks", ms_since(t));
             let state = tracker.step_masks(index, frames.timestamp, &masks)?;
             add_tracker_stages(&mut clock, &state);
-            let view = FrameView { index, frames: &frames, masks: &masks, tracker: &tracker, state: &state };
+            let label = observe(&mut online, &state, &mut clock);
+            let view = FrameView {
+                index,
+                frames: &frames,
+                masks: &masks,
+                tracker: &tracker,
+                state: &state,
+                label: label.as_deref(),
+            };
             run_sinks(&mut motion, &mut sinks, &view, &mut clock)?;
             state
         } else {
@@ -547,16 +591,23 @@ pub fn run(args: &TrackArgs) -> anyhow::Result<()> {
             clock.add("read frames", ms_since(t));
             let state = tracker.step(&frames)?;
             add_tracker_stages(&mut clock, &state);
+            let label = observe(&mut online, &state, &mut clock);
             let view = FrameView {
                 index,
                 frames: &frames,
                 masks: tracker.masks(),
                 tracker: &tracker,
                 state: &state,
+                label: label.as_deref(),
             };
             run_sinks(&mut motion, &mut sinks, &view, &mut clock)?;
             state
         };
+        if let Some(online) = &online {
+            let t = Instant::now();
+            tracker.set_control(online.control(&tracker));
+            clock.add("movement control", ms_since(t));
+        }
         done += 1;
         lost += usize::from(state.lost);
         bar.inc(1);
