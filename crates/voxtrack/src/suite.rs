@@ -169,6 +169,10 @@ pub struct ClipResult {
     pub label: Option<String>,
     /// With a recognizer and control: tracked frames whose prediction had a control input.
     pub controlled_frames: usize,
+    /// Per tracked frame with a prediction: distance (m) of the filter's predicted wrists
+    /// (left, right; before any measurement of the frame) from the truth's.
+    #[serde(skip)]
+    pub predicted_wrist_errors_m: Vec<[f64; 2]>,
 }
 
 /// Errors of the 3-D head and hands found by skin colour, against the truth, per feature in
@@ -309,6 +313,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         .map_err(|source| SuiteError::Motion { clip: name.clone(), source })?;
     let mut labels = Vec::new();
     let mut controlled_frames = 0;
+    let mut predicted_wrist_errors_m = Vec::new();
     if config.masks == MaskSource::Silhouettes {
         let plates = renderer.background_plates();
         tracker.learn_background(&plates).map_err(tracker_err)?;
@@ -331,6 +336,14 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
             MaskSource::Silhouettes => tracker.step(&rendered.frame_set),
         }
         .map_err(tracker_err)?;
+        if let (Some(q), Some(skeleton)) = (&state.predicted_pose, tracker.skeleton()) {
+            use voxtrack_core::CanonicalJoint as CJ;
+            let mut q = q.clone();
+            skeleton.clamp(&mut q);
+            let predicted = skeleton.canonical_positions(&skeleton.forward(&q));
+            predicted_wrist_errors_m
+                .push([CJ::LWrist, CJ::RWrist].map(|j| (predicted.get(j) - rendered.truth.get(j)).norm()));
+        }
         if let Some(online) = online.as_mut() {
             let joints = if state.lost { None } else { state.joints.as_ref() };
             labels.push(online.observe(index, joints).map(String::from));
@@ -420,6 +433,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         label: labels.last().cloned().flatten(),
         labels,
         controlled_frames,
+        predicted_wrist_errors_m,
     })
 }
 

@@ -285,9 +285,19 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
     {
         let (a, b) = (overall(&cv.results).mpjpe_mm, overall(&hmm.results).mpjpe_mm);
         if let (Some(a), Some(b), false) = (a, b, args.json) {
+            let wrists = |run: &Run| {
+                let e: Vec<f64> = run
+                    .results
+                    .iter()
+                    .flat_map(|r| r.predicted_wrist_errors_m.iter().flatten().copied())
+                    .collect();
+                1e3 * e.iter().sum::<f64>() / e.len().max(1) as f64
+            };
             println!(
-                "HMM control vs constant velocity alone: MPJPE {b:.1} vs {a:.1} mm ({:+.1} %)",
-                100.0 * (b - a) / a.max(1e-9)
+                "HMM control vs constant velocity alone: MPJPE {b:.1} vs {a:.1} mm ({:+.1} %); predicted wrists {:.1} vs {:.1} mm from the truth",
+                100.0 * (b - a) / a.max(1e-9),
+                wrists(hmm),
+                wrists(cv)
             );
         }
     }
