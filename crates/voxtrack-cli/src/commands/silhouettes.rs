@@ -4,10 +4,12 @@
 use anyhow::Context;
 use clap::Args;
 use std::path::PathBuf;
-use voxtrack::core::FrameSet;
+use voxtrack::core::{FrameSet, RgbImage};
 use voxtrack_capture::PlatesOrigin;
 use voxtrack_silhouette::quality::QualityAccumulator;
-use voxtrack_silhouette::{CleanupConfig, Mixture, MixtureConfig, SilhouetteExtractor};
+use voxtrack_silhouette::{
+    CleanupConfig, Mixture, MixtureConfig, RecordingPlateConfig, SilhouetteExtractor, plate_from_recording,
+};
 
 /// Arguments of `voxtrack silhouettes`.
 #[derive(Debug, Args)]
@@ -23,6 +25,11 @@ pub struct SilhouettesArgs {
     /// Frame rate (default: the manifest's, the videos', truth.json's, else 30).
     #[arg(long)]
     fps: Option<f64>,
+    /// Recordings without empty-scene plates: learn the plain temporal median of the
+    /// sampled frames instead of the median over the samples in which each pixel is away
+    /// from the moving person (`voxtrack_silhouette::plate_from_recording`).
+    #[arg(long)]
+    median_plate: bool,
 }
 
 /// Writes a mask as an 8-bit PNG (0 or 255).
@@ -47,7 +54,40 @@ pub fn run(args: &SilhouettesArgs) -> anyhow::Result<()> {
     let models =
         (0..rig.len()).map(|_| Mixture::new(MixtureConfig::default())).collect::<Result<Vec<_>, _>>()?;
     let mut extractor = SilhouetteExtractor::new(models, CleanupConfig::default())?;
+    let recording = match source.plates_origin() {
+        PlatesOrigin::Recording { samples } if !args.median_plate => Some(samples),
+        _ => None,
+    };
+    if let Some(samples) = recording {
+        // Time-ordered samples of every camera, then one plate per camera.
+        let mut per_camera: Vec<Vec<RgbImage>> = vec![Vec::new(); rig.len()];
+        let mut set = FrameSet { index: 0, timestamp: Default::default(), images: Vec::new() };
+        let indices = voxtrack_capture::plates::sample_indices(source.frame_count(), samples);
+        for &index in &indices {
+            source
+                .read_into(index, &mut set)
+                .with_context(|| format!("reading frame {index} for the plates"))?;
+            for (frames, image) in per_camera.iter_mut().zip(&set.images) {
+                frames.push(image.clone());
+            }
+        }
+        let mut plates = Vec::with_capacity(rig.len());
+        for (camera, frames) in rig.cameras.iter().zip(&per_camera) {
+            let plate = plate_from_recording(frames, &RecordingPlateConfig::default())
+                .with_context(|| format!("{}: background plate from the recording", camera.name))?;
+            eprintln!(
+                "{}: no empty-scene plates: plate from {} frames of the recording, each pixel's median over \
+                 the frames it is away from the moving person ({:.1} % of the pixels; the rest plain median)",
+                camera.name,
+                frames.len(),
+                100.0 * plate.resolved_fraction()
+            );
+            plates.push(plate.plate);
+        }
+        extractor.learn_plates(&plates)?;
+    }
     match source.background_frames()? {
+        _ if recording.is_some() => {}
         Some(frames) => {
             // Every sampled empty-scene frame trains the model (a video's plate is their median).
             let samples = frames.iter().map(Vec::len).min().unwrap_or(0);
