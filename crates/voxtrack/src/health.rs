@@ -12,8 +12,10 @@
 //!   below [`HealthConfig::dark_fraction`] of the camera's running healthy mean;
 //! - **frozen**: the mean absolute difference to the previous frame's sample is below
 //!   [`HealthConfig::frozen_max_mean_diff_levels`] (a live sensor's noise alone gives about
-//!   2.3 levels at σ = 2; an identical repeated image gives 0). A noise-free feed of a still
-//!   scene would read as frozen;
+//!   2.3 levels at σ = 2; an identical repeated image gives 0). When every camera that is
+//!   neither missing nor black reads as frozen in the same frame, none is: that is a still
+//!   scene (or a noise-free or heavily compressed feed, or a duplicated frame set), not a
+//!   frozen camera;
 //! - **flooded**: more than [`HealthConfig::flooded_min_fraction`] of the silhouette is
 //!   foreground (lighting change, a bumped camera, the background model broken).
 //!
@@ -321,7 +323,19 @@ impl HealthMonitor {
             };
             any_missing |= image.is_none();
             state.image_fault = fault;
-            let command = if fault.is_some() { MODEL_SKIP } else { MODEL_RUN };
+        }
+        // Every live-looking camera frozen at once: the scene is still, the cameras are fine.
+        let mut judged = self
+            .cameras
+            .iter()
+            .filter(|c| !matches!(c.image_fault, Some(CameraFault::Missing) | Some(CameraFault::Black)));
+        let all_frozen =
+            judged.clone().next().is_some() && judged.all(|c| c.image_fault == Some(CameraFault::Frozen));
+        for state in &mut self.cameras {
+            if all_frozen && state.image_fault == Some(CameraFault::Frozen) {
+                state.image_fault = None;
+            }
+            let command = if state.image_fault.is_some() { MODEL_SKIP } else { MODEL_RUN };
             // A pending reset survives a good frame until the model has run it.
             if command == MODEL_SKIP || state.command.load(Ordering::Relaxed) != MODEL_RESET {
                 state.command.store(command, Ordering::Relaxed);
@@ -519,6 +533,21 @@ mod tests {
         // A wrong size counts as missing too.
         let conditions = run(30, 10..20, |_| RgbImage::new(W / 2, H));
         assert_failure_then_recovery(&conditions, 10..20, CameraFault::Missing);
+    }
+
+    #[test]
+    fn a_still_scene_is_not_a_frozen_camera() {
+        // Every camera repeats its image (a still scene, a duplicated frame set): none fails;
+        // nor when, meanwhile, one of them goes black.
+        let mut monitor = HealthMonitor::new(&[(W, H), (W, H), (W, H)], HealthConfig::default());
+        let masks = vec![person_masks().remove(0), person_masks().remove(0), person_masks().remove(0)];
+        for k in 0..10 {
+            let third = if k >= 5 { RgbImage::new(W, H) } else { live_image(0, 2) };
+            monitor.check_images(&frame_set(k, vec![live_image(0, 0), live_image(0, 1), third]));
+            let active = monitor.check_masks(&masks).to_vec();
+            assert!(active[0] && active[1], "frame {k}: {:?}", monitor.conditions());
+            assert_eq!(active[2], k < 5, "frame {k}: {:?}", monitor.conditions());
+        }
     }
 
     #[test]
