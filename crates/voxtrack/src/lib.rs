@@ -20,7 +20,7 @@ pub mod suite;
 mod tracker;
 
 pub use tracker::{
-    DEFAULT_MAX_FIT_POINTS, StageTimings, TrackState, Tracker, TrackerConfig, TrackerError,
+    DEFAULT_MAX_FIT_POINTS, DEFAULT_REINIT_EVERY, StageTimings, TrackState, Tracker, TrackerConfig, TrackerError,
     dimensions_for_height,
 };
 pub use voxtrack_body as body;
