@@ -700,8 +700,13 @@ impl Tracker {
                         Some(&self.field),
                         &self.config.fit,
                     );
-                    let own_score =
-                        fit_score(&subject.skeleton, &own, &self.all_points, Some(&self.field), &self.config.fit);
+                    let own_score = fit_score(
+                        &subject.skeleton,
+                        &own,
+                        &self.all_points,
+                        Some(&self.field),
+                        &self.config.fit,
+                    );
                     if init.score < tracked_score.min(own_score) * REINIT_MARGIN {
                         // A different model (new proportions): the filter starts over.
                         *subject = init.into();
