@@ -2,7 +2,7 @@
 //! the fitter run from there on the hull of the exact masks, and compare both with the truth.
 //! The gap between the two figures is the fitter's bias.
 //!
-//! `cargo run --release -p voxtrack --example fit_from_truth -- CLIP.bvh [SECONDS] [HEIGHT_M]`
+//! `[VT_RIG=corners|ring8] cargo run --release -p voxtrack --example fit_from_truth -- CLIP.bvh [SECONDS] [HEIGHT_M]`
 
 use voxtrack::body::{BodyDimensions, DampedLeastSquares, Goal, IkSolver, human_skeleton, standing_pose};
 use voxtrack::core::{CanonicalJoint, JointPositions};
@@ -12,6 +12,21 @@ use voxtrack::{Tracker, TrackerConfig};
 
 fn mean_mm(a: &JointPositions, b: &JointPositions) -> f64 {
     a.positions.iter().zip(&b.positions).map(|(x, y)| (x - y).norm()).sum::<f64>() / 16.0 * 1000.0
+}
+
+/// `VT_RIG=corners|ring8` (default: the synthetic default, all round): the rig to render with.
+fn rig_from_env() -> voxtrack::synth::RigSpec {
+    use voxtrack::synth::{RigSpec, RingLayout};
+    let base = RigSpec::default();
+    match std::env::var("VT_RIG").as_deref() {
+        Ok("ring8") => RigSpec { camera_count: 8, ..base },
+        Ok("corners") => RigSpec {
+            layout: RingLayout::Even,
+            first_azimuth_rad: -3.0 * std::f64::consts::FRAC_PI_4,
+            ..base
+        },
+        _ => base,
+    }
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -25,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let frames = (seconds * motion.fps()) as usize;
     let mut renderer = SceneRenderer::new(
-        SynthConfig { frames: Some(frames), ..SynthConfig::default() },
+        SynthConfig { frames: Some(frames), rig: rig_from_env(), ..SynthConfig::default() },
         clip_track_from_motion(&motion)?,
     )?;
     let mut config = TrackerConfig::with_resolution(128)?;
