@@ -309,3 +309,74 @@ pub fn write_png(image: &RgbImage, path: &std::path::Path) -> Result<(), image::
         image::ColorType::Rgb8,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use voxtrack_camera::{Camera, Intrinsics};
+
+    fn rig() -> CameraRig {
+        let intrinsics = Intrinsics { fx_px: 200.0, fy_px: 200.0, cx_px: 80.0, cy_px: 60.0, skew_px: 0.0 };
+        let cameras = [(3.0, 0.0), (0.0, 3.0)]
+            .iter()
+            .enumerate()
+            .map(|(k, &(x, y))| {
+                Camera::look_at(
+                    format!("c{k}"),
+                    160,
+                    120,
+                    intrinsics,
+                    &Point3::new(x, y, 1.0),
+                    &Point3::new(0.0, 0.0, 1.0),
+                    &Vector3::z(),
+                )
+                .unwrap()
+            })
+            .collect();
+        CameraRig::new(cameras)
+    }
+
+    #[test]
+    fn the_hull_is_tinted_and_the_skeleton_drawn_in_every_tile() {
+        let rig = rig();
+        let grid =
+            VoxelGrid::new(Point3::new(-0.5, -0.5, 0.0), Point3::new(0.5, 0.5, 2.0), [8, 8, 16]).unwrap();
+        let mut hull = Occupancy::new(&grid);
+        for k in 4..12 {
+            hull.set(4, 4, k, true);
+        }
+        let images = vec![RgbImage::new(160, 120); 2];
+        let masks: Vec<Mask> = (0..2).map(|_| Mask::new(160, 120)).collect();
+        let mut joints = JointPositions::zeros();
+        for (n, j) in J::ALL.iter().enumerate() {
+            joints.set(*j, Point3::new(0.0, 0.0, 0.6 + 0.05 * n as f64));
+        }
+        let config = HullOverlayConfig { tile_height_px: 100, columns: 2, ..HullOverlayConfig::default() };
+        let sheet = hull_skeleton_overlay(&images, &masks, &rig, &grid, &hull, Some(&joints), &config);
+        assert_eq!(sheet.height(), 100);
+        let tile_w = sheet.width() / 2;
+        for tile in 0..2 {
+            let pixels: Vec<[u8; 3]> = (0..100)
+                .flat_map(|y| (0..tile_w).map(move |x| (x, y)))
+                .filter_map(|(x, y)| sheet.get(tile * tile_w + x, y))
+                .collect();
+            let tinted = pixels.iter().filter(|p| **p == [0, 85, 0]).count();
+            let skeleton = pixels.iter().filter(|p| **p == TRACKED_RGB || **p == JOINT_RGB).count();
+            assert!(tinted > 50, "tile {tile}: {tinted} tinted pixels");
+            assert!(skeleton > 20, "tile {tile}: {skeleton} skeleton pixels");
+        }
+    }
+
+    #[test]
+    fn an_empty_hull_shows_the_whole_view() {
+        let rig = rig();
+        let grid =
+            VoxelGrid::new(Point3::new(-0.5, -0.5, 0.0), Point3::new(0.5, 0.5, 2.0), [8, 8, 16]).unwrap();
+        let hull = Occupancy::new(&grid);
+        let images = vec![RgbImage::new(160, 120); 2];
+        let config = HullOverlayConfig { tile_height_px: 120, columns: 1, ..HullOverlayConfig::default() };
+        let sheet = hull_skeleton_overlay(&images, &[], &rig, &grid, &hull, None, &config);
+        assert_eq!((sheet.width(), sheet.height()), (160, 240));
+    }
+}
