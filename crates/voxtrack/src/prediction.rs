@@ -20,37 +20,41 @@
 //!   accepted predicts its own next position), hands found on the wrong sides of the body are
 //!   swapped, and the head's skin offset from the model's head marker is learnt online.
 //!
-//! - After an initialization the next [`PredictionConfig::race_after_init_frames`] frames race
-//!   a fresh initialization against the tracked pose (besides the tracker's periodic race): a
-//!   bad first model otherwise survives until the periodic race, and its skin features follow
-//!   it (blob identities come from the model's predicted hands).
+//! - Optionally, after an initialization the next [`PredictionConfig::race_after_init_frames`]
+//!   frames race a fresh initialization against the tracked pose: a bad first model otherwise
+//!   survives until a periodic race or a loss, and its skin features follow it (blob
+//!   identities come from the model's predicted hands).
 //!
 //! # Measured (2-core machine shared with other builds; with vs `--no-predict`, same run)
 //! By `RAYON_NUM_THREADS=1 cargo run --release -p voxtrack --example predict_study -- 5 4 CLIPS…`
 //! (trackers in lockstep on the same rendered frames; lost = lost or over 150 mm; CPU = the
-//! tracker steps' thread CPU time):
-//! - 14 Bandai Namco clips that stay in the box (dataset-1 bow, bye, byebye, call, guide,
-//!   punch, respond, slash; dataset-2 raise-up-* and wave-* `normal_001`), 5 s, every 4th
-//!   frame: 79.6 mm, lost 10 of 413 vs 107.5 mm, lost 53 (ratio 0.19), CPU 1.41× (without the
-//!   races after an initialization: 89.1 mm, lost 18, ratio 0.34, CPU 1.03×; those races
-//!   without prediction: 102.8 mm, lost 58).
-//! - Held out (the 12 dataset-2 raise-up-* and wave-* `normal_002`/`normal_003` clips), same
-//!   settings: 81.4 mm, lost 22 of 316 vs 126.9 mm, lost 81 (ratio 0.27), CPU 1.57× (without
-//!   the races: 89.8 mm, lost 34, ratio 0.42; the races without prediction: 111.0 mm, 41).
-//! - Measured worse on the 14 clips and left off: velocity damping 4 / 10 / 25 s⁻¹ (lost 52 /
-//!   46 / 35 of 413), angle density 5 (lost 28), the per-DOF densities of
+//! tracker steps' thread CPU time). "14 clips": the Bandai Namco clips that stay in the box
+//! (dataset-1 bow, bye, byebye, call, guide, punch, respond, slash; dataset-2 raise-up-* and
+//! wave-* `normal_001`); "held out": the 12 dataset-2 raise-up-* and wave-* `normal_002` /
+//! `normal_003` clips; 5 s each, every 4th frame.
+//! - At 3e54ca0 (all-round rig, no periodic re-initialization race), defaults as committed:
+//!   14 clips 89.1 mm, lost 48 of 413 vs 111.1 mm, lost 36 (ratio 1.33: `call` is lost by
+//!   both, 28 vs 29 frames; `slash` only with prediction, 19 vs 0), CPU 1.12×; held out
+//!   60.6 mm, lost 0 of 316 vs 122.8 mm, lost 80, CPU 1.13×. With
+//!   [`PredictionConfig::race_after_init_frames`] = 2: 88.1 mm, lost 48 and 64.1 mm, lost 0, at
+//!   CPU 1.74× and 2.06×.
+//! - Before f760363 (periodic race every 10 frames, old rig) the races after an initialization
+//!   paid: 14 clips lost 18 → 10 of 413 (no prediction 53), held out 34 → 22 of 316 (no
+//!   prediction 81); the same races without prediction did not (lost 58 and 41).
+//! - Measured worse on the 14 clips before f760363 and left off: velocity damping 4 / 10 /
+//!   25 s⁻¹ (lost 52 / 46 / 35 of 413), angle density 5 (lost 28), the per-DOF densities of
 //!   [`MOTION_ACCEL_DENSITIES`] ×1 / ×0.3 (lost 25 / 27); a second fit from the last pose,
 //!   kept when it scored better (lost 47: the voxel score prefers wrong arms), an IK step
 //!   of an arm to its far hand feature and a race triggered by features far from the model
 //!   (no change: after a bad initialization the features follow the wrong model).
 //! - The prediction as a start pose is worse than the last fitted pose at every 4th frame
-//!   (96.0 vs 85.4 mm over the joints, 14 clips): the gain comes from the features (fit goals,
-//!   filter update) and the races, not from extrapolation.
+//!   (at 3e54ca0: 102.3 vs 96.3 mm over the joints, 14 clips; 77.6 vs 69.5 mm held out): the
+//!   gain comes from the features (fit goals, filter update), not from extrapolation.
 //! - Features (skin centroid): hands median 14 mm from the truth's skin point; head 34–74 mm
 //!   from the truth's head joint but 2–24 mm (median per clip) from the head joint moved by
 //!   the clip's mean offset of the feature in the head frame (the face's skin: 0–66 mm
 //!   forward, 25–44 mm up of the head joint, depending on the skeleton and the head's pose).
-//! - Earlier figures (before the races, `predict_tune`): demo 70.7 mm, lost 0 vs 74.2 mm, 17;
+//! - Earlier figures (old rig, `predict_tune`, `e0beefc`): demo 70.7 mm, lost 0 vs 74.2 mm, 17;
 //!   CMU 10 s 92.8 mm, 27.34 % vs 109.0 mm, 27.82 %; Bandai `normal_001` 3 s 81.0 mm,
 //!   11.78 % vs 102.4 mm, 18.05 %.
 
@@ -205,10 +209,9 @@ impl Default for PredictionConfig {
             feature_gate_probability: Some(voxtrack_filter::DEFAULT_GATE_PROBABILITY),
             adaptive: true,
             velocity_damping_per_s: 0.0,
-            // 14 in-box Bandai clips, 5 s, every 4th frame (examples/predict_study.rs): lost 18 →
-            // 10 of 413 frames, 89.1 → 79.6 mm (no prediction: 53, 107.5 mm); a bad first
-            // model no longer waits for the periodic race (its skin features follow it).
-            race_after_init_frames: 2,
+            // Helped before f760363 (periodic race on, old rig: 14 in-box clips lost 18 -> 10 of
+            // 413); since then neutral or worse at twice the CPU (module docs): off.
+            race_after_init_frames: 0,
         }
     }
 }
