@@ -254,6 +254,69 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
+    use nalgebra::Point3;
+    use voxtrack_motion::{LabelledClip, LearnConfig, learn_supervised};
+
+    fn clip(label: &str, wave: bool, phase: f64) -> LabelledClip {
+        let poses = (0..60)
+            .map(|t| {
+                let s = (t as f64 * 0.3 + phase).sin();
+                let mut p = JointPositions::zeros();
+                for (j, xyz) in [
+                    (CanonicalJoint::Pelvis, [0.0, 0.0, 1.0]),
+                    (CanonicalJoint::Neck, [0.0, 0.0, 1.5]),
+                    (CanonicalJoint::Head, [0.0, 0.0, 1.65]),
+                    (CanonicalJoint::LHip, [0.0, 0.1, 0.95]),
+                    (CanonicalJoint::RHip, [0.0, -0.1, 0.95]),
+                    (CanonicalJoint::LShoulder, [0.0, 0.2, 1.45]),
+                    (CanonicalJoint::RShoulder, [0.0, -0.2, 1.45]),
+                    (CanonicalJoint::LWrist, [0.0, 0.25, 0.95]),
+                    (
+                        CanonicalJoint::RWrist,
+                        [0.0, -0.25, if wave { 1.7 + 0.1 * s } else { 0.95 + 0.02 * s }],
+                    ),
+                    (CanonicalJoint::LAnkle, [0.0, 0.1, 0.08]),
+                    (CanonicalJoint::RAnkle, [0.0, -0.1, 0.08]),
+                ] {
+                    p.set(j, Point3::new(xyz[0], xyz[1], xyz[2]));
+                }
+                p
+            })
+            .collect();
+        LabelledClip { label: label.into(), poses, fps: 30.0, style: None, path: None }
+    }
+
+    #[test]
+    fn online_labels_with_skipped_frames_and_checked_options() {
+        let clips = [
+            clip("rest", false, 0.0),
+            clip("rest", false, 1.0),
+            clip("wave", true, 0.0),
+            clip("wave", true, 2.0),
+        ];
+        let model = learn_supervised(&clips, &LearnConfig { states: 3, ..LearnConfig::default() }).unwrap();
+        let test = clip("wave", true, 0.7);
+        let mut online = OnlineMotion::new(&model, 30.0, 4, RecognitionConfig::default()).unwrap();
+        assert_eq!(online.label(), None);
+        for index in (0..test.poses.len()).step_by(4) {
+            online.observe(index, Some(&test.poses[index]));
+        }
+        assert_eq!(online.label(), Some("wave"));
+        assert!(online.confidence() > 0.5);
+        // Frames not tracked were pushed as missing: the recognizer kept the clip's rate.
+        assert_eq!(online.recognizer().frames(), (57, 15));
+        // An index not after the last is ignored.
+        online.observe(3, None);
+        assert_eq!(online.recognizer().frames().0, 57);
+        for bad in [
+            RecognitionConfig { gain: 1.5, ..RecognitionConfig::default() },
+            RecognitionConfig { max_shift_m: f64::NAN, ..RecognitionConfig::default() },
+            RecognitionConfig { damping: 0.0, ..RecognitionConfig::default() },
+        ] {
+            assert!(OnlineMotion::new(&model, 30.0, 1, bad).is_err());
+        }
+    }
+
     #[test]
     fn runs_of_labels() {
         let f = |s: &str| Some(s.to_string());
