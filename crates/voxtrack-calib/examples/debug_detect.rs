@@ -10,8 +10,16 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let img = image::open(&args[1]).unwrap().to_luma8();
     let board = Board::new(8, 6, 0.115).unwrap();
-    let (cands, grid) = voxtrack_calib::detect::debug_detect(&img, &board, &DetectorConfig::default());
-    let partial = DetectorConfig { min_corner_fraction: 0.5, ..DetectorConfig::default() };
+    // BLUR / CONTRAST override the detector's blur sigma and edge contrast (experiments).
+    let mut config = DetectorConfig::default();
+    if let Some(v) = std::env::var("BLUR").ok().and_then(|v| v.parse().ok()) {
+        config.blur_sigma_px = v;
+    }
+    if let Some(v) = std::env::var("CONTRAST").ok().and_then(|v| v.parse().ok()) {
+        config.min_edge_contrast = v;
+    }
+    let (cands, grid) = voxtrack_calib::detect::debug_detect(&img, &board, &config);
+    let partial = DetectorConfig { min_corner_fraction: 0.5, ..config };
     let found = voxtrack_calib::detect_board_corners(&img, &board, &partial);
     println!(
         "detect_board_corners: {:?}",

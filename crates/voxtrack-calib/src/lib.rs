@@ -5,7 +5,9 @@
 //!
 //! Entry points:
 //! - [`read_inputs`] (images, folders, videos) → [`detect_all`] / [`detect_board`] → one
-//!   [`BoardView`] per frame with a full board;
+//!   [`BoardView`] per frame with a full board; [`detect_board_corners`] also returns boards
+//!   partly washed out by glare ([`DetectorConfig::min_corner_fraction`]): the grid must span
+//!   the whole board, so every corner kept has its board index ([`BoardView::corner_ids`]);
 //! - [`calibrate_intrinsics`] → [`IntrinsicCalibration`] (camera matrix, OpenCV distortion,
 //!   per-view and overall RMS, rejected views);
 //! - [`calibrate_extrinsics`] → [`ExtrinsicCalibration`] (a [`voxtrack_camera::CameraRig`] in
@@ -28,6 +30,10 @@
 //! - All geometry in `f64`. Errors: one enum, [`CalibError`].
 //!
 //! # Measured (utrecht-4cam, see the crate's examples and the closing note)
+//! With `min_corner_fraction` 0.5 (the CLI's default for intrinsics) boards are found in
+//! 36/38, 38/43, 36/37 and 58/62 intrinsics frames of cam1–4 (94.7 / 88.4 / 97.3 / 93.5 %),
+//! every view kept in the fit at most 0.5 px RMS (the cap [`IntrinsicsConfig::max_view_rms_px`]).
+//!
 //! The corners of ours and OpenCV's `findChessboardCorners` + `cornerSubPix` agree to about
 //! 0.1 px on the intrinsics frames; on the same corners our solver and OpenCV's
 //! `calibrateCamera` agree (cam3: RMS 0.198 px both, fx 490.58 both).

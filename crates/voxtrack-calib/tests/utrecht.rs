@@ -22,7 +22,9 @@ fn cam3_intrinsics_match_the_student_calibration() {
     let Some(dir) = data() else { return };
     let board = Board::new(8, 6, 0.115).unwrap();
     let frames = read_inputs(&[dir.join("cam3/intrinsics_frames")], 1).unwrap();
-    let found = detect_all(&frames, &board, Detector::Ours, &DetectorConfig::default()).unwrap();
+    // Boards partly washed out by glare count (the CLI's default for intrinsics).
+    let config = DetectorConfig { min_corner_fraction: 0.5, ..DetectorConfig::default() };
+    let found = detect_all(&frames, &board, Detector::Ours, &config).unwrap();
     let calib = calibrate_intrinsics(
         &board,
         &found.views,
@@ -34,8 +36,11 @@ fn cam3_intrinsics_match_the_student_calibration() {
     let student = voxtrack_camera::load_any(dir.join("cam3/config.xml")).unwrap().cameras.remove(0);
     let k = calib.intrinsics;
     println!("found {}/{} rms {:.3} {k:?}", found.views.len(), found.total(), calib.rms_px);
-    assert!(found.views.len() >= 15);
+    // Issue #10: a board in at least 90 % of the frames, every view kept at most 0.5 px.
+    assert!(found.views.len() * 10 >= found.total() * 9, "{} of {}", found.views.len(), found.total());
     assert!(calib.rms_px <= 0.5);
+    let worst = calib.views.iter().filter(|v| !v.rejected).map(|v| v.rms_px).fold(0.0, f64::max);
+    assert!(worst <= 0.5, "worst view kept {worst} px");
     assert!((k.fx_px / student.intrinsics.fx_px - 1.0).abs() < 0.03);
     assert!((k.fy_px / student.intrinsics.fy_px - 1.0).abs() < 0.03);
 }
