@@ -52,14 +52,19 @@
 //! - `cargo run --release -p voxtrack-motion --example unsupervised`: purity 0.957 with
 //!   K = 10 (initial partition 0.943; three feminine clips go with another class: left turns
 //!   with walks, raises of both hands with raises of the left).
-//! - Through the tracker (`voxtrack recognize --through-tracker --seconds 3 --save-track`,
-//!   then `--example tracked`; 30 held-out clips, first 3 s, one per style and class, models
-//!   learned from the truth of the other 110): 36.7 % (11/30) from tracked poses against
-//!   100 % from the truth of the same frames (46.7 % before headings were compared modulo
-//!   π). Tracked walks are taken for runs (the tracker loses 2–27 of their 90 frames),
-//!   tracked waves for walking turns (pelvis jitter reads as root motion and turning). With
-//!   `--pose-smoothing 0.1 --noise 0.03,0.08` (training on noisy copies) 56.7 %, truth
-//!   93.3 %; adding `--ergodic` 66.7 % (truth 96.7 %). Far from the 90 % the issue asks.
+//! - Through the tracker (session 3, the all-round default rig of commit 3e54ca0): the 30
+//!   held-out clips (one per style and class, first 3 s) tracked by `voxtrack suite --motions
+//!   TEST --seconds 3 --save-tracks T`, scored by `--example tracked -- --train TRAIN --tracks T
+//!   --clips TEST --seconds 3 [--train-tracks TT --states 8]`. Models from the truth of the
+//!   other 110 clips alone: 53.3 % (16/30). Learned also from the *tracked* poses of those
+//!   110 training clips ([`learn_supervised_with_tracks`], `voxtrack learn --tracks TT`; the
+//!   held-out clips stay held out), 8 states per class: 80.0 % (24/30) with training tracks
+//!   from the earlier corner rig; truth of the same frames 100 %. What is left: walks taken
+//!   for turns and the reverse (the tracker loses 14–90 of the 90 frames of every locomotion
+//!   clip: they leave the 2.5 m box), one feminine wave of the left hand for a raise.
+//!   [`features::FeatureConfig::path_turn`] (turn rate from the pelvis's direction of
+//!   travel) and dropping the heading's turn rate changed it by a clip or two either way on
+//!   the earlier tracks (measured, not adopted).
 //! - That tracking preset (`voxtrack learn --ergodic --tracking-noise 0.03,0.08
 //!   --pose-smoothing 0.1`; `--example crossval -- --topology ergodic --pose-smoothing 0.1
 //!   --noise 0.03,0.08`) from truth: whole clips 95.7 % (134/140, latency 1.38 s), whole
