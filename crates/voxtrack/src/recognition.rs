@@ -23,6 +23,16 @@
 //! No control is given while the recognizer's best class is less probable than
 //! [`RecognitionConfig::min_confidence`], before the filter runs, or when the filter's
 //! control is not a position offset.
+//!
+//! # Measured (2-core shared machine; commit 3e54ca0, all-round rig)
+//! `voxtrack suite --motions WAVES --every 4 --seconds 10 --hmm-control MODEL [--control-gain G]`
+//! on the 9 held-out wave clips (3 classes × 3 styles), MODEL learned from the truth of the
+//! other 110 clips (`voxtrack learn --motions TRAIN`): MPJPE 57.9 mm with the control (gain
+//! 0.3) and 58.1 mm (gain 0.5) against 58.0 mm with constant velocity alone, same run: no
+//! effect (the issue asks 15 % lower). The predicted wrists are 138 / 145 mm from the truth
+//! against 132 mm without control: four frames ahead the movement model predicts the wrists
+//! no better than constant velocity (as on truth poses in `voxtrack-motion`'s prediction
+//! example), so it cannot lower the error.
 
 use crate::Tracker;
 use crate::prediction::ControlInput;
