@@ -35,7 +35,7 @@ fn zip_low(a: u8x16, b: u8x16) -> u8x16 {
 /// needs no `pshufb`). Each round maps byte `i` of the stream to a position that, after
 /// four rounds, groups the bytes by `i mod 3`.
 #[inline(always)]
-pub(crate) fn split16(t0: u8x16, t1: u8x16, t2: u8x16) -> [u8x16; 3] {
+fn split16(t0: u8x16, t1: u8x16, t2: u8x16) -> [u8x16; 3] {
     let round = |t0: u8x16, t1: u8x16, t2: u8x16| {
         [zip_low(t0, high_half(t1)), zip_low(high_half(t0), t2), zip_low(t1, high_half(t2))]
     };

@@ -19,19 +19,16 @@
 //! Structure-of-arrays i16 planes in blocks of 64 pixels (one mask word, 8 bytes a pixel),
 //! branch-free fixed-length loops on SSE2 i16x8 vectors; [`reference`](mod@reference) is the
 //! plain per-pixel loop. Both perform the same integer operations, so they agree bit for
-//! bit (property test). A whole block is split into channels 16 pixels at a time straight
-//! from its RGB bytes ([`crate::planes`]' byte-interleaving split) and processed from
-//! registers; the last, partial block of a row goes through the plain deinterleave. About
-//! 3.5 M instructions per VGA frame (callgrind, `examples/instructions.rs`), against 5.1 M
-//! with the earlier gather of 32-bit loads and an unsigned multiply that LLVM lowered to
-//! 32-bit multiplies.
+//! bit (property test). A block is first split into channel planes ([`crate::planes`]'
+//! SSE2 byte-interleaving split, 16 pixels at a time), then processed one i16x8 at a time.
+//! (Feeding the split registers straight into the arithmetic took fewer instructions but
+//! ran slower, about 0.55 against 0.37 ms per VGA frame: keep the two loops apart.)
 
 use crate::SilhouetteError;
 use crate::model::{BackgroundModel, check_sizes, validate_plate};
-use crate::planes::{LANES, Planes, VECS, deinterleave_plain, mul_round, mul_round_v, mulhi, split16};
+use crate::planes::{LANES, Planes, VECS, deinterleave, mul_round, mul_round_v, mulhi};
 use voxtrack_core::{Mask, RgbImage};
-use wide::bytemuck::cast;
-use wide::{i8x16, i16x8, u8x16, u16x8};
+use wide::{i16x8, u16x8};
 
 /// Settings of the [`RunningAverage`] model.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -283,14 +280,9 @@ impl RunningAverage {
                 let n = LANES.min(width - x0);
                 let block = &mut self.blocks[y * self.words_per_row + j];
                 let rgb = &row[3 * x0..];
-                let word = match rgb.first_chunk::<{ 3 * LANES }>() {
-                    Some(whole) if n == LANES => average_block_rgb(whole, block, &k),
-                    _ => {
-                        deinterleave_plain(rgb, n, &mut px);
-                        let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
-                        average_block(&px, block, &k) & valid
-                    }
-                };
+                deinterleave(rgb, n, &mut px);
+                let valid = if n == LANES { u64::MAX } else { (1u64 << n) - 1 };
+                let word = average_block(&px, block, &k) & valid;
                 if let Some(mask) = mask.as_deref_mut() {
                     mask.row_mut(y)[j] = word;
                 }
@@ -395,29 +387,6 @@ fn average_block(px: &Planes, block: &mut Block, k: &AverageVectors) -> u64 {
     for v in 0..VECS {
         let foreground = average_vec([px[0][v], px[1][v], px[2][v]], block, v, k);
         bits |= u64::from(foreground.to_bitmask() & 0xFF) << (8 * v);
-    }
-    bits
-}
-
-/// 64 whole pixels straight from their RGB bytes: each 16 pixels are split into channels
-/// ([`split16`]) and processed from registers, without a planes buffer; returns the
-/// foreground bits.
-#[inline(always)]
-fn average_block_rgb(rgb: &[u8; 3 * LANES], block: &mut Block, k: &AverageVectors) -> u64 {
-    let (vectors, _) = rgb.as_chunks::<16>();
-    let mut bits = 0u64;
-    for g in 0..LANES / 16 {
-        let [r, gr, b] = split16(
-            u8x16::new(vectors[3 * g]),
-            u8x16::new(vectors[3 * g + 1]),
-            u8x16::new(vectors[3 * g + 2]),
-        );
-        let low = [r, gr, b].map(i16x8::from_u8x16_low);
-        let high = [r, gr, b].map(i16x8::from_u8x16_high);
-        let f_low = average_vec(low, block, 2 * g, k);
-        let f_high = average_vec(high, block, 2 * g + 1, k);
-        let both = i8x16::from_i16x16_saturate(cast([f_low, f_high]));
-        bits |= u64::from(both.to_bitmask() & 0xFFFF) << (16 * g);
     }
     bits
 }
