@@ -766,7 +766,7 @@ enum Side {
 }
 
 /// A new line needs at least this fraction of strong corners (linked X-corners) …
-const MIN_LINE_STRONG_FRACTION: f64 = 0.4;
+const MIN_LINE_STRONG_FRACTION: f64 = 0.3;
 /// … and at least this many.
 const MIN_LINE_STRONG: usize = 2;
 /// A weak corner (dimmed by glare) passes the X-corner test at this fraction of

@@ -31,7 +31,7 @@
 //!
 //! # Measured (utrecht-4cam, see the crate's examples and the closing note)
 //! With `min_corner_fraction` 0.5 (the CLI's default for intrinsics) boards are found in
-//! 36/38, 38/43, 36/37 and 58/62 intrinsics frames of cam1–4 (94.7 / 88.4 / 97.3 / 93.5 %),
+//! 36/38, 39/43, 36/37 and 58/62 intrinsics frames of cam1–4 (94.7 / 90.7 / 97.3 / 93.5 %),
 //! every view kept in the fit at most 0.5 px RMS (the cap [`IntrinsicsConfig::max_view_rms_px`]).
 //!
 //! The corners of ours and OpenCV's `findChessboardCorners` + `cornerSubPix` agree to about
