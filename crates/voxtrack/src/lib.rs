@@ -20,8 +20,8 @@ pub mod suite;
 mod tracker;
 
 pub use tracker::{
-    DEFAULT_MAX_FIT_POINTS, DEFAULT_REINIT_EVERY, StageTimings, TrackState, Tracker, TrackerConfig,
-    TrackerError, dimensions_for_height,
+    DEFAULT_MAX_FIT_POINTS, DEFAULT_REINIT_EVERY, REMEMBER_BODY_S, StageTimings, TrackState, Tracker,
+    TrackerConfig, TrackerError, dimensions_for_height,
 };
 pub use voxtrack_body as body;
 pub use voxtrack_camera as camera;

@@ -101,6 +101,10 @@ const DISTANCE_FIELD_MARGIN_M: f64 = 0.3;
 /// the tracked pose's.
 const REINIT_MARGIN: f64 = 0.8;
 
+/// A re-initialization this soon after losing the subject (s) tries the lost subject's body
+/// first (see `Tracker::body_for`).
+pub const REMEMBER_BODY_S: f64 = 10.0;
+
 /// Default weight of a hand measurement (relative to one voxel residual).
 pub const DEFAULT_HAND_WEIGHT: f64 = 150.0;
 /// Radius of the head, in metres, used to sample skin colour around its projection.
@@ -269,6 +273,9 @@ pub struct Tracker {
     /// Race a fresh initialization against the tracked pose in this many of the next frames
     /// (a new model is unverified: [`PredictionConfig::race_after_init_frames`]).
     race_next: usize,
+    /// The body of the subject last lost and when (s): a re-initialization within
+    /// [`REMEMBER_BODY_S`] tries the fresh pose on it first.
+    last_body: Option<(Skeleton, f64)>,
 }
 
 impl Tracker {
@@ -296,6 +303,7 @@ impl Tracker {
             previous_features: None,
             head_offset_m: None,
             race_next: 0,
+            last_body: None,
             silhouettes,
             health,
             masks,
@@ -341,6 +349,7 @@ impl Tracker {
     pub fn reset(&mut self) {
         self.subject = None;
         self.predictor = None;
+        self.last_body = None;
     }
 
     /// Sets the control input `u` of the motion filter for the next step only (one value per
@@ -455,6 +464,28 @@ impl Tracker {
         self.masks = masks;
         state.timings.silhouette_ms = silhouette_ms;
         Ok(state)
+    }
+
+    /// Forgets the subject, keeping its body for a re-initialization soon after.
+    fn remember_body(&mut self, time_s: f64) {
+        if let Some(subject) = self.subject.take() {
+            self.last_body = Some((subject.skeleton, time_s));
+        }
+    }
+
+    /// The subject of a fresh initialization: the fresh pose on the body last lost when that
+    /// was recent and the fresh body does not fit clearly better (a body measured from one
+    /// frame's height is mis-sized whenever the person crouches, lunges or raises the arms).
+    fn body_for(&mut self, init: voxtrack_body::Initialization, time_s: f64) -> Subject {
+        let Some((body, when)) = self.last_body.take() else { return init.into() };
+        if !(0.0..=REMEMBER_BODY_S).contains(&(time_s - when)) {
+            return init.into();
+        }
+        let mut q = init.q.clone();
+        body.clamp(&mut q);
+        fit_levenberg_marquardt(&body, &mut q, &self.all_points, Some(&self.field), &self.config.fit);
+        let score = fit_score(&body, &q, &self.all_points, Some(&self.field), &self.config.fit);
+        if init.score < score * REINIT_MARGIN { init.into() } else { Subject { skeleton: body, q } }
     }
 
     /// Resolves the front/back ambiguity of a fresh initialization (capsules look the same
@@ -638,7 +669,7 @@ impl Tracker {
             cameras: cameras.clone(),
         };
         if voxels < self.config.init.min_points {
-            self.subject = None;
+            self.remember_body(timestamp.secs);
             self.predictor = None;
             timings.fit_ms = started.elapsed().as_secs_f64() * 1e3;
             return Ok(lost_state(timings));
@@ -719,7 +750,7 @@ impl Tracker {
                     }
                 }
                 (None, found) => {
-                    self.subject = found.map(Subject::from);
+                    self.subject = found.map(|init| self.body_for(init, timestamp.secs));
                     self.predictor = None;
                     initialized = self.subject.is_some();
                 }
@@ -818,7 +849,7 @@ impl Tracker {
         let joints = subject.skeleton.canonical_positions(&subject.skeleton.forward(&subject.q));
         let pose = subject.q.clone();
         if lost {
-            self.subject = None;
+            self.remember_body(timestamp.secs);
             self.predictor = None;
             self.previous_features = None;
             self.head_offset_m = None;
