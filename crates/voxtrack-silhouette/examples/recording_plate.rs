@@ -4,7 +4,7 @@
 //! ```text
 //! crates/voxtrack-silhouette/scripts/pose2sim_frames.sh /tmp/voxtrack-pose2sim
 //! cargo run --release -p voxtrack-silhouette --example recording_plate -- \
-//!     /tmp/voxtrack-pose2sim docs/images/pose2sim-recording-plate.png
+//!     /tmp/voxtrack-pose2sim crates/voxtrack-silhouette/docs/pose2sim-recording-plate.png
 //! ```
 //! `DIR/camNN/*.png` are time-ordered samples of each video (the script takes every 4th
 //! frame: 25 per camera, as `examples/pose2sim-demo/dataset.toml`). Per camera it prints the
@@ -23,7 +23,7 @@ use voxtrack_silhouette::{
 };
 
 /// Tiles of the contact sheet are the frames scaled down by this factor.
-const SCALE: usize = 6;
+const SCALE: usize = 10;
 
 fn load(path: &Path) -> RgbImage {
     let image = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())).to_rgb8();
