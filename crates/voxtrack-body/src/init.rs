@@ -42,8 +42,12 @@ pub struct InitConfig {
     pub top_quantile: f64,
     /// Search seated hypotheses too.
     pub seated: bool,
-    /// Plausible statures of a seated person (metres): a standing person's top divided by the
-    /// seated fraction gives a giant, so tall hulls skip the seated search.
+    /// Plausible statures of a seated person (metres): what is left of a person learnt into
+    /// the background (a leg, pose2sim-demo) is low and would fit a small seated model, so
+    /// low hulls skip the seated search …
+    pub min_seated_height_m: f64,
+    /// … and a standing person's top divided by the seated fraction gives a giant, so tall
+    /// hulls skip it too.
     pub max_seated_height_m: f64,
     /// The seated search runs only when the best standing hypothesis fits badly: fewer voxels
     /// than this fraction within [`FitConfig::outlier_distance_m`] of its surface, or …
@@ -61,6 +65,7 @@ impl Default for InitConfig {
             hypothesis_iterations: 8,
             top_quantile: 0.002,
             seated: true,
+            min_seated_height_m: 1.3,
             max_seated_height_m: 2.1,
             seated_below_inlier_fraction: 0.95,
             seated_above_mean_distance_m: 0.03,
@@ -111,6 +116,11 @@ const SEATED_STATURE_FACTORS: [f64; 2] = [1.0, 0.93];
 /// standing one's: near-ties stay standing (a person half out of the box at the end of a walk
 /// is not seated; on the Bandai Namco suite a plain comparison changed one clip by 2 mm).
 const SEATED_MARGIN: f64 = 0.8;
+/// The chest slab of a seated person is a trunk with its arms: its spread along the shoulder
+/// line (standard deviation) is at least this fraction of the stature (a 1.8 m person: 81 mm;
+/// a thigh's surface ring, all that is left of a person learnt into the background, gives
+/// about its radius / √2 ≈ 57 mm, and a small seated model fits into it).
+const SEATED_MIN_LATERAL_SD: f64 = 0.045;
 /// Points used to score the first stage of hypotheses.
 const HYPOTHESIS_POINTS: usize = 400;
 /// Hypotheses carried from the first stage to the second.
@@ -154,6 +164,8 @@ struct Placement {
     x: f64,
     y: f64,
     heading_rad: f64,
+    /// Standard deviation of the slab along its principal axis (metres).
+    lateral_sd_m: f64,
 }
 
 fn placement(points: &[Point3<f64>], top_m: f64) -> Option<Placement> {
@@ -174,7 +186,8 @@ fn placement(points: &[Point3<f64>], top_m: f64) -> Option<Placement> {
     let lateral = eigen.eigenvectors.column(major);
     // Facing is perpendicular to the shoulder line.
     let heading_rad = lateral[1].atan2(lateral[0]) - std::f64::consts::FRAC_PI_2;
-    Some(Placement { x, y, heading_rad })
+    let lateral_sd_m = (eigen.eigenvalues[major].max(0.0) / slab.len() as f64).sqrt();
+    Some(Placement { x, y, heading_rad, lateral_sd_m })
 }
 
 /// Finds the person in `points` (the hull's *surface* voxel centres, world metres, floor
@@ -204,7 +217,8 @@ pub fn initialize(
     });
     let seated_m = top_m / seated_top_fraction();
     let seated = (config.seated
-        && (config.min_height_m..=config.max_seated_height_m).contains(&seated_m)
+        && (config.min_seated_height_m..=config.max_seated_height_m).contains(&seated_m)
+        && place.lateral_sd_m >= SEATED_MIN_LATERAL_SD * seated_m
         && !standing_fits)
         .then(|| search_seated(points, shape, fit, config, seated_m, &place))
         .flatten();
