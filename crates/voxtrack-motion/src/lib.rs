@@ -58,10 +58,12 @@
 //!   --clips TEST --seconds 3 [--train-tracks TT --states 8]`. Models from the truth of the
 //!   other 110 clips alone: 53.3 % (16/30). Learned also from the *tracked* poses of those
 //!   110 training clips ([`learn_supervised_with_tracks`], `voxtrack learn --tracks TT`; the
-//!   held-out clips stay held out), 8 states per class: 80.0 % (24/30) with training tracks
-//!   from the earlier corner rig; truth of the same frames 100 %. What is left: walks taken
-//!   for turns and the reverse (the tracker loses 14–90 of the 90 frames of every locomotion
-//!   clip: they leave the 2.5 m box), one feminine wave of the left hand for a raise.
+//!   held-out clips stay held out), tracked by the same build: 76.7 % (23/30) with 8 states
+//!   per class (the setting chosen beforehand on earlier tracks), 80.0 % with the default
+//!   12, 73.3 % from the tracks alone; with training tracks from the earlier corner rig 80.0 %
+//!   (8 states); truth of the same frames 100 %. Short of the 90 % asked. What is left:
+//!   walks and walking turns confused (the tracker loses 14–90 of the 90 frames of every
+//!   locomotion clip as they cross the 2.5 m box), raises taken for waves.
 //!   [`features::FeatureConfig::path_turn`] (turn rate from the pelvis's direction of
 //!   travel) and dropping the heading's turn rate changed it by a clip or two either way on
 //!   the earlier tracks (measured, not adopted).
