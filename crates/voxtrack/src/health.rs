@@ -12,8 +12,9 @@
 //!   below [`HealthConfig::dark_fraction`] of the camera's running healthy mean;
 //! - **frozen**: the mean absolute difference to the previous frame's sample is below
 //!   [`HealthConfig::frozen_max_mean_diff_levels`] (a live sensor's noise alone gives about
-//!   2.3 levels at σ = 2; an identical repeated image gives 0). When every camera that is
-//!   neither missing nor black reads as frozen in the same frame, none is: that is a still
+//!   2.3 levels at σ = 2, compressed video of a still person 0.2; an identical repeated
+//!   image gives 0). When every camera that is neither missing nor black reads as frozen in
+//!   the same frame, none is: that is a still
 //!   scene (or a noise-free or heavily compressed feed, or a duplicated frame set), not a
 //!   frozen camera;
 //! - **flooded**: more than [`HealthConfig::flooded_min_fraction`] of the silhouette is
@@ -48,7 +49,12 @@ pub const DEFAULT_BLACK_MAX_MEAN_LEVEL: f64 = 16.0;
 /// Default [`HealthConfig::dark_fraction`].
 pub const DEFAULT_DARK_FRACTION: f64 = 0.25;
 /// Default [`HealthConfig::frozen_max_mean_diff_levels`] (8-bit levels).
-pub const DEFAULT_FROZEN_MAX_MEAN_DIFF_LEVELS: f64 = 0.25;
+///
+/// A frozen feed repeats its last image exactly (difference 0); compressed video of a person
+/// sitting still differs by far less than sensor noise (utrecht-4cam's MPEG-4 views: 0.18–0.24
+/// levels from frame to frame, which 0.25 took for frozen and lost 424 of 426 frames), so
+/// only a (nearly) identical image counts.
+pub const DEFAULT_FROZEN_MAX_MEAN_DIFF_LEVELS: f64 = 0.02;
 /// Default [`HealthConfig::flooded_min_fraction`].
 pub const DEFAULT_FLOODED_MIN_FRACTION: f64 = 0.6;
 /// Default [`HealthConfig::recover_frames`].
