@@ -483,8 +483,7 @@ impl Tracker {
         }
         let mut q = init.q.clone();
         body.clamp(&mut q);
-        fit_levenberg_marquardt(&body, &mut q, &self.all_points, Some(&self.field), &self.config.fit);
-        let score = fit_score(&body, &q, &self.all_points, Some(&self.field), &self.config.fit);
+        let score = refit_score(&body, &mut q, &self.all_points, &self.field, &self.config.fit);
         if init.score < score * REINIT_MARGIN { init.into() } else { Subject { skeleton: body, q } }
     }
 
@@ -705,18 +704,11 @@ impl Tracker {
                 (Some(subject), Some(init)) => {
                     // The race: the tracked pose, moved on to this frame, against the fresh one.
                     let mut tracked = subject.q.clone();
-                    fit_levenberg_marquardt(
+                    let tracked_score = refit_score(
                         &subject.skeleton,
                         &mut tracked,
                         &self.all_points,
-                        Some(&self.field),
-                        &self.config.fit,
-                    );
-                    let tracked_score = fit_score(
-                        &subject.skeleton,
-                        &tracked,
-                        &self.all_points,
-                        Some(&self.field),
+                        &self.field,
                         &self.config.fit,
                     );
                     // The fresh pose on the subject's own body: people do not change size
@@ -724,18 +716,11 @@ impl Tracker {
                     // whenever the person crouches, lunges or raises the arms.
                     let mut own = init.q.clone();
                     subject.skeleton.clamp(&mut own);
-                    fit_levenberg_marquardt(
+                    let own_score = refit_score(
                         &subject.skeleton,
                         &mut own,
                         &self.all_points,
-                        Some(&self.field),
-                        &self.config.fit,
-                    );
-                    let own_score = fit_score(
-                        &subject.skeleton,
-                        &own,
-                        &self.all_points,
-                        Some(&self.field),
+                        &self.field,
                         &self.config.fit,
                     );
                     if init.score < tracked_score.min(own_score) * REINIT_MARGIN {
@@ -869,6 +854,19 @@ impl Tracker {
             cameras,
         })
     }
+}
+
+/// Fits pose `q` of `skeleton` to the initialization's `points` and returns its [`fit_score`]
+/// (how the race and the re-initialization compare candidates).
+fn refit_score(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    field: &DistanceField,
+    config: &FitConfig,
+) -> f64 {
+    fit_levenberg_marquardt(skeleton, q, points, Some(field), config);
+    fit_score(skeleton, q, points, Some(field), config)
 }
 
 /// Average proportions for a height, re-exported for callers that build models by hand.
