@@ -312,6 +312,17 @@ pub fn bounds(grid: &VoxelGrid, occ: &Occupancy) -> Option<(Point3<f64>, Point3<
     Some((at(lo), at(hi)))
 }
 
+/// The hull's reprojection into `camera`: pixel `(x, y)` is set when the ray through its centre
+/// passes through a full voxel (3D DDA, Amanatides & Woo).
+pub fn reprojection_mask(grid: &VoxelGrid, occ: &Occupancy, camera: &Camera) -> Mask {
+    let world_from_camera = camera.world_from_camera();
+    let origin = camera.centre();
+    Mask::from_fn(camera.width as usize, camera.height as usize, |x, y| {
+        let dir = world_from_camera * camera.unproject(&Point2::new(x as f64, y as f64));
+        ray_hits(grid, occ, &origin, &dir)
+    })
+}
+
 /// Fraction of the silhouette's pixels whose centre ray passes through a full voxel (3D DDA,
 /// Amanatides & Woo). 1 when the silhouette is empty.
 pub fn reprojection_coverage(grid: &VoxelGrid, occ: &Occupancy, camera: &Camera, mask: &Mask) -> f64 {
@@ -378,12 +389,11 @@ pub fn largest_mask_component(mask: &Mask) -> Mask {
 /// A picture of [`reprojection_coverage`]: silhouette pixels whose ray hits the hull in green,
 /// silhouette pixels it misses in red, hull-only pixels in blue, background black.
 pub fn coverage_image(grid: &VoxelGrid, occ: &Occupancy, camera: &Camera, mask: &Mask) -> image::RgbImage {
-    let world_from_camera = camera.world_from_camera();
-    let origin = camera.centre();
+    let reprojection = reprojection_mask(grid, occ, camera);
     image::RgbImage::from_fn(mask.width() as u32, mask.height() as u32, |x, y| {
-        let dir = world_from_camera * camera.unproject(&Point2::new(f64::from(x), f64::from(y)));
-        let hit = ray_hits(grid, occ, &origin, &dir);
-        match (mask.get(x as usize, y as usize), hit) {
+        let (x, y) = (x as usize, y as usize);
+        let hit = x < reprojection.width() && y < reprojection.height() && reprojection.get(x, y);
+        match (mask.get(x, y), hit) {
             (true, true) => image::Rgb([60, 200, 60]),
             (true, false) => image::Rgb([230, 40, 40]),
             (false, true) => image::Rgb([60, 90, 230]),

@@ -21,6 +21,8 @@
 //!   four-camera recommendation) and [`rigs::rig_from_placements`].
 //! - [`clean_mask`] ([`MaskCleanup`]): silhouette clean-up before carving given silhouettes.
 //! - [`voxelize_mesh`]: ground truth from a closed triangle mesh (non-zero winding number).
+//! - [`consistency`]: how far the other views are from confirming a silhouette pixel
+//!   (calibration and segmentation checks on real data).
 //!
 //! # Conventions
 //! - World frame: right-handed, metres, z up. Camera frame: OpenCV (x right, y down, z forward).
@@ -69,6 +71,7 @@ mod surface;
 mod voxelize;
 
 pub mod bench;
+pub mod consistency;
 pub mod dataset;
 pub mod rigs;
 pub mod synth;

@@ -6,9 +6,10 @@
 
 use std::path::PathBuf;
 
+use voxtrack_hull::consistency::{SilhouetteConsistency, distance_transform};
 use voxtrack_hull::dataset::{
     HullConfig, bounds, carve_frame, clean_masks, fit_workspace, largest_mask_component, load_silhouette_set,
-    reprojection_coverage, up_axis,
+    reprojection_coverage, reprojection_mask, up_axis,
 };
 use voxtrack_hull::{Occupancy, OctreeCarver, ViewPolicy, largest_component, write_preview_png};
 
@@ -98,4 +99,58 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
         write_preview_png(&occ, 2, &png).unwrap();
         println!("wrote {}", png.display());
     }
+}
+
+/// Why cams 03 and 04 stay near 0.92 of their given silhouettes (`cargo run --release -p
+/// voxtrack-hull --example dancer_uncovered` draws and counts it): the given pixels farther than
+/// 3 px from the cleaned silhouette (specks, the door-frame strand above the head in cam 03, a
+/// wall edge in cam 04) are refuted by the other views (no point of their ray lies within 8 px
+/// of every other silhouette that sees it), and in cam 03 they are over 5 % of the silhouette,
+/// so no hull of the body could cover 95 % of it; the body's pixels are ≥ 95 % covered in
+/// every view.
+#[test]
+fn uncovered_given_pixels_are_off_the_body() {
+    let Some(dir) = dataset() else { return };
+    let set = load_silhouette_set(&dir).unwrap();
+    let masks = &set.frames[0].masks;
+    let config = HullConfig::default();
+    let cleaned = clean_masks(masks, &config.cleanup.unwrap());
+    let (grid, occ) = carve_frame(&set.rig, masks, &config).unwrap();
+    let grow = nalgebra::Vector3::repeat(0.3);
+    let consistency =
+        SilhouetteConsistency::new(&set.rig, masks, grid.min_m() - grow, grid.max_m() + grow, 0.003).unwrap();
+    let mut bounds = Vec::new();
+    for (c, cam) in set.rig.cameras.iter().enumerate() {
+        let to_body = distance_transform(&cleaned[c], true);
+        let reprojection = reprojection_mask(&grid, &occ, cam);
+        let w = masks[c].width();
+        let (mut total, mut off, mut off_refuted, mut body, mut body_covered) = (0, 0, 0, 0, 0);
+        for y in 0..masks[c].height() {
+            for x in 0..w {
+                if !masks[c].get(x, y) {
+                    continue;
+                }
+                total += 1;
+                if to_body[y * w + x] > 3.0 {
+                    off += 1;
+                    let r = consistency.refutation(c, x, y);
+                    off_refuted += usize::from(r.is_none_or(|r| r.distance_px >= 8.0));
+                } else {
+                    body += 1;
+                    body_covered += usize::from(reprojection.get(x, y));
+                }
+            }
+        }
+        let body_coverage = body_covered as f64 / body as f64;
+        let bound = body as f64 / total as f64;
+        println!(
+            "{}: {total} px, {off} off the body ({off_refuted} refuted by >= 8 px), body covered \
+             {body_coverage:.3}, best possible coverage of the given silhouette {bound:.3}",
+            cam.name
+        );
+        assert!(body_coverage >= 0.95, "{}: body coverage {body_coverage}", cam.name);
+        assert!(off_refuted as f64 >= 0.95 * off as f64, "{}: {off_refuted} of {off} refuted", cam.name);
+        bounds.push(bound);
+    }
+    assert!(bounds[3] < 0.95, "cam03 could be covered to {}", bounds[3]);
 }
