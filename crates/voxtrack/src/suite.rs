@@ -140,6 +140,13 @@ pub struct ClipResult {
     pub fps: f64,
     /// Frames where the model was (re-)initialized.
     pub initializations: usize,
+    /// Tracked frames where some truth joint is outside the workspace box: the hull cannot
+    /// hold the whole person there.
+    pub out_of_volume_frames: usize,
+    /// The evaluation over the tracked frames with the whole person inside the workspace box
+    /// (`None` when there is none).
+    #[serde(skip)]
+    pub in_volume: Option<EvalReport>,
     /// Mean ms per stage.
     #[serde(skip)]
     pub mean_timings: StageTimings,
@@ -277,6 +284,9 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let clip = clip_track_from_motion(motion).map_err(synth_err)?;
     let fps = motion.fps();
     let frames = ((config.seconds * fps).round() as usize).clamp(1, motion.frame_count().max(1));
+    let tracker_err = |source| SuiteError::Tracker { clip: name.clone(), source };
+    let mut tracker_config = TrackerConfig::with_resolution(config.resolution).map_err(tracker_err)?;
+    let (box_min, box_max) = (tracker_config.grid.min_m(), tracker_config.grid.max_m());
     let hidden_frames = config.hide_hands_s.map(|(start_s, duration_s)| {
         let start = (start_s * fps).round().max(0.0) as usize;
         (start, start + (duration_s * fps).round().max(0.0) as usize)
@@ -294,8 +304,6 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         ..SynthConfig::default()
     };
     let mut renderer = SceneRenderer::new(synth, clip).map_err(synth_err)?;
-    let tracker_err = |source| SuiteError::Tracker { clip: name.clone(), source };
-    let mut tracker_config = TrackerConfig::with_resolution(config.resolution).map_err(tracker_err)?;
     tracker_config.predict = config.predict;
     tracker_config.hands = config.hands;
     if let Some(fit) = config.fit {
@@ -414,6 +422,16 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         frames: track_frames,
     };
     let report = evaluate(&truth, &track)?;
+    let inside = |p: &voxtrack_core::JointPositions| {
+        p.positions.iter().all(|q| (0..3).all(|a| q[a] >= box_min[a] && q[a] <= box_max[a]))
+    };
+    let in_volume_truth = Track {
+        frames: truth.frames.iter().filter(|f| f.positions.as_ref().is_some_and(inside)).cloned().collect(),
+        ..truth.clone()
+    };
+    let out_of_volume_frames = truth.frames.len() - in_volume_truth.frames.len();
+    let in_volume =
+        if in_volume_truth.frames.is_empty() { None } else { Some(evaluate(&in_volume_truth, &track)?) };
     Ok(ClipResult {
         name,
         frames: report.frames,
@@ -422,6 +440,8 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         lost_frames: report.lost_frames,
         fps: tracker_fps,
         initializations,
+        out_of_volume_frames,
+        in_volume,
         mean_timings,
         report,
         track,
@@ -472,6 +492,12 @@ pub struct Overall {
     pub lost_frames: usize,
     /// Tracker fps over all frames.
     pub fps: f64,
+    /// Frames with some truth joint outside the workspace box.
+    pub out_of_volume_frames: usize,
+    /// Frame-weighted mean MPJPE (mm) over the frames with the whole person in the box.
+    pub in_volume_mpjpe_mm: Option<f64>,
+    /// Lost frames among those with the whole person in the box.
+    pub in_volume_lost_frames: usize,
 }
 
 /// Combines clip results.
@@ -483,6 +509,12 @@ pub fn overall(results: &[ClipResult]) -> Overall {
     let mean = |f: &dyn Fn(&ClipResult) -> Option<f64>| {
         (weight > 0.0).then(|| with_output.iter().map(|(w, r)| w * f(r).unwrap_or(0.0)).sum::<f64>() / weight)
     };
+    let in_volume: Vec<&EvalReport> = results.iter().filter_map(|r| r.in_volume.as_ref()).collect();
+    let in_volume_weight: usize = in_volume.iter().map(|r| r.frames_with_output).sum();
+    let in_volume_mpjpe_mm = (in_volume_weight > 0).then(|| {
+        in_volume.iter().map(|r| r.frames_with_output as f64 * r.mpjpe_mm.unwrap_or(0.0)).sum::<f64>()
+            / in_volume_weight as f64
+    });
     let total_ms: f64 = results.iter().map(|r| r.mean_timings.total_ms() * r.track.frames.len() as f64).sum();
     let tracked: usize = results.iter().map(|r| r.track.frames.len()).sum();
     Overall {
@@ -491,5 +523,8 @@ pub fn overall(results: &[ClipResult]) -> Overall {
         pck50: mean(&|r| r.pck50),
         lost_frames: results.iter().map(|r| r.lost_frames).sum(),
         fps: if total_ms > 0.0 { 1000.0 * tracked as f64 / total_ms } else { 0.0 },
+        out_of_volume_frames: results.iter().map(|r| r.out_of_volume_frames).sum(),
+        in_volume_mpjpe_mm,
+        in_volume_lost_frames: in_volume.iter().map(|r| r.lost_frames).sum(),
     }
 }

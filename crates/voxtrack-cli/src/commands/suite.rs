@@ -85,6 +85,12 @@ fn clip_json(r: &ClipResult) -> serde_json::Value {
         "pck50": r.pck50,
         "lost_frames": r.lost_frames,
         "fps": r.fps,
+        "out_of_volume_frames": r.out_of_volume_frames,
+        "in_volume": r.in_volume.as_ref().map(|e| serde_json::json!({
+            "frames": e.frames,
+            "mpjpe_mm": e.mpjpe_mm,
+            "lost_frames": e.lost_frames,
+        })),
     })
 }
 
@@ -203,14 +209,19 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             }
             if !args.json {
                 println!(
-                    "{}{:58} {:5} frames  MPJPE {:7.1} mm  PCK50 {:5.1} %  lost {:4}  {:6.1} fps",
+                    "{}{:58} {:5} frames  MPJPE {:7.1} mm  PCK50 {:5.1} %  lost {:4}  {:6.1} fps{}",
                     run.label,
                     path.file_name().unwrap_or_default().to_string_lossy(),
                     result.frames,
                     result.mpjpe_mm.unwrap_or(f64::NAN),
                     result.pck50.unwrap_or(f64::NAN) * 100.0,
                     result.lost_frames,
-                    result.fps
+                    result.fps,
+                    if result.out_of_volume_frames > 0 {
+                        format!("  ({} frames out of the box)", result.out_of_volume_frames)
+                    } else {
+                        String::new()
+                    }
                 );
                 if run.config.recognition.is_some() {
                     println!(
@@ -277,6 +288,18 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
                 100.0 * all.lost_frames as f64 / all.frames.max(1) as f64,
                 all.fps
             );
+            if all.out_of_volume_frames > 0 {
+                let inside = all.frames - all.out_of_volume_frames;
+                println!(
+                    "{}  {} frames with the person partly out of the workspace box; in it: {} frames, MPJPE {:.1} mm, lost {} ({:.2} %)",
+                    run.label,
+                    all.out_of_volume_frames,
+                    inside,
+                    all.in_volume_mpjpe_mm.unwrap_or(f64::NAN),
+                    all.in_volume_lost_frames,
+                    100.0 * all.in_volume_lost_frames as f64 / inside.max(1) as f64
+                );
+            }
             print_features(run.label, &features);
         }
     }
