@@ -25,7 +25,9 @@
 //! refutation distance against the other cleaned silhouettes) with all principal points shifted
 //! by −1, −0.5, 0, +0.5, +1 px (a 1-based pixel convention would show as a better fit at −1);
 //! with `CAMSHIFT=1`, for each camera alone, the principal-point shift in {−1, 0, 1}² px that
-//! makes the outline pixels most consistent (one camera off by a pixel would gain clearly).
+//! makes the outline pixels most consistent (one camera off by a pixel would gain clearly);
+//! with `ZOOM="CAM:X0,Y0,X1,Y1;…"`, `OUT_DIR/zoom.png`: each region of a camera image, 6 px per
+//! pixel, plain and with the given mask's outline in green, one region under the other.
 //!
 //! Writes `OUT_DIR/uncovered_RES_{raw,cleaned}_camNN.png`: the whole frame with the uncovered
 //! pixels by class over the dimmed camera image (magenta speck, yellow strand, orange border
@@ -303,6 +305,9 @@ fn main() {
     }
     println!("refutation histogram columns: {HIST_LABELS:?} px");
 
+    if let Ok(spec) = std::env::var("ZOOM") {
+        zoom(&spec, raw, &images, &out.join("zoom.png"));
+    }
     if std::env::var("CAMSHIFT").is_ok() {
         camera_shift_search(rig, &cleaned, &to_outside);
     }
@@ -495,4 +500,50 @@ fn render(
     }
     image::imageops::replace(&mut img, &crop, i64::from(fw + GAP), 0);
     img
+}
+
+/// The `ZOOM` picture (module docs): `spec` is `CAM:X0,Y0,X1,Y1` regions separated by `;`.
+fn zoom(spec: &str, raw: &[Mask], images: &[Option<image::RgbImage>], path: &Path) {
+    const S: u32 = 6;
+    const GAP: u32 = 8;
+    let mut rows = Vec::new();
+    for region in spec.split(';').filter(|r| !r.trim().is_empty()) {
+        let (cam, rect) = region.split_once(':').expect("ZOOM region CAM:X0,Y0,X1,Y1");
+        let cam: usize = cam.trim().parse().expect("ZOOM camera index");
+        let r: Vec<u32> = rect.split(',').map(|v| v.trim().parse().expect("ZOOM coordinate")).collect();
+        let m = raw.get(cam).expect("ZOOM camera index in the rig");
+        let photo = images[cam].as_ref().expect("ZOOM camera has an image");
+        let (x1, y1) = (r[2].min(photo.width()), r[3].min(photo.height()));
+        let (x0, y0) = (r[0].min(x1), r[1].min(y1));
+        let (w, h) = (x1 - x0, y1 - y0);
+        let mut row = image::RgbImage::new(2 * w * S + GAP, h * S);
+        let get = |x: i64, y: i64| x >= 0 && y >= 0 && m.get(x as usize, y as usize);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = photo.get_pixel(x, y).0;
+                let (xi, yi) = (i64::from(x), i64::from(y));
+                let edge = get(xi, yi)
+                    && !(get(xi - 1, yi) && get(xi + 1, yi) && get(xi, yi - 1) && get(xi, yi + 1));
+                for sy in 0..S {
+                    for sx in 0..S {
+                        let (ox, oy) = ((x - x0) * S + sx, (y - y0) * S + sy);
+                        row.put_pixel(ox, oy, image::Rgb(p));
+                        let frame = sx == 0 || sy == 0 || sx == S - 1 || sy == S - 1;
+                        let q = if edge && frame { [0, 255, 0] } else { p };
+                        row.put_pixel(ox + w * S + GAP, oy, image::Rgb(q));
+                    }
+                }
+            }
+        }
+        rows.push(row);
+    }
+    let width = rows.iter().map(image::RgbImage::width).max().unwrap_or(1);
+    let height = rows.iter().map(|r| r.height() + GAP).sum::<u32>().max(1);
+    let mut sheet = image::RgbImage::new(width, height);
+    let mut y = 0;
+    for r in &rows {
+        image::imageops::replace(&mut sheet, r, 0, i64::from(y));
+        y += r.height() + GAP;
+    }
+    sheet.save(path).unwrap();
 }
