@@ -8,7 +8,7 @@
 //! - `speck`: not in the silhouette's largest 8-connected component;
 //! - `strand`: in a piece of it that the clean-up removed (8-connected, of what is in the
 //!   largest component but not in the cleaned silhouette) reaching more than [`NEAR_PX`] from
-//!   the cleaned body (the cable, root included);
+//!   the cleaned body (cam 03's door-frame edge on the head, root included);
 //! - `border`: within [`NEAR_PX`] of the cleaned body's outline (inside or outside it) and not
 //!   in a strand;
 //! - `interior`: deeper than [`NEAR_PX`] inside the cleaned body.

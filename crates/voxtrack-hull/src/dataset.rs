@@ -38,9 +38,9 @@ const FIT_MARGIN_FRACTION: f64 = 0.08;
 const SEARCH_MIN_VIEW_FRACTION: f64 = 0.75;
 /// The clean-up of given silhouettes before carving (thesis §4.1: "filters to remove the
 /// isolated pixels and to fill the small gaps"), [`HullConfig`]'s default: isolated pixels
-/// removed, an opening by the 5 × 5 square (cuts strands thinner than 5 px, such as
-/// dancer-8view's cable, off the person), a 3 × 3 closing, and only components of at least
-/// 64 px and a tenth of the largest kept (drops specks).
+/// removed, an opening by the 5 × 5 square (cuts strands thinner than 5 px off the person, such
+/// as the door frame's edge joined to the head in dancer-8view's cam 03), a 3 × 3 closing, and
+/// only components of at least 64 px and a tenth of the largest kept (drops specks).
 pub const GIVEN_SILHOUETTE_CLEANUP: MaskCleanup = MaskCleanup {
     remove_isolated: true,
     opening_radius_px: 2,
@@ -476,7 +476,8 @@ pub struct FrameHull {
     /// Per camera: fraction of silhouette pixels covered by the hull's reprojection.
     pub coverage: Vec<f64>,
     /// Per camera: the same over the silhouette's largest 8-connected component only (the
-    /// person, without detached specks and strands such as dancer-8view's cable).
+    /// person without detached specks; a strand joined to the person, such as the door frame's
+    /// edge on the head in dancer-8view's cam 03, stays in it).
     pub body_coverage: Vec<f64>,
     /// Per camera: the same over the silhouettes actually carved (after
     /// [`HullConfig::cleanup`]; equal to `coverage` without clean-up).

@@ -55,8 +55,9 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
     assert!((1.5..=1.8).contains(&height_m), "height {height_m} m");
 
     // Coverage of the hull carved from the silhouettes as given (no clean-up), over all
-    // silhouette pixels and over the person alone (the largest 8-connected component: cams 03
-    // and 04 also hold a strand — a cable — and specks that no other view confirms).
+    // silhouette pixels and over the person alone (the largest 8-connected component: cams
+    // 01–05 also hold specks that no other view confirms; cam 03's strand, the door frame's
+    // edge, is joined to the head and stays in it).
     let coverage =
         |occ: &Occupancy, grid: &voxtrack_hull::VoxelGrid, of: &[voxtrack_core::Mask]| -> Vec<f64> {
             set.rig.cameras.iter().zip(of).map(|(c, m)| reprojection_coverage(grid, occ, c, m)).collect()
@@ -77,9 +78,9 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
     assert!(person.iter().all(|c| *c >= 0.95), "k = n − 1 person coverage {person:?}");
 
     // The default `voxtrack hull` settings clean the silhouettes first (thesis §4.1; the
-    // opening cuts the cable off): the hull covers ≥ 95 % of every cleaned silhouette. Against
-    // the silhouettes as given, cams 03 and 04 stay near 0.92 (the cable's pixels are ~8 %
-    // of them and no consistent volume projects onto them).
+    // opening cuts the strand off): the hull covers ≥ 95 % of every cleaned silhouette. Against
+    // the silhouettes as given, cams 03 and 04 stay near 0.92 (5.7 % and 4.8 % of their pixels
+    // are off the body, see the next test, and ~3 % are border pixels 1–3 px from consistency).
     let config = HullConfig::default();
     let cleaned = clean_masks(masks, &config.cleanup.unwrap());
     let (grid, occ) = carve_frame(&set.rig, masks, &config).unwrap();
