@@ -105,10 +105,10 @@ fn dancer_hull_is_one_body_that_explains_the_silhouettes() {
 /// Why cams 03 and 04 stay near 0.92 of their given silhouettes (`cargo run --release -p
 /// voxtrack-hull --example dancer_uncovered` draws and counts it): the given pixels farther than
 /// 3 px from the cleaned silhouette (specks, the door-frame strand above the head in cam 03, a
-/// wall edge in cam 04) are refuted by the other views (no point of their ray lies within 8 px
-/// of every other silhouette that sees it), and in cam 03 they are over 5 % of the silhouette,
-/// so no hull of the body could cover 95 % of it; the body's pixels are ≥ 95 % covered in
-/// every view.
+/// doorway edge in cam 04) are refuted by the other views (no point of their ray within 0.3 m
+/// of the carved box lies within 8 px of every other silhouette that sees it), and in cam 03
+/// they are over 5 % of the silhouette, so no volume there that the other views accept could
+/// cover 95 % of it; the body's pixels are ≥ 95 % covered in every view.
 #[test]
 fn uncovered_given_pixels_are_off_the_body() {
     let Some(dir) = dataset() else { return };
