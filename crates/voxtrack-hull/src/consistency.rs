@@ -171,11 +171,14 @@ impl<'a> SilhouetteConsistency<'a> {
             t0 = t0.max(ta.min(tb));
             t1 = t1.min(ta.max(tb));
         }
+        if t0 > t1 {
+            return None;
+        }
         let mut best: Option<Refutation> = None;
-        let mut t = t0;
-        while t <= t1 {
-            let point = origin + dir * t;
-            t += self.step_m;
+        // Whole steps from t0 (an accumulated `t += step` could stall where step < ulp(t)).
+        let steps = ((t1 - t0) / self.step_m).floor() as u64;
+        for i in 0..=steps {
+            let point = origin + dir * (t0 + i as f64 * self.step_m);
             let mut worst: Option<Refutation> = None;
             for (j, other) in self.rig.cameras.iter().enumerate() {
                 if j == camera {
