@@ -304,6 +304,95 @@ pub fn fit_score(
     fit_cost(skeleton, q, q, points, shape, &[], &config) / points.len().max(1) as f64
 }
 
+/// The data residuals of a pose, one per voxel then `samples_per_bone` per bone, written into
+/// `out` (cleared first): each voxel's signed root of its robust loss (the sign of its distance
+/// to the capsule surface), and each bone sample's `√inside_weight ×` distance outside the
+/// shape (0 without a shape). Their squares sum to [`fit_score`] × the number of voxels, and
+/// the layout depends only on the numbers of voxels and bones, so residuals of two models can
+/// be differenced (the shape fit's finite-difference Jacobian).
+pub fn fit_residuals(
+    skeleton: &Skeleton,
+    q: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+    out: &mut Vec<f64>,
+) {
+    out.clear();
+    let frames = skeleton.forward(q);
+    let segments = bone_segments(skeleton, &frames);
+    let capsules = Capsules::new(skeleton.bones(), &segments);
+    out.extend(points.iter().map(|p| match capsules.nearest(p) {
+        Some((_, _, d)) => (d + config.surface_offset_m).signum() * data_loss(d, config).0.sqrt(),
+        None => 0.0,
+    }));
+    let root_weight = config.inside_weight.max(0.0).sqrt();
+    for (a, b) in &segments {
+        out.extend(
+            bone_samples(a, b, config.samples_per_bone)
+                .map(|x| shape.map_or(0.0, |s| root_weight * s.distance_outside(&x))),
+        );
+    }
+}
+
+/// d[`fit_residuals`]/dq: one column per DOF (rows as [`fit_residuals`]), analytic: a voxel's
+/// residual moves with the closest point of its nearest capsule (`−n · dc/dq`, times the
+/// derivative of the signed root of its loss; 0 beyond [`FitConfig::outlier_distance_m`]), a
+/// bone sample's with the shape's gradient. The plain reference is a finite difference of
+/// [`fit_residuals`] (the shape module's tests compare them).
+pub fn fit_residual_jacobian(
+    skeleton: &Skeleton,
+    q: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> Vec<Vec<f64>> {
+    let frames = skeleton.forward(q);
+    let segments = bone_segments(skeleton, &frames);
+    let capsules = Capsules::new(skeleton.bones(), &segments);
+    let rows = points.len() + segments.len() * config.samples_per_bone;
+    let mut columns = vec![vec![0.0; rows]; skeleton.dof_count()];
+    for (i, p) in points.iter().enumerate() {
+        let Some((bone_index, c, d)) = capsules.nearest(p) else { continue };
+        let signed = d + config.surface_offset_m;
+        let Some(n) = residual_direction(p, &c, signed.abs(), config) else { continue };
+        // ρ = sign · √loss: the quadratic part is √w · d, the linear part's derivative √w·t/√loss'.
+        let (threshold, w) = if signed >= 0.0 {
+            (config.outside_huber_m, 1.0)
+        } else {
+            (config.huber_m, config.penetration_weight)
+        };
+        let a = signed.abs();
+        let slope = if a <= threshold {
+            w.sqrt()
+        } else {
+            let loss = w * threshold * (2.0 * a - threshold);
+            if loss > 0.0 { w * threshold / loss.sqrt() } else { 0.0 }
+        };
+        let bone = &skeleton.bones()[bone_index];
+        for &j in skeleton.ancestry(bone.dof) {
+            columns[j][i] = -slope * n.dot(&skeleton.point_derivative(&frames, bone.dof, &c, j));
+        }
+    }
+    if let Some(shape) = shape {
+        let root_weight = config.inside_weight.max(0.0).sqrt();
+        for (k, (bone, (a, b))) in skeleton.bones().iter().zip(&segments).enumerate() {
+            for (s, x) in bone_samples(a, b, config.samples_per_bone).enumerate() {
+                if shape.distance_outside(&x) <= 0.0 {
+                    continue;
+                }
+                let g = shape.gradient(&x);
+                let row = points.len() + k * config.samples_per_bone + s;
+                for &j in skeleton.ancestry(bone.dof) {
+                    columns[j][row] =
+                        root_weight * g.dot(&skeleton.point_derivative(&frames, bone.dof, &x, j));
+                }
+            }
+        }
+    }
+    columns
+}
+
 /// The Gauss–Newton normal equations (JᵀWJ, JᵀWr) of `fit_cost` at `q`, the plain way:
 /// one Jacobian row per residual over the DOFs above its bone. The reference for
 /// [`normal_equations`].

@@ -2,7 +2,8 @@
 //!
 //! Entry points: [`human_skeleton`] builds the 43-DOF, 17-bone model from [`BodyDimensions`];
 //! [`Skeleton::forward`] gives every DOF's world frame for a pose vector `q`;
-//! [`Ccd`] and [`DampedLeastSquares`] implement [`IkSolver`].
+//! [`Ccd`] and [`DampedLeastSquares`] implement [`IkSolver`]; [`estimate_shape`] measures the
+//! body's segment lengths and radii from the hull over several frames.
 //!
 //! # Conventions
 //! - World frame: right-handed, metres, z up. Model frame at zero angles: standing, arms down,
@@ -16,13 +17,15 @@ mod fit;
 mod human;
 mod ik;
 mod init;
+mod shape;
 mod skeleton;
 
 pub use distance::DistanceField;
 pub use fit::{
     AttractionConfig, Capsules, FitConfig, FitReport, ShapeDistance, attraction_weight, closest_on_segment,
-    fit_attraction, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality, fit_score,
-    nearest_capsule, normal_equations, normal_equations_reference,
+    fit_attraction, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality,
+    fit_residual_jacobian, fit_residuals, fit_score, nearest_capsule, normal_equations,
+    normal_equations_reference,
 };
 pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{
@@ -30,6 +33,10 @@ pub use ik::{
 };
 pub use init::{
     InitConfig, Initialization, Posture, estimate_radii, initialize, seated_pose, seated_top_fraction,
+};
+pub use shape::{
+    LENGTH_GROUPS, RADIUS_GROUPS, ShapeConfig, ShapeEstimate, ShapeFrame, dimensions_from_joints,
+    estimate_shape, length_group_mut, pose_floor, scaled_dimensions, subsample_points, worth_collecting,
 };
 pub use skeleton::{Bone, Dof, DofKind, Marker, Skeleton};
 
