@@ -3,8 +3,9 @@
 use nalgebra::{Point3, Vector3};
 use std::time::Instant;
 use voxtrack_body::{
-    BodyDimensions, DistanceField, FitConfig, InitConfig, Skeleton, fit_levenberg_marquardt,
-    fit_levenberg_marquardt_with_goals, fit_quality, fit_score, initialize,
+    BodyDimensions, DistanceField, FitConfig, FitReport, InitConfig, ShapeConfig, ShapeFrame, Skeleton,
+    estimate_shape, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality, fit_score,
+    initialize, subsample_points, worth_collecting,
 };
 use voxtrack_camera::CameraRig;
 use voxtrack_core::{FrameSet, RgbImage};
@@ -91,6 +92,14 @@ pub struct TrackerConfig {
     /// Camera health: a black, frozen, missing or flooded camera does not carve
     /// ([`crate::health`]).
     pub health: HealthConfig,
+    /// Segment lengths (and radii) from the data: after an initialization on a new body, the
+    /// tracker collects [`ShapeConfig::frames`] well-fitted frames and refits the lengths and
+    /// radii that [`ShapeConfig`] frees to all of them at once
+    /// ([`voxtrack_body::estimate_shape`]), then moves the subject onto the new body (the pose
+    /// carries over and is refitted); a body kept through a re-initialization is not measured
+    /// again. `None` (the default): the body stays as the initialization sized it from the
+    /// stature.
+    pub shape: Option<ShapeConfig>,
 }
 
 /// Margin of the distance field around the person's voxels (metres): as far as a bone can
@@ -167,6 +176,12 @@ impl TrackerConfig {
             mixture: MixtureConfig { absorb_frames: 0, ..MixtureConfig::default() },
             cleanup: CleanupConfig::default(),
             health: HealthConfig::default(),
+            // Measured with examples/shape_study (trackers in lockstep on the same frames, the
+            // default ShapeConfig): demo 25 s 45.2 → 46.4 mm, CMU 131_01..03 2 s 46.0 → 47.4 mm
+            // (worse on all three), Bandai Namco wave and raise 3 s 62.6 → 61.2 mm (72 of 84
+            // clips better); the hull's best body is not the truth's (see the docs of
+            // voxtrack_body::estimate_shape). Off.
+            shape: None,
         })
     }
 }
@@ -220,16 +235,37 @@ pub struct TrackState {
     pub cameras: Vec<CameraCondition>,
 }
 
+/// A body: the model and how it was sized.
+#[derive(Debug, Clone)]
+struct Body {
+    skeleton: Skeleton,
+    /// The dimensions the model was built from (`None`: a model set from outside).
+    dimensions: Option<BodyDimensions>,
+    /// Whether its lengths were measured from the data ([`TrackerConfig::shape`]), or the
+    /// measurement was given up.
+    shaped: bool,
+}
+
 /// The tracker's model of the person once found.
 #[derive(Debug, Clone)]
 struct Subject {
-    skeleton: Skeleton,
+    body: Body,
     q: Vec<f64>,
+    /// Frames collected for the shape estimate, and tracked frames since the last one.
+    shape_frames: Vec<ShapeFrame<DistanceField>>,
+    since_collected: usize,
+}
+
+impl Subject {
+    fn new(body: Body, q: Vec<f64>) -> Self {
+        Self { body, q, shape_frames: Vec::new(), since_collected: 0 }
+    }
 }
 
 impl From<voxtrack_body::Initialization> for Subject {
     fn from(init: voxtrack_body::Initialization) -> Self {
-        Self { skeleton: init.skeleton, q: init.q }
+        let body = Body { skeleton: init.skeleton, dimensions: Some(init.dimensions), shaped: false };
+        Self::new(body, init.q)
     }
 }
 
@@ -275,7 +311,7 @@ pub struct Tracker {
     race_next: usize,
     /// The body of the subject last lost and when (s): a re-initialization within
     /// [`REMEMBER_BODY_S`] tries the fresh pose on it first.
-    last_body: Option<(Skeleton, f64)>,
+    last_body: Option<(Body, f64)>,
 }
 
 impl Tracker {
@@ -326,7 +362,7 @@ impl Tracker {
 
     /// The current model, once initialized.
     pub fn skeleton(&self) -> Option<&Skeleton> {
-        self.subject.as_ref().map(|s| &s.skeleton)
+        self.subject.as_ref().map(|s| &s.body.skeleton)
     }
 
     /// The last carved hull (the person's component).
@@ -334,9 +370,21 @@ impl Tracker {
         &self.component
     }
 
-    /// Sets the model and its pose (for diagnostics: start the fit from a known pose).
+    /// The dimensions the current model was built from (estimated from the data once
+    /// [`TrackerConfig::shape`] has run), once initialized.
+    pub fn dimensions(&self) -> Option<&BodyDimensions> {
+        self.subject.as_ref().and_then(|s| s.body.dimensions.as_ref())
+    }
+
+    /// Whether the current model's lengths were measured from the data ([`TrackerConfig::shape`]).
+    pub fn shape_estimated(&self) -> bool {
+        self.subject.as_ref().is_some_and(|s| s.body.shaped && s.body.dimensions.is_some())
+    }
+
+    /// Sets the model and its pose (for diagnostics: start the fit from a known pose; the
+    /// model's lengths are kept as given).
     pub fn set_subject(&mut self, skeleton: Skeleton, q: Vec<f64>) {
-        self.subject = Some(Subject { skeleton, q });
+        self.subject = Some(Subject::new(Body { skeleton, dimensions: None, shaped: true }, q));
         self.predictor = None;
     }
 
@@ -389,7 +437,7 @@ impl Tracker {
         {
             if self.predictor.is_none() {
                 self.predictor =
-                    Some(Predictor::new(&subject.skeleton, self.config.prediction).map_err(filter_err)?);
+                    Some(Predictor::new(&subject.body.skeleton, self.config.prediction).map_err(filter_err)?);
             }
             if let Some(predictor) = self.predictor.as_mut() {
                 if !predictor.is_running() {
@@ -409,14 +457,15 @@ impl Tracker {
                 && self.config.prediction.features
             {
                 let markers = {
-                    let mut m = skin_markers(&subject.skeleton);
+                    let mut m = skin_markers(&subject.body.skeleton);
                     if let Some(offset) = self.head_offset_m {
                         m[0].local += offset;
                     }
                     m
                 };
-                prepared.verdicts =
-                    predictor.update_features(&subject.skeleton, markers, features).map_err(filter_err)?;
+                prepared.verdicts = predictor
+                    .update_features(&subject.body.skeleton, markers, features)
+                    .map_err(filter_err)?;
             }
         }
         prepared.ms = started.elapsed().as_secs_f64() * 1e3;
@@ -469,7 +518,7 @@ impl Tracker {
     /// Forgets the subject, keeping its body for a re-initialization soon after.
     fn remember_body(&mut self, time_s: f64) {
         if let Some(subject) = self.subject.take() {
-            self.last_body = Some((subject.skeleton, time_s));
+            self.last_body = Some((subject.body, time_s));
         }
     }
 
@@ -482,9 +531,9 @@ impl Tracker {
             return init.into();
         }
         let mut q = init.q.clone();
-        body.clamp(&mut q);
-        let score = refit_score(&body, &mut q, &self.all_points, &self.field, &self.config.fit);
-        if init.score < score * REINIT_MARGIN { init.into() } else { Subject { skeleton: body, q } }
+        body.skeleton.clamp(&mut q);
+        let score = refit_score(&body.skeleton, &mut q, &self.all_points, &self.field, &self.config.fit);
+        if init.score < score * REINIT_MARGIN { init.into() } else { Subject::new(body, q) }
     }
 
     /// Resolves the front/back ambiguity of a fresh initialization (capsules look the same
@@ -492,8 +541,8 @@ impl Tracker {
     /// found around the head lies behind it, the model is turned by half a turn and refitted.
     fn check_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
         let Some(subject) = self.subject.as_mut() else { return };
-        let world = subject.skeleton.forward(&subject.q);
-        let joints = subject.skeleton.canonical_positions(&world);
+        let world = subject.body.skeleton.forward(&subject.q);
+        let joints = subject.body.skeleton.canonical_positions(&world);
         let thigh_down = |hip, knee| {
             let thigh = joints.get(knee) - joints.get(hip);
             -thigh.z / thigh.norm().max(f64::EPSILON)
@@ -503,8 +552,8 @@ impl Tracker {
         if hanging < FACE_CHECK_MAX_THIGH_RAD.cos() {
             return;
         }
-        let marker = subject.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
-        let head = subject.skeleton.marker_position(&world, &marker);
+        let marker = subject.body.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
+        let head = subject.body.skeleton.marker_position(&world, &marker);
         let forward = world[marker.dof].rotation * Vector3::x();
         let predicted = Predicted3d { head: Some(head), left_hand: None, right_hand: None };
         let Ok(found) = self.features.process(frames, masks, Some(&predicted)) else { return };
@@ -514,7 +563,7 @@ impl Tracker {
         }
         subject.q[3] += std::f64::consts::PI;
         fit_levenberg_marquardt(
-            &subject.skeleton,
+            &subject.body.skeleton,
             &mut subject.q,
             &self.points,
             Some(&self.field),
@@ -523,7 +572,8 @@ impl Tracker {
         if let Some(predictor) = self.predictor.as_mut() {
             predictor.clear();
         }
-        state.joints = Some(subject.skeleton.canonical_positions(&subject.skeleton.forward(&subject.q)));
+        state.joints =
+            Some(subject.body.skeleton.canonical_positions(&subject.body.skeleton.forward(&subject.q)));
         state.pose = Some(subject.q.clone());
     }
 
@@ -533,10 +583,10 @@ impl Tracker {
         self.last_features = None;
         let Some(subject) = &self.subject else { return };
         let mut q = predicted.map_or_else(|| subject.q.clone(), <[f64]>::to_vec);
-        subject.skeleton.clamp(&mut q);
-        let world = subject.skeleton.forward(&q);
-        let [head_marker, left, right] = self.skin_points(&subject.skeleton);
-        let head = subject.skeleton.marker_position(&world, &head_marker);
+        subject.body.skeleton.clamp(&mut q);
+        let world = subject.body.skeleton.forward(&q);
+        let [head_marker, left, right] = self.skin_points(&subject.body.skeleton);
+        let head = subject.body.skeleton.marker_position(&world, &head_marker);
         if !self.skin_learned {
             let mut samples = Vec::new();
             for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
@@ -552,8 +602,8 @@ impl Tracker {
         }
         let mut predicted = Predicted3d {
             head: Some(head),
-            left_hand: Some(subject.skeleton.marker_position(&world, &left)),
-            right_hand: Some(subject.skeleton.marker_position(&world, &right)),
+            left_hand: Some(subject.body.skeleton.marker_position(&world, &left)),
+            right_hand: Some(subject.body.skeleton.marker_position(&world, &right)),
         };
         // A feature the filter accepted last frame predicts itself better than the model
         // (identity kept from frame to frame).
@@ -570,9 +620,10 @@ impl Tracker {
         }
         let Ok(mut found) = self.features.process(frames, masks, Some(&predicted)) else { return };
         // Left and right hands clearly on the wrong sides of the body: swap them.
-        let markers = subject.skeleton.markers();
-        let shoulder =
-            |j: voxtrack_core::CanonicalJoint| subject.skeleton.marker_position(&world, &markers[j.index()]);
+        let markers = subject.body.skeleton.markers();
+        let shoulder = |j: voxtrack_core::CanonicalJoint| {
+            subject.body.skeleton.marker_position(&world, &markers[j.index()])
+        };
         let left_axis = shoulder(voxtrack_core::CanonicalJoint::LShoulder)
             - shoulder(voxtrack_core::CanonicalJoint::RShoulder);
         if let (Some(l), Some(r), Some(axis)) =
@@ -705,7 +756,7 @@ impl Tracker {
                     // The race: the tracked pose, moved on to this frame, against the fresh one.
                     let mut tracked = subject.q.clone();
                     let tracked_score = refit_score(
-                        &subject.skeleton,
+                        &subject.body.skeleton,
                         &mut tracked,
                         &self.all_points,
                         &self.field,
@@ -715,9 +766,9 @@ impl Tracker {
                     // between frames, and a body measured from this frame's height is wrong
                     // whenever the person crouches, lunges or raises the arms.
                     let mut own = init.q.clone();
-                    subject.skeleton.clamp(&mut own);
+                    subject.body.skeleton.clamp(&mut own);
                     let own_score = refit_score(
-                        &subject.skeleton,
+                        &subject.body.skeleton,
                         &mut own,
                         &self.all_points,
                         &self.field,
@@ -752,12 +803,12 @@ impl Tracker {
                 self.config.predict && self.predictor.as_ref().is_some_and(Predictor::is_running);
             if predicting && let Some(start) = self.predictor.as_ref().and_then(Predictor::pose) {
                 subject.q = start;
-                subject.skeleton.clamp(&mut subject.q);
+                subject.body.skeleton.clamp(&mut subject.q);
             }
             let mut goals = Vec::new();
             let feature_goals = self.config.hands || (predicting && self.config.prediction.feature_goals);
             if feature_goals && let Some(features) = &self.last_features {
-                let mut markers = skin_markers(&subject.skeleton);
+                let mut markers = skin_markers(&subject.body.skeleton);
                 if let Some(offset) = self.head_offset_m {
                     markers[0].local += offset;
                 }
@@ -785,7 +836,7 @@ impl Tracker {
                 }
             }
             fit_levenberg_marquardt_with_goals(
-                &subject.skeleton,
+                &subject.body.skeleton,
                 &mut subject.q,
                 &self.points,
                 Some(&self.field),
@@ -797,7 +848,7 @@ impl Tracker {
                 if self.config.prediction.output_filtered
                     && let Some(mut q) = predictor.pose()
                 {
-                    subject.skeleton.clamp(&mut q);
+                    subject.body.skeleton.clamp(&mut q);
                     predictor.set_pose(&q).map_err(filter_err)?;
                     subject.q = q;
                 }
@@ -806,13 +857,13 @@ impl Tracker {
             // A fresh model: the filter starts at its pose, at rest.
             let predictor = match self.predictor.take() {
                 Some(p) => p,
-                None => Predictor::new(&subject.skeleton, self.config.prediction).map_err(filter_err)?,
+                None => Predictor::new(&subject.body.skeleton, self.config.prediction).map_err(filter_err)?,
             };
             let mut predictor = predictor;
             predictor.reset(&subject.q, timestamp.secs).map_err(filter_err)?;
             self.predictor = Some(predictor);
         }
-        let (skeleton, q) = (subject.skeleton.clone(), subject.q.clone());
+        let (skeleton, q) = (subject.body.skeleton.clone(), subject.q.clone());
         if initialized {
             self.head_offset_m = None;
             self.previous_features = None;
@@ -827,11 +878,24 @@ impl Tracker {
         let Some(subject) = self.subject.as_mut() else {
             return Ok(lost_state(timings));
         };
-        let quality =
-            fit_quality(&subject.skeleton, &subject.q, &self.points, self.config.fit.outlier_distance_m);
-        let lost = quality.inlier_fraction < self.config.min_inlier_fraction
+        let mut quality =
+            fit_quality(&subject.body.skeleton, &subject.q, &self.points, self.config.fit.outlier_distance_m);
+        let mut lost = quality.inlier_fraction < self.config.min_inlier_fraction
             || quality.mean_distance_m > self.config.max_mean_distance_m;
-        let joints = subject.skeleton.canonical_positions(&subject.skeleton.forward(&subject.q));
+        if !lost
+            && !initialized
+            && let Some(shape) = &self.config.shape
+            && let Some(refitted) =
+                collect_and_shape(subject, &self.points, &self.field, quality, &self.config.fit, shape)
+        {
+            quality = refitted;
+            lost = quality.inlier_fraction < self.config.min_inlier_fraction
+                || quality.mean_distance_m > self.config.max_mean_distance_m;
+            if let Some(predictor) = self.predictor.as_mut().filter(|p| p.is_running()) {
+                predictor.set_pose(&subject.q).map_err(filter_err)?;
+            }
+        }
+        let joints = subject.body.skeleton.canonical_positions(&subject.body.skeleton.forward(&subject.q));
         let pose = subject.q.clone();
         if lost {
             self.remember_body(timestamp.secs);
@@ -854,6 +918,51 @@ impl Tracker {
             cameras,
         })
     }
+}
+
+/// Collects this frame for the subject's shape estimate when it fits well and enough tracked
+/// frames have passed since the last; with [`ShapeConfig::frames`] collected, estimates the
+/// body's lengths and radii, moves the subject onto the new body, refits this frame's pose and
+/// returns its quality (`None` when the body is unchanged this frame).
+fn collect_and_shape(
+    subject: &mut Subject,
+    points: &[Point3<f64>],
+    field: &DistanceField,
+    quality: FitReport,
+    fit: &FitConfig,
+    config: &ShapeConfig,
+) -> Option<FitReport> {
+    if subject.body.shaped {
+        return None;
+    }
+    let Some(reference) = subject.body.dimensions else {
+        subject.body.shaped = true;
+        return None;
+    };
+    subject.since_collected += 1;
+    if subject.since_collected < config.spacing.max(1)
+        || !worth_collecting(quality.inlier_fraction, quality.mean_distance_m, config)
+    {
+        return None;
+    }
+    subject.since_collected = 0;
+    subject.shape_frames.push(ShapeFrame {
+        points: subsample_points(points, config.max_points),
+        shape: Some(field.clone()),
+        q: subject.q.clone(),
+    });
+    if subject.shape_frames.len() < config.frames.max(1) {
+        return None;
+    }
+    let mut frames = std::mem::take(&mut subject.shape_frames);
+    // Measured once per body: a failed estimate keeps the body as it is.
+    subject.body.shaped = true;
+    let estimate = estimate_shape(&reference, &subject.body.skeleton, &mut frames, fit, config).ok()?;
+    subject.body.skeleton = estimate.skeleton;
+    subject.body.dimensions = Some(estimate.dimensions);
+    subject.body.skeleton.clamp(&mut subject.q);
+    fit_levenberg_marquardt(&subject.body.skeleton, &mut subject.q, points, Some(field), fit);
+    Some(fit_quality(&subject.body.skeleton, &subject.q, points, fit.outlier_distance_m))
 }
 
 /// Fits pose `q` of `skeleton` to the initialization's `points` and returns its [`fit_score`]
