@@ -79,7 +79,9 @@ pub struct TrackerConfig {
     /// Weight of a hand measurement in the fit, relative to one voxel.
     pub hand_weight: f64,
     /// After an initialization from frames, turn the model round when the face's skin is
-    /// behind its head.
+    /// behind its head; while tracking, turn it round when the skin around its head in every
+    /// view has disagreed with its heading for a few frames in a row (a model facing
+    /// backwards fits the voxels as well as the right one).
     pub face_check: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None` (the default):
@@ -130,6 +132,13 @@ const HEAD_OFFSET_RATE: f64 = 0.05;
 
 /// The face's skin must lie at least this far behind the head centre to turn the model round.
 const FACE_BEHIND_MARGIN_M: f64 = 0.01;
+/// Covariance of skin fraction and facing over the views (see `Tracker::face_views`) beyond
+/// which a frame counts for (negative) or against (positive) turning the model round.
+const FACE_VIEWS_MARGIN: f64 = 0.02;
+/// Fewest silhouette pixels around the head for a view to count in `Tracker::face_views`.
+const FACE_VIEW_MIN_PIXELS: usize = 30;
+/// Tracked frames in a row with the face behind the head that turn the model round.
+const FACE_BEHIND_FRAMES: usize = 5;
 /// Thighs further than this from hanging straight down (radians; seated, crouching): the
 /// legs point forward and tell front from back, so the face check leaves the model alone (half
 /// a turn would put the legs through the chair's back).
@@ -312,6 +321,9 @@ pub struct Tracker {
     /// The body of the subject last lost and when (s): a re-initialization within
     /// [`REMEMBER_BODY_S`] tries the fresh pose on it first.
     last_body: Option<(Body, f64)>,
+    /// Tracked frames in a row whose face was found behind the model's head (see
+    /// `Tracker::watch_front`).
+    face_behind: usize,
 }
 
 impl Tracker {
@@ -340,6 +352,7 @@ impl Tracker {
             head_offset_m: None,
             race_next: 0,
             last_body: None,
+            face_behind: 0,
             silhouettes,
             health,
             masks,
@@ -508,7 +521,10 @@ impl Tracker {
         });
         let mut state = state?;
         if state.initialized && self.config.face_check {
+            self.face_behind = 0;
             self.check_front(frames, &masks, &mut state);
+        } else if self.config.face_check && !state.lost {
+            self.watch_front(frames, &masks, &mut state);
         }
         self.masks = masks;
         state.timings.silhouette_ms = silhouette_ms;
@@ -540,27 +556,94 @@ impl Tracker {
     /// from both sides): the face's skin lies in front of the head centre, so when the skin
     /// found around the head lies behind it, the model is turned by half a turn and refitted.
     fn check_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
-        let Some(subject) = self.subject.as_mut() else { return };
-        let world = subject.body.skeleton.forward(&subject.q);
-        let joints = subject.body.skeleton.canonical_positions(&world);
-        let thigh_down = |hip, knee| {
-            let thigh = joints.get(knee) - joints.get(hip);
-            -thigh.z / thigh.norm().max(f64::EPSILON)
-        };
-        use voxtrack_core::CanonicalJoint as J;
-        let hanging = 0.5 * (thigh_down(J::LHip, J::LKnee) + thigh_down(J::RHip, J::RKnee));
-        if hanging < FACE_CHECK_MAX_THIGH_RAD.cos() {
-            return;
+        if self.face_side(frames, masks).is_some_and(|b| b < -FACE_BEHIND_MARGIN_M) {
+            self.turn_round(state);
         }
-        let marker = subject.body.skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
-        let head = subject.body.skeleton.marker_position(&world, &marker);
-        let forward = world[marker.dof].rotation * Vector3::x();
+    }
+
+    /// The same check while tracking: a model that drifted into facing backwards (a walk that
+    /// entered the workspace, a fast turn) fits the voxels as well as the right one, and
+    /// nothing else notices. Each view sees skin around the head where it faces the face and
+    /// hair where it faces the back ([`Tracker::face_views`]); once the views have disagreed
+    /// with the model's heading in [`FACE_BEHIND_FRAMES`] tracked frames in a row, the model
+    /// is turned round.
+    fn watch_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
+        let score = self.face_views(frames, masks);
+        match score {
+            Some(score) if score < -FACE_VIEWS_MARGIN => self.face_behind += 1,
+            Some(score) if score > FACE_VIEWS_MARGIN => self.face_behind = 0,
+            _ => {}
+        }
+        if self.face_behind >= FACE_BEHIND_FRAMES {
+            self.face_behind = 0;
+            self.turn_round(state);
+        }
+    }
+
+    /// Whether the views agree that the model faces where the face is: per view, the fraction
+    /// of skin pixels in the silhouette around the model's head, against how squarely the view
+    /// looks at the model's face (cosine of the horizontal angle between the head's forward
+    /// axis and the direction to the camera); returns the covariance of the two over the views
+    /// (positive: the views facing the model's face see more skin). `None` with fewer than three
+    /// views of the head, or when the thighs do not hang (see [`Tracker::face_side`]).
+    fn face_views(&self, frames: &FrameSet, masks: &[Mask]) -> Option<f64> {
+        let (head, forward) = self.standing_head()?;
+        let forward = Vector3::new(forward.x, forward.y, 0.0).try_normalize(1e-6)?;
+        let mut views: Vec<(f64, f64)> = Vec::new();
+        let mut samples = Vec::new();
+        let skin = self.features.skin_model();
+        for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
+            let Some(centre) = camera.project(&head) else { continue };
+            let depth = (camera.camera_from_world * head).z.max(0.1);
+            let radius_px = camera.intrinsics.fx_px * SKIN_SAMPLE_RADIUS_M / depth;
+            samples.clear();
+            sample_pixels_in_disc(image, mask, centre, radius_px, 1, &mut samples);
+            if samples.len() < FACE_VIEW_MIN_PIXELS {
+                continue;
+            }
+            let fraction =
+                samples.iter().filter(|&&rgb| skin.is_skin(rgb)).count() as f64 / samples.len() as f64;
+            let to_camera = camera.centre() - head;
+            let Some(to_camera) = Vector3::new(to_camera.x, to_camera.y, 0.0).try_normalize(1e-6) else {
+                continue;
+            };
+            views.push((fraction, forward.dot(&to_camera)));
+        }
+        if views.len() < 3 {
+            return None;
+        }
+        let n = views.len() as f64;
+        let (mean_s, mean_c) = views.iter().fold((0.0, 0.0), |(a, b), (s, c)| (a + s / n, b + c / n));
+        Some(views.iter().map(|(s, c)| (s - mean_s) * (c - mean_c)).sum::<f64>() / n)
+    }
+
+    /// How far (m) the face's skin, looked for around the model's head, lies in front of the
+    /// head centre along the head's forward axis (negative: behind). `None` when there is no
+    /// face, no model, or the thighs do not hang (seated, crouching: the legs point forward and
+    /// tell front from back, and half a turn would put them through the chair's back).
+    fn face_side(&mut self, frames: &FrameSet, masks: &[Mask]) -> Option<f64> {
+        let (head, forward) = self.standing_head()?;
         let predicted = Predicted3d { head: Some(head), left_hand: None, right_hand: None };
-        let Ok(found) = self.features.process(frames, masks, Some(&predicted)) else { return };
-        let Some(face) = found.head else { return };
-        if (face.position - head).dot(&forward) >= -FACE_BEHIND_MARGIN_M {
-            return;
+        let face = self.features.process(frames, masks, Some(&predicted)).ok()?.head?;
+        Some((face.position - head).dot(&forward))
+    }
+
+    /// The model's head centre and the head's forward axis, when there is a model whose thighs
+    /// hang (see [`thighs_hang`]).
+    fn standing_head(&self) -> Option<(Point3<f64>, Vector3<f64>)> {
+        let subject = self.subject.as_ref()?;
+        let skeleton = &subject.body.skeleton;
+        let world = skeleton.forward(&subject.q);
+        if !thighs_hang(skeleton, &world) {
+            return None;
         }
+        let marker = skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
+        Some((skeleton.marker_position(&world, &marker), world[marker.dof].rotation * Vector3::x()))
+    }
+
+    /// Turns the model by half a turn about the vertical and refits it; the filter starts over.
+    fn turn_round(&mut self, state: &mut TrackState) {
+        let Some(subject) = self.subject.as_mut() else { return };
         subject.q[3] += std::f64::consts::PI;
         fit_levenberg_marquardt(
             &subject.body.skeleton,
@@ -572,6 +655,8 @@ impl Tracker {
         if let Some(predictor) = self.predictor.as_mut() {
             predictor.clear();
         }
+        self.head_offset_m = None;
+        self.previous_features = None;
         state.joints =
             Some(subject.body.skeleton.canonical_positions(&subject.body.skeleton.forward(&subject.q)));
         state.pose = Some(subject.q.clone());
@@ -963,6 +1048,18 @@ fn collect_and_shape(
     subject.body.skeleton.clamp(&mut subject.q);
     fit_levenberg_marquardt(&subject.body.skeleton, &mut subject.q, points, Some(field), fit);
     Some(fit_quality(&subject.body.skeleton, &subject.q, points, fit.outlier_distance_m))
+}
+
+/// Whether the thighs hang within [`FACE_CHECK_MAX_THIGH_RAD`] of straight down on average
+/// (not seated or crouching).
+fn thighs_hang(skeleton: &Skeleton, world: &[nalgebra::Isometry3<f64>]) -> bool {
+    use voxtrack_core::CanonicalJoint as J;
+    let joints = skeleton.canonical_positions(world);
+    let thigh_down = |hip, knee| {
+        let thigh = joints.get(knee) - joints.get(hip);
+        -thigh.z / thigh.norm().max(f64::EPSILON)
+    };
+    0.5 * (thigh_down(J::LHip, J::LKnee) + thigh_down(J::RHip, J::RKnee)) >= FACE_CHECK_MAX_THIGH_RAD.cos()
 }
 
 /// Fits pose `q` of `skeleton` to the initialization's `points` and returns its [`fit_score`]
