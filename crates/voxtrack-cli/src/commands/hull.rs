@@ -86,14 +86,15 @@ pub fn run(args: &HullArgs) -> anyhow::Result<()> {
     let config = HullConfig { resolution: args.resolution, ..HullConfig::default() };
     let frames = hull_dataset(&args.dataset, &args.out, &config)
         .with_context(|| format!("carving {}", args.dataset.display()))?;
+    let percent = |v: &[f64]| v.iter().map(|c| format!("{:.1}%", c * 100.0)).collect::<Vec<_>>().join(" ");
     for f in &frames {
-        let coverage: Vec<String> = f.coverage.iter().map(|c| format!("{:.1}%", c * 100.0)).collect();
         println!(
-            "{}: {} voxels, {:.2} m tall, coverage {} → {}",
+            "{}: {} voxels, {:.2} m tall, coverage of the given silhouettes {}, of the cleaned ones (carved) {} → {}",
             f.name,
             f.voxels,
             f.height_m,
-            coverage.join(" "),
+            percent(&f.coverage),
+            percent(&f.cleaned_coverage),
             f.ply.display()
         );
     }
