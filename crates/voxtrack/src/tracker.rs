@@ -204,7 +204,7 @@ pub struct StageTimings {
     pub hull_ms: f64,
     /// Fitting (and initialization when it ran).
     pub fit_ms: f64,
-    /// Skin features and the motion filter (0 when off).
+    /// Skin features (also the front/back check's) and the motion filter.
     pub predict_ms: f64,
 }
 
@@ -520,12 +520,15 @@ impl Tracker {
             self.track_masks(frames.index, frames.timestamp, &masks)
         });
         let mut state = state?;
+        let checked = Instant::now();
         if state.initialized && self.config.face_check {
             self.face_behind = 0;
             self.check_front(frames, &masks, &mut state);
         } else if self.config.face_check && !state.lost {
             self.watch_front(frames, &masks, &mut state);
         }
+        // Skin measurements: counted with the features.
+        state.timings.predict_ms += checked.elapsed().as_secs_f64() * 1e3;
         self.masks = masks;
         state.timings.silhouette_ms = silhouette_ms;
         Ok(state)
