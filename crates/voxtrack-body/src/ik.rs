@@ -15,6 +15,17 @@ pub struct Goal {
     pub weight: f64,
 }
 
+/// One goal of weight 1 per canonical joint: each of `skeleton`'s markers onto its joint in
+/// `joints` (the best pose of a body for given joints, by inverse kinematics).
+pub fn joint_goals(skeleton: &Skeleton, joints: &voxtrack_core::JointPositions) -> Vec<Goal> {
+    skeleton
+        .markers()
+        .iter()
+        .zip(&joints.positions)
+        .map(|(m, t)| Goal { marker: *m, target: *t, weight: 1.0 })
+        .collect()
+}
+
 /// What a solver did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkReport {

@@ -30,6 +30,7 @@ pub use fit::{
 pub use human::{BodyDimensions, human_skeleton, standing_pose};
 pub use ik::{
     Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,
+    joint_goals,
 };
 pub use init::{
     InitConfig, Initialization, Posture, estimate_radii, initialize, seated_pose, seated_top_fraction,

@@ -41,7 +41,7 @@
 use crate::BodyError;
 use crate::fit::{FitConfig, ShapeDistance, fit_levenberg_marquardt, fit_residual_jacobian, fit_residuals};
 use crate::human::{BodyDimensions, human_skeleton};
-use crate::ik::{DampedLeastSquares, Goal, IkSolver};
+use crate::ik::{DampedLeastSquares, IkSolver, joint_goals};
 use crate::skeleton::Skeleton;
 use nalgebra::{DMatrix, DVector, Point3};
 use rayon::prelude::*;
@@ -555,14 +555,7 @@ pub fn pose_floor(
 ) -> Result<[f64; CANONICAL_JOINT_COUNT], BodyError> {
     let skeleton = human_skeleton(d)?;
     let solver = DampedLeastSquares { max_iterations: 100, ..DampedLeastSquares::default() };
-    let goals = |joints: &JointPositions| -> Vec<Goal> {
-        skeleton
-            .markers()
-            .iter()
-            .zip(&joints.positions)
-            .map(|(m, t)| Goal { marker: *m, target: *t, weight: 1.0 })
-            .collect()
-    };
+    let goals = |joints: &JointPositions| joint_goals(&skeleton, joints);
     let errors = |q: &[f64], joints: &JointPositions| -> [f64; CANONICAL_JOINT_COUNT] {
         let fitted = skeleton.canonical_positions(&skeleton.forward(q));
         std::array::from_fn(|k| (fitted.positions[k] - joints.positions[k]).norm())

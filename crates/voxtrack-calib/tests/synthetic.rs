@@ -200,20 +200,22 @@ fn extrinsics_of_a_moving_board_with_a_turned_camera() {
     }
 }
 
-#[test]
-fn a_reference_rig_resolves_the_board_symmetry() {
-    use voxtrack_calib::{CameraObservations, ExtrinsicsConfig, calibrate_extrinsics};
-    let board = common::board();
-    let cameras = rig();
-    let inputs: Vec<CameraObservations> = cameras
+/// One view per camera of the board on the floor (world = board frame), with the corners of
+/// every other camera listed from the opposite end (the board's 180° symmetry), and no pose
+/// given; `seed` offsets each camera's noise seed.
+fn board_on_the_floor_half_reversed(
+    cameras: &[voxtrack_camera::Camera],
+    seed: u64,
+) -> Vec<voxtrack_calib::CameraObservations> {
+    cameras
         .iter()
         .enumerate()
         .map(|(c, cam)| {
-            let mut v = observe(cam, &nalgebra::Isometry3::identity(), c as u64);
+            let mut v = observe(cam, &nalgebra::Isometry3::identity(), seed + c as u64);
             if c % 2 == 1 {
                 v.corners_px.reverse();
             }
-            CameraObservations {
+            voxtrack_calib::CameraObservations {
                 camera: voxtrack_camera::Camera {
                     camera_from_world: nalgebra::Isometry3::identity(),
                     ..cam.clone()
@@ -222,7 +224,15 @@ fn a_reference_rig_resolves_the_board_symmetry() {
                 turn_board: false,
             }
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn a_reference_rig_resolves_the_board_symmetry() {
+    use voxtrack_calib::{ExtrinsicsConfig, calibrate_extrinsics};
+    let board = common::board();
+    let cameras = rig();
+    let inputs = board_on_the_floor_half_reversed(&cameras, 0);
     // A reference 20 cm off is enough to pick the right corner.
     let mut reference = voxtrack_camera::CameraRig::new(cameras.clone());
     for cam in &mut reference.cameras {
@@ -239,27 +249,10 @@ fn a_reference_rig_resolves_the_board_symmetry() {
 
 #[test]
 fn a_reference_that_labels_the_board_differently_still_makes_the_cameras_agree() {
-    use voxtrack_calib::{CameraObservations, ExtrinsicsConfig, calibrate_extrinsics};
+    use voxtrack_calib::{ExtrinsicsConfig, calibrate_extrinsics};
     let board = common::board();
     let cameras = rig();
-    let inputs: Vec<CameraObservations> = cameras
-        .iter()
-        .enumerate()
-        .map(|(c, cam)| {
-            let mut v = observe(cam, &nalgebra::Isometry3::identity(), 10 + c as u64);
-            if c % 2 == 1 {
-                v.corners_px.reverse();
-            }
-            CameraObservations {
-                camera: voxtrack_camera::Camera {
-                    camera_from_world: nalgebra::Isometry3::identity(),
-                    ..cam.clone()
-                },
-                views: vec![(0, v)],
-                turn_board: false,
-            }
-        })
-        .collect();
+    let inputs = board_on_the_floor_half_reversed(&cameras, 10);
     // The reference's world: origin at another corner of the board, x along its other side
     // (as utrecht's config.xml), so no camera's orientation is simply "nearer" to it.
     let world_from_reference = nalgebra::Isometry3::new(

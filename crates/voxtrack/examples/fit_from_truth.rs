@@ -4,7 +4,9 @@
 //!
 //! `[VT_RIG=corners|ring8] cargo run --release -p voxtrack --example fit_from_truth -- CLIP.bvh [SECONDS] [HEIGHT_M]`
 
-use voxtrack::body::{BodyDimensions, DampedLeastSquares, Goal, IkSolver, human_skeleton, standing_pose};
+use voxtrack::body::{
+    BodyDimensions, DampedLeastSquares, IkSolver, human_skeleton, joint_goals, standing_pose,
+};
 use voxtrack::core::{CanonicalJoint, JointPositions};
 use voxtrack::mocap::Motion;
 use voxtrack::synth::{SceneRenderer, SynthConfig, clip_track_from_motion};
@@ -87,12 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let p = truth.get(CanonicalJoint::Pelvis);
             q = standing_pose(&skeleton, &d, p.x, p.y, 0.0);
         }
-        let goals: Vec<Goal> = skeleton
-            .markers()
-            .iter()
-            .zip(&truth.positions)
-            .map(|(m, t)| Goal { marker: *m, target: *t, weight: 1.0 })
-            .collect();
+        let goals = joint_goals(&skeleton, &truth);
         solver.solve(&skeleton, &mut q, &goals);
         let oracle = skeleton.canonical_positions(&skeleton.forward(&q));
         tracker.set_subject(skeleton.clone(), q.clone());

@@ -4,7 +4,9 @@
 //!
 //! `cargo run --release -p voxtrack --example oracle -- CLIP.bvh`
 
-use voxtrack::body::{BodyDimensions, DampedLeastSquares, Goal, IkSolver, human_skeleton, standing_pose};
+use voxtrack::body::{
+    BodyDimensions, DampedLeastSquares, IkSolver, human_skeleton, joint_goals, standing_pose,
+};
 use voxtrack::core::CanonicalJoint;
 use voxtrack::mocap::Motion;
 
@@ -25,12 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut per_joint = [0.0; 16];
     let mut n = 0.0;
     for joints in track.iter().step_by(10) {
-        let goals: Vec<Goal> = skeleton
-            .markers()
-            .iter()
-            .zip(&joints.positions)
-            .map(|(m, t)| Goal { marker: *m, target: *t, weight: 1.0 })
-            .collect();
+        let goals = joint_goals(&skeleton, joints);
         solver.solve(&skeleton, &mut q, &goals);
         let fitted = skeleton.canonical_positions(&skeleton.forward(&q));
         for (k, (a, b)) in fitted.positions.iter().zip(&joints.positions).enumerate() {

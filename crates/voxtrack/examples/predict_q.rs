@@ -8,7 +8,9 @@
 //!
 //! `cargo run --release -p voxtrack --example predict_q -- EVERY SECONDS CLIP.bvh...`
 
-use voxtrack::body::{BodyDimensions, DampedLeastSquares, Goal, IkSolver, human_skeleton, standing_pose};
+use voxtrack::body::{
+    BodyDimensions, DampedLeastSquares, IkSolver, human_skeleton, joint_goals, standing_pose,
+};
 use voxtrack::core::CanonicalJoint;
 use voxtrack::mocap::Motion;
 use voxtrack::synth::{SceneRenderer, SynthConfig, clip_track_from_motion};
@@ -47,12 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let p = truth.get(CanonicalJoint::Pelvis);
                 q = standing_pose(&skeleton, &d, p.x, p.y, 0.0);
             }
-            let goals: Vec<Goal> = skeleton
-                .markers()
-                .iter()
-                .zip(&truth.positions)
-                .map(|(m, t)| Goal { marker: *m, target: *t, weight: 1.0 })
-                .collect();
+            let goals = joint_goals(&skeleton, &truth);
             solver.solve(&skeleton, &mut q, &goals);
             poses.push(q.clone());
         }
