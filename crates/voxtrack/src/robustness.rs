@@ -433,7 +433,21 @@ pub fn run_camera_failures(
         });
     }
     let start = (config.start_s * fps).round() as usize;
-    let end = (start + (config.duration_s * fps).round() as usize).min(frames);
+    if !(config.start_s >= 0.0 && start < frames) {
+        return Err(RobustnessError::Config {
+            field: "start_s",
+            value: format!("{} s (the frames tracked end at {:.2} s)", config.start_s, frames as f64 / fps),
+            reason: "the failure must start within the frames tracked",
+        });
+    }
+    if !(config.duration_s > 0.0 && config.duration_s.is_finite()) {
+        return Err(RobustnessError::Config {
+            field: "duration_s",
+            value: config.duration_s.to_string(),
+            reason: "the failure must last a positive, finite time",
+        });
+    }
+    let end = (start + (config.duration_s * fps).round().max(1.0) as usize).min(frames);
     let plates = renderer.background_plates();
     let tracker_config = TrackerConfig::with_resolution(config.scene.resolution).map_err(tracker_err)?;
     let mut trackers = Vec::new();

@@ -53,6 +53,19 @@ fn each_camera_failure_is_detected_excluded_and_taken_back() {
 }
 
 #[test]
+fn failure_after_the_clip_is_an_error_naming_the_field() {
+    // A clip shorter than the failure's start (CMU 131_01 is 8.3 s, the default start 10 s)
+    // once panicked on a slice index.
+    let clip = clip_track_from_motion(&demo_choreography()).unwrap();
+    let late = FailureConfig { scene: tiny_scene(), seconds: 1.0, start_s: 10.0, ..FailureConfig::default() };
+    let err = run_camera_failures(clip.clone(), &late).unwrap_err().to_string();
+    assert!(err.contains("start_s") && err.contains("10"), "{err}");
+    let empty = FailureConfig { scene: tiny_scene(), seconds: 1.0, start_s: 0.5, duration_s: 0.0, ..late };
+    let err = run_camera_failures(clip, &empty).unwrap_err().to_string();
+    assert!(err.contains("duration_s"), "{err}");
+}
+
+#[test]
 fn leaving_subject_is_lost_with_no_joints_and_found_again() {
     let source = clip_track_from_motion(&demo_choreography()).unwrap();
     let leave = LeaveConfig {
