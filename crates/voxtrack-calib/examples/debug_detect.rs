@@ -1,14 +1,24 @@
 //! Draws the detector's candidates (red), its largest grid (green; missing corners are not
 //! drawn) and the board found with `--min-corners 0.5` (blue) on an image.
 //!
-//! `cargo run --release -p voxtrack-calib --example debug_detect IMAGE OUT.png`
+//! `cargo run --release -p voxtrack-calib --example debug_detect IMAGE OUT.png` (`SCALE=K`: on
+//! the image upsampled K times, as the detector's later passes look at it).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use voxtrack_calib::{Board, DetectorConfig};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let img = image::open(&args[1]).unwrap().to_luma8();
+    let mut img = image::open(&args[1]).unwrap().to_luma8();
+    // SCALE=k looks at the image upsampled k times (bilinear), as the detector's later passes do.
+    if let Some(k) = std::env::var("SCALE").ok().and_then(|v| v.parse::<u32>().ok()) {
+        img = image::imageops::resize(
+            &img,
+            img.width() * k,
+            img.height() * k,
+            image::imageops::FilterType::Triangle,
+        );
+    }
     let board = Board::new(8, 6, 0.115).unwrap();
     // BLUR / CONTRAST override the detector's blur sigma and edge contrast (experiments).
     let mut config = DetectorConfig::default();

@@ -5,13 +5,24 @@
 //!
 //! 1. At a few grey thresholds, dark 4-connected components that are holes of one bright
 //!    8-connected component (the white board) are the black squares; a bright component with
-//!    exactly as many holes as the board has black squares is a candidate board.
+//!    about as many holes as the board has black squares is a candidate board. When no
+//!    threshold gives a board, each hole is split into its basins (flooded from its darkest
+//!    pixels, see `split_basins`): blur joins neighbouring black squares at the X-junction
+//!    they share, and on a board seen along its diagonal (utrecht cam1 and cam4) that
+//!    junction takes the black squares' colour, so no threshold separates them all.
 //! 2. The four corner squares are the corners of the holes' convex hull (largest quadrilateral
 //!    of its vertices); the number of squares along each side tells the long sides from the
 //!    short ones.
 //! 3. A homography from the four corners predicts every black square; all must match a hole.
 //! 4. Each inner corner is mapped through a homography fitted to the six nearest black
-//!    squares' centroids (local, so lens distortion across the board matters little).
+//!    squares' centroids (local, so lens distortion across the board matters little), after
+//!    each centroid is corrected for perspective (the image of a square's centre is not the
+//!    centroid of its image; the offset comes from the same local homography).
+//!
+//! The black squares of an oblique board lie much closer along one diagonal than along the
+//! other, so clustering links each square by its own neighbour distances. The corners are
+//! not refined further: Förstner's refinement with windows small enough for squares 5 px
+//! across made them worse on rendered oblique boards (mean error 0.12 → 0.20–0.27 px).
 
 use image::GrayImage;
 use nalgebra::Point2;
@@ -22,6 +33,9 @@ use crate::geometry::{apply_homography, homography_dlt};
 
 /// Grey thresholds tried, in order (0–255).
 const THRESHOLDS: &[u8] = &[150, 130, 170, 190, 110, 90, 70];
+/// Two dark regions of a hole are two squares ([`split_basins`]) when both lie this fraction
+/// of their contrast to the threshold below the level where they meet.
+const MIN_BASIN_DEPTH_FRACTION: f64 = 0.2;
 /// Smallest black square, pixels.
 const MIN_HOLE_AREA_PX: usize = 2;
 /// Holes may differ in area from their median by at most this factor.
@@ -43,8 +57,11 @@ const MIN_MATCHED_FRACTION: f64 = 0.9;
 /// Boards whose black squares lie further apart than this (pixels) are left to the main
 /// detector, which is more accurate where it works.
 const MAX_SPACING_PX: f64 = 20.0;
-/// A hole with no other within this multiple of the median neighbour distance is dropped.
+/// A hole farther than this multiple of the distance to its [`LINK_NEIGHBOURS`]-th nearest
+/// from every other hole is dropped (with those linked to it).
 const MAX_ISOLATION: f64 = 2.0;
+/// See [`MAX_ISOLATION`].
+const LINK_NEIGHBOURS: usize = 4;
 /// Black squares used for each inner corner's local homography.
 const LOCAL_SQUARES: usize = 6;
 
@@ -89,17 +106,20 @@ fn label(mask: &[bool], width: usize, height: usize, eight: bool) -> (Vec<usize>
     (labels, count)
 }
 
-/// Groups of holes, one group per bright component with exactly `wanted` holes.
-fn hole_groups(image: &GrayImage, threshold: u8, wanted: usize) -> Vec<Vec<Hole>> {
+/// Groups of holes, one group per bright component with about `wanted` holes: the board's
+/// white is a bright component at `threshold`, its holes the black squares. With `split`,
+/// each hole is split into its basins ([`split_basins`]): where blur joins neighbouring
+/// squares at the X-junction they share (on an oblique board the junction takes the colour
+/// of the two squares that meet there at an obtuse angle), one hole holds several squares.
+fn hole_groups(image: &GrayImage, threshold: u8, split: bool, wanted: usize) -> Vec<Vec<Hole>> {
     let (w, h) = (image.width() as usize, image.height() as usize);
     let raw = image.as_raw();
     let bright: Vec<bool> = raw.iter().map(|&v| v >= threshold).collect();
     let dark: Vec<bool> = bright.iter().map(|b| !b).collect();
     let (bright_labels, _) = label(&bright, w, h, true);
     let (dark_labels, dark_count) = label(&dark, w, h, false);
-    // Per dark component: area, centroid sums, touching the border, the bright labels around it.
-    let mut area = vec![0usize; dark_count];
-    let mut sum = vec![(0.0f64, 0.0f64); dark_count];
+    // Per dark component: its pixels, touching the border, the bright labels around it.
+    let mut pixels: Vec<Vec<usize>> = vec![Vec::new(); dark_count];
     let mut border = vec![false; dark_count];
     let mut around: Vec<Option<usize>> = vec![None; dark_count];
     let mut mixed = vec![false; dark_count];
@@ -110,9 +130,7 @@ fn hole_groups(image: &GrayImage, threshold: u8, wanted: usize) -> Vec<Vec<Hole>
             if d == usize::MAX {
                 continue;
             }
-            area[d] += 1;
-            sum[d].0 += x as f64;
-            sum[d].1 += y as f64;
+            pixels[d].push(i);
             if x == 0 || y == 0 || x + 1 == w || y + 1 == h {
                 border[d] = true;
                 continue;
@@ -131,20 +149,107 @@ fn hole_groups(image: &GrayImage, threshold: u8, wanted: usize) -> Vec<Vec<Hole>
     }
     let mut by_bright: std::collections::BTreeMap<usize, Vec<Hole>> = std::collections::BTreeMap::new();
     for d in 0..dark_count {
-        if border[d] || mixed[d] || area[d] < MIN_HOLE_AREA_PX {
+        if border[d] || mixed[d] {
             continue;
         }
-        if let Some(b) = around[d] {
-            let n = area[d] as f64;
-            by_bright
-                .entry(b)
-                .or_default()
-                .push(Hole { centroid: Point2::new(sum[d].0 / n, sum[d].1 / n), area: area[d] });
-        }
+        let Some(b) = around[d] else { continue };
+        let holes =
+            if split { split_basins(raw, w, &pixels[d], threshold) } else { vec![hole_of(&pixels[d], w)] };
+        by_bright.entry(b).or_default().extend(holes.into_iter().filter(|h| h.area >= MIN_HOLE_AREA_PX));
     }
     let (low, high) =
         ((wanted as f64 * MIN_HOLE_FRACTION) as usize, (wanted as f64 * MAX_HOLE_FRACTION) as usize);
     by_bright.into_values().filter(|holes| (low..=high).contains(&holes.len())).collect()
+}
+
+/// The hole made of `pixels` (indices into an image `width` wide).
+fn hole_of(pixels: &[usize], width: usize) -> Hole {
+    let n = pixels.len().max(1) as f64;
+    let (sx, sy) =
+        pixels.iter().fold((0.0, 0.0), |(sx, sy), &i| (sx + (i % width) as f64, sy + (i / width) as f64));
+    Hole { centroid: Point2::new(sx / n, sy / n), area: pixels.len() }
+}
+
+/// Splits one hole (`pixels`, all darker than `threshold`) into basins by flooding it from
+/// its darkest pixel up (4-connected): where two regions meet and both lie at least
+/// [`MIN_BASIN_DEPTH_FRACTION`] of their contrast to `threshold` below the meeting level,
+/// they are two squares, each kept as it was just before they met (its core below the
+/// junction); shallower regions (noise) merge into their neighbour.
+fn split_basins(raw: &[u8], width: usize, pixels: &[usize], threshold: u8) -> Vec<Hole> {
+    let mut order: Vec<usize> = pixels.to_vec();
+    order.sort_by_key(|&i| (raw[i], i));
+    let index: std::collections::HashMap<usize, usize> =
+        order.iter().enumerate().map(|(k, &i)| (i, k)).collect();
+    // Union-find over positions in `order`; per root: min level, pixel sums, frozen.
+    let n = order.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    let mut min_level = vec![0u8; n];
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); n];
+    let mut frozen = vec![false; n];
+    let mut done = vec![false; n];
+    let mut squares = Vec::new();
+    fn find(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    let deep = |min: u8, level: u8| {
+        f64::from(level) - f64::from(min)
+            >= MIN_BASIN_DEPTH_FRACTION * (f64::from(threshold) - f64::from(min))
+    };
+    for k in 0..n {
+        let i = order[k];
+        let level = raw[i];
+        done[k] = true;
+        min_level[k] = level;
+        sums[k] = ((i % width) as f64, (i / width) as f64, 1);
+        let (x, y) = (i % width, i / width);
+        let neighbours = [
+            (x > 0).then(|| i - 1),
+            Some(i + 1).filter(|_| x + 1 < width),
+            (y > 0).then(|| i - width),
+            Some(i + width),
+        ];
+        for j in neighbours.into_iter().flatten() {
+            let Some(&kj) = index.get(&j) else { continue };
+            if !done[kj] {
+                continue;
+            }
+            let (ra, rb) = (find(&mut parent, k), find(&mut parent, kj));
+            if ra == rb {
+                continue;
+            }
+            let (deep_a, deep_b) = (deep(min_level[ra], level), deep(min_level[rb], level));
+            if deep_a && deep_b || frozen[ra] || frozen[rb] {
+                // Two squares meet: keep each (once) as it stands, and the merged region frozen.
+                for r in [ra, rb] {
+                    if !frozen[r] && deep(min_level[r], level) {
+                        let (sx, sy, c) = sums[r];
+                        squares.push(Hole { centroid: Point2::new(sx / c as f64, sy / c as f64), area: c });
+                    }
+                }
+                parent[rb] = ra;
+                frozen[ra] = true;
+            } else {
+                parent[rb] = ra;
+                min_level[ra] = min_level[ra].min(min_level[rb]);
+                let (b0, b1, b2) = sums[rb];
+                sums[ra].0 += b0;
+                sums[ra].1 += b1;
+                sums[ra].2 += b2;
+            }
+        }
+    }
+    // Regions that never met another square: whole.
+    for k in 0..n {
+        if find(&mut parent, k) == k && !frozen[k] {
+            let (sx, sy, c) = sums[k];
+            squares.push(Hole { centroid: Point2::new(sx / c as f64, sy / c as f64), area: c });
+        }
+    }
+    squares
 }
 
 fn cross(o: &Point2<f64>, a: &Point2<f64>, b: &Point2<f64>) -> f64 {
@@ -192,10 +297,13 @@ pub fn detect_board_blobs(image: &GrayImage, board: &Board) -> Option<Vec<Point2
         return None;
     }
     let black_total = sx.div_ceil(2) * sy.div_ceil(2) + (sx / 2) * (sy / 2);
-    for &t in THRESHOLDS {
-        for holes in hole_groups(image, t, black_total) {
-            if let Some(c) = fit_lattice(&holes, board) {
-                return Some(c);
+    // Squares joined at their shared corners by blur are split in the second pass.
+    for split in [false, true] {
+        for &t in THRESHOLDS {
+            for holes in hole_groups(image, t, split, black_total) {
+                if let Some(c) = fit_lattice(&holes, board) {
+                    return Some(c);
+                }
             }
         }
     }
@@ -250,6 +358,9 @@ fn merge_pieces(holes: &[Hole]) -> Vec<Hole> {
 fn fit_lattice(holes: &[Hole], board: &Board) -> Option<Vec<Point2<f64>>> {
     let (sx, sy) = (board.cols + 1, board.rows + 1);
     let holes = merge_pieces(holes);
+    if std::env::var_os("BLOBDBG").is_some() {
+        eprintln!("  merged {}", holes.len());
+    }
     if holes.len() < 4 {
         return None;
     }
@@ -266,10 +377,19 @@ fn fit_lattice(holes: &[Hole], board: &Board) -> Option<Vec<Point2<f64>>> {
         return None;
     }
     let mut pts: Vec<Point2<f64>> = holes.iter().map(|h| h.centroid).collect();
-    // Keep the largest cluster of holes linked within MAX_ISOLATION spacings (dark spots
-    // elsewhere on the same bright surface are dropped).
+    // Keep the largest cluster of holes linked within MAX_ISOLATION times their distance to
+    // their LINK_NEIGHBOURS-th nearest hole (dark spots elsewhere on the same bright surface
+    // are dropped). Per hole, as the black squares of an oblique board lie much closer along
+    // one diagonal than along the other.
     {
-        let spacing = median_neighbour_distance(&pts);
+        let reach: Vec<f64> = pts
+            .iter()
+            .map(|p| {
+                let mut d: Vec<f64> = pts.iter().map(|q| (q - p).norm()).filter(|d| *d > 0.0).collect();
+                d.sort_by(f64::total_cmp);
+                MAX_ISOLATION * d.get(LINK_NEIGHBOURS - 1).or(d.last()).copied().unwrap_or(0.0)
+            })
+            .collect();
         let mut cluster = vec![usize::MAX; pts.len()];
         let mut sizes = Vec::new();
         for start in 0..pts.len() {
@@ -283,7 +403,7 @@ fn fit_lattice(holes: &[Hole], board: &Board) -> Option<Vec<Point2<f64>>> {
             while let Some(i) = stack.pop() {
                 size += 1;
                 for j in 0..pts.len() {
-                    if cluster[j] == usize::MAX && (pts[j] - pts[i]).norm() <= MAX_ISOLATION * spacing {
+                    if cluster[j] == usize::MAX && (pts[j] - pts[i]).norm() <= reach[i].min(reach[j]) {
                         cluster[j] = id;
                         stack.push(j);
                     }
@@ -326,6 +446,11 @@ fn fit_lattice(holes: &[Hole], board: &Board) -> Option<Vec<Point2<f64>>> {
         pts.iter().filter(|p| distance_to_segment(p, a, b) < SIDE_DISTANCE_FRACTION * spacing).count()
     };
     let counts = [side_count(0), side_count(1), side_count(2), side_count(3)];
+    if std::env::var_os("BLOBDBG").is_some() {
+        eprintln!("  P {:?}", pts.iter().map(|p| (p.x.round(), p.y.round())).collect::<Vec<_>>());
+        eprintln!("  Q {:?}", quad.iter().map(|p| (p.x.round(), p.y.round())).collect::<Vec<_>>());
+        eprintln!("  pts {} spacing {spacing:.1} hull {} counts {counts:?}", pts.len(), hull.len());
+    }
     let (long, short) = (sx.div_ceil(2), sy.div_ceil(2));
     // Rotate so that side 0 (quad[0] → quad[1]) runs along x (the long-count side, `sx` squares).
     let start = if counts == [long, short, long, short] {
@@ -365,23 +490,59 @@ fn fit_lattice(holes: &[Hole], board: &Board) -> Option<Vec<Point2<f64>>> {
         }
     }
     let black_total = sx.div_ceil(2) * sy.div_ceil(2) + (sx / 2) * (sy / 2);
+    if std::env::var_os("BLOBDBG").is_some() {
+        eprintln!("  matched {}", centres.len());
+    }
     if (centres.len() as f64) < MIN_MATCHED_FRACTION * black_total as f64 {
         return None;
     }
+    // A square's centroid in the image is not the image of its centre: perspective makes its
+    // nearer half larger. The offset, from the local homography, is taken off (once).
+    let corrected: Vec<(Point2<f64>, Point2<f64>)> = centres
+        .iter()
+        .map(|(sq, p)| {
+            let local = local_homography(&centres, sq)?;
+            let quad = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
+                .map(|(dx, dy)| apply_homography(&local, &Point2::new(sq.x + dx, sq.y + dy)));
+            let offset = polygon_centroid(&quad) - apply_homography(&local, sq);
+            Some((*sq, p - offset))
+        })
+        .collect::<Option<_>>()?;
     // Inner corner (c, r) lies at square coordinates (c + 0.5, r + 0.5).
     let mut grid = Vec::with_capacity(board.rows);
     for r in 0..board.rows {
         let mut row = Vec::with_capacity(board.cols);
         for c in 0..board.cols {
             let at = Point2::new(c as f64 + 0.5, r as f64 + 0.5);
-            let mut near: Vec<&(Point2<f64>, Point2<f64>)> = centres.iter().collect();
-            near.sort_by(|a, b| (a.0 - at).norm().total_cmp(&(b.0 - at).norm()));
-            let (from, to): (Vec<Point2<f64>>, Vec<Point2<f64>>) =
-                near.iter().take(LOCAL_SQUARES).map(|(s, p)| (*s, *p)).unzip();
-            let local = homography_dlt(&from, &to).ok()?;
-            row.push(apply_homography(&local, &at));
+            row.push(apply_homography(&local_homography(&corrected, &at)?, &at));
         }
         grid.push(row);
     }
     canonical_order(&grid, board.cols, board.rows)
+}
+
+/// The homography from square coordinates to pixels fitted to the [`LOCAL_SQUARES`] black
+/// squares nearest to `at` (`centres`: square coordinates, pixel).
+fn local_homography(
+    centres: &[(Point2<f64>, Point2<f64>)],
+    at: &Point2<f64>,
+) -> Option<nalgebra::Matrix3<f64>> {
+    let mut near: Vec<&(Point2<f64>, Point2<f64>)> = centres.iter().collect();
+    near.sort_by(|a, b| (a.0 - at).norm().total_cmp(&(b.0 - at).norm()));
+    let (from, to): (Vec<Point2<f64>>, Vec<Point2<f64>>) =
+        near.iter().take(LOCAL_SQUARES).map(|(s, p)| (*s, *p)).unzip();
+    homography_dlt(&from, &to).ok()
+}
+
+/// The area centroid of a simple polygon (shoelace formula).
+fn polygon_centroid(points: &[Point2<f64>]) -> Point2<f64> {
+    let (mut area, mut cx, mut cy) = (0.0, 0.0, 0.0);
+    for (i, a) in points.iter().enumerate() {
+        let b = &points[(i + 1) % points.len()];
+        let cross = a.x * b.y - b.x * a.y;
+        area += cross;
+        cx += (a.x + b.x) * cross;
+        cy += (a.y + b.y) * cross;
+    }
+    Point2::new(cx / (3.0 * area), cy / (3.0 * area))
 }

@@ -34,12 +34,24 @@
 //! 36/38, 39/43, 36/37 and 58/62 intrinsics frames of cam1–4 (94.7 / 90.7 / 97.3 / 93.5 %),
 //! every view kept in the fit at most 0.5 px RMS (the cap [`IntrinsicsConfig::max_view_rms_px`]).
 //!
+//! Extrinsics (`utrecht_extrinsics` example): the board lying on the floor in
+//! `camN/checkerboard.avi` (in cam1 and cam4 ~170×60 px, seen along its diagonal) is found in
+//! 126 of 126 frames of every camera (by its black squares, [`detect_board_blobs`]; OpenCV's
+//! `findChessboardCorners` finds it in none of their first frames, even upsampled ×3). With
+//! config.xml's intrinsics each camera's pose fits the corners at 0.21 / 0.19 / 0.16 / 0.19 px
+//! RMS (cam1–4); the centres lie
+//! 16.4 / 7.4 / 3.4 / 10.4 cm from config.xml's (orientations 1.7 / 1.4 / 1.2 / 1.5° apart),
+//! but config.xml's own poses reproject our corners at 1.69 / 1.28 / 0.94 / 1.94 px RMS (in
+//! cam1 its board is 3.8 % larger in the image than the one seen): most of the distance is
+//! config.xml's error, a student calibration.
+//!
 //! The corners of ours and OpenCV's `findChessboardCorners` + `cornerSubPix` agree to about
 //! 0.1 px on the intrinsics frames; on the same corners our solver and OpenCV's
 //! `calibrateCamera` agree (cam3: RMS 0.198 px both, fx 490.58 both).
 
 mod blobs;
 mod board;
+mod compare;
 #[cfg(feature = "opencv")]
 pub mod cv;
 pub mod detect;
@@ -52,6 +64,7 @@ mod lm;
 
 pub use blobs::detect_board_blobs;
 pub use board::{Board, MIN_CORNERS_PER_SIDE};
+pub use compare::{CameraComparison, RigComparison, board_symmetry, compare_rigs};
 pub use detect::{
     BoardCorners, DetectorConfig, MIN_PARTIAL_CORNERS, canonical_order, detect_board, detect_board_corners,
 };

@@ -138,3 +138,57 @@ fn a_board_under_glare_is_found_with_its_corners_indexed() {
     }
     assert!(found_partial >= 3, "{found_partial} partial boards");
 }
+
+/// Gaussian blur of `sigma_px` (separable, clamped borders), as a video's optics and
+/// compression blur a small board.
+fn blurred(image: &image::GrayImage, sigma_px: f32) -> image::GrayImage {
+    image::imageops::blur(image, sigma_px)
+}
+
+/// A board on the floor 4 m away seen from 1.4 m up along its diagonal (the utrecht cam1 and
+/// cam4 views of checkerboard.avi: squares 5–6 px across one way, 10–12 px the other), blurred:
+/// every corner is found near its true projection, and the camera is posed from them within
+/// the 5 cm.
+#[test]
+fn an_oblique_floor_board_seen_along_its_diagonal_is_found_and_poses_the_camera() {
+    use nalgebra::{Point3, Vector3};
+    let board = common::board();
+    let base = common::camera();
+    for (i, eye) in [Point3::new(3.6, -1.7, 1.4), Point3::new(3.6, 3.5, 1.4)].iter().enumerate() {
+        let camera = voxtrack_camera::Camera::look_at(
+            "floor",
+            644,
+            486,
+            base.intrinsics,
+            eye,
+            &Point3::new(0.4, 0.3, 0.4),
+            &Vector3::z(),
+        )
+        .unwrap();
+        let camera = voxtrack_camera::Camera { distortion: base.distortion, ..camera };
+        let pose = camera.camera_from_world;
+        let image = blurred(&common::render(&camera, &board, &pose, 7 + i as u64), 1.0);
+        if std::env::var_os("CALIB_SAVE").is_some() {
+            image.save(format!("/tmp/oblique_render{i}.png")).unwrap();
+        }
+        let corners = detect_board(&image, &board, &DetectorConfig::default()).expect("board found");
+        let truth = common::true_corners(&camera, &board, &pose);
+        let turn = corners.iter().zip(truth.iter().rev()).map(|(a, b)| (a - b).norm()).sum::<f64>()
+            < corners.iter().zip(&truth).map(|(a, b)| (a - b).norm()).sum::<f64>();
+        let errors: Vec<f64> = corners
+            .iter()
+            .enumerate()
+            .map(|(k, p)| (p - truth[if turn { truth.len() - 1 - k } else { k }]).norm())
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let worst = errors.iter().copied().fold(0.0, f64::max);
+        let ordered: Vec<_> = if turn { corners.iter().rev().copied().collect() } else { corners.clone() };
+        let found = voxtrack_calib::board_pose(&camera, &board, &ordered).unwrap();
+        let centre_error = (found.inverse() * Point3::origin() - pose.inverse() * Point3::origin()).norm();
+        println!(
+            "view {i}: corner error mean {mean:.3} px, worst {worst:.3} px; centre off by {centre_error:.4} m"
+        );
+        assert!(mean < 0.2 && worst < 1.0, "view {i}: mean {mean} worst {worst}");
+        assert!(centre_error < 0.05, "view {i}: centre off by {centre_error} m");
+    }
+}
