@@ -78,10 +78,10 @@ pub struct TrackerConfig {
     pub hands: bool,
     /// Weight of a hand measurement in the fit, relative to one voxel.
     pub hand_weight: f64,
-    /// After an initialization from frames, turn the model round when the face's skin is
-    /// behind its head; while tracking, turn it round when the skin around its head in every
-    /// view has disagreed with its heading for a few frames in a row (a model facing
-    /// backwards fits the voxels as well as the right one).
+    /// After an initialization from frames, turn the model round when the skin the views see
+    /// around its head puts the face behind it; while tracking, turn it round when they have
+    /// done so for a few frames in a row (a model facing backwards fits the voxels as well as
+    /// the right one).
     pub face_check: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None` (the default):
@@ -135,8 +135,21 @@ const FACE_BEHIND_MARGIN_M: f64 = 0.01;
 /// Covariance of skin fraction and facing over the views (see `Tracker::face_views`) beyond
 /// which a frame counts for (negative) or against (positive) turning the model round.
 const FACE_VIEWS_MARGIN: f64 = 0.02;
+/// A view whose image of a hand (a disc of this radius, metres, about the model's or the
+/// found hand) overlaps the head's sample disc does not count in `Tracker::face_views`.
+const FACE_VIEW_HAND_RADIUS_M: f64 = 0.1;
+/// The skin fractions of `Tracker::face_views`' views must spread over at least this much (some
+/// view sees hair where another sees the face): brightly lit dark hair passes for skin, and
+/// then the views' small differences say nothing.
+const FACE_VIEWS_MIN_SPREAD: f64 = 0.2;
 /// Fewest silhouette pixels around the head for a view to count in `Tracker::face_views`.
 const FACE_VIEW_MIN_PIXELS: usize = 30;
+/// A head leaning further than this from upright (radians; a bow, a look down): the face looks
+/// down, the views in front see the crown's hair and those behind the nape's skin, so the face
+/// check leaves the model alone.
+const FACE_CHECK_MAX_LEAN_RAD: f64 = std::f64::consts::FRAC_PI_6;
+/// The DOF whose frame gives the chest's facing (its x axis) to the front/back check.
+const CHEST_DOF: &str = "thoracic_bend";
 /// Tracked frames in a row with the face behind the head that turn the model round.
 const FACE_BEHIND_FRAMES: usize = 5;
 /// Thighs further than this from hanging straight down (radians; seated, crouching): the
@@ -556,10 +569,15 @@ impl Tracker {
     }
 
     /// Resolves the front/back ambiguity of a fresh initialization (capsules look the same
-    /// from both sides): the face's skin lies in front of the head centre, so when the skin
-    /// found around the head lies behind it, the model is turned by half a turn and refitted.
+    /// from both sides): when the views' skin around the head puts the face behind the model
+    /// ([`face_behind`]), or, where the views cannot tell, the face's skin blob lies behind the
+    /// head centre, the model is turned by half a turn and refitted.
     fn check_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
-        if self.face_side(frames, masks).is_some_and(|b| b < -FACE_BEHIND_MARGIN_M) {
+        let behind = match self.face_views(frames, masks).and_then(face_behind) {
+            Some(behind) => behind,
+            None => self.face_side(frames, masks).is_some_and(|b| b < -FACE_BEHIND_MARGIN_M),
+        };
+        if behind {
             self.turn_round(state);
         }
     }
@@ -567,15 +585,15 @@ impl Tracker {
     /// The same check while tracking: a model that drifted into facing backwards (a walk that
     /// entered the workspace, a fast turn) fits the voxels as well as the right one, and
     /// nothing else notices. Each view sees skin around the head where it faces the face and
-    /// hair where it faces the back ([`Tracker::face_views`]); once the views have disagreed
-    /// with the model's heading in [`FACE_BEHIND_FRAMES`] tracked frames in a row, the model
-    /// is turned round.
+    /// hair where it faces the back ([`Tracker::face_views`]); once the views have put the face
+    /// behind the model ([`face_behind`]) in [`FACE_BEHIND_FRAMES`] tracked frames in a row, the
+    /// model is turned round.
     fn watch_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
         let score = self.face_views(frames, masks);
-        match score {
-            Some(score) if score < -FACE_VIEWS_MARGIN => self.face_behind += 1,
-            Some(score) if score > FACE_VIEWS_MARGIN => self.face_behind = 0,
-            _ => {}
+        match score.and_then(face_behind) {
+            Some(true) => self.face_behind += 1,
+            Some(false) => self.face_behind = 0,
+            None => {}
         }
         if self.face_behind >= FACE_BEHIND_FRAMES {
             self.face_behind = 0;
@@ -583,22 +601,35 @@ impl Tracker {
         }
     }
 
-    /// Whether the views agree that the model faces where the face is: per view, the fraction
-    /// of skin pixels in the silhouette around the model's head, against how squarely the view
-    /// looks at the model's face (cosine of the horizontal angle between the head's forward
-    /// axis and the direction to the camera); returns the covariance of the two over the views
-    /// (positive: the views facing the model's face see more skin). `None` with fewer than three
-    /// views of the head, or when the thighs do not hang (see [`Tracker::face_side`]).
-    fn face_views(&self, frames: &FrameSet, masks: &[Mask]) -> Option<f64> {
+    /// Where the views' skin puts the face against the model's facing ([`facing_axis`]): per
+    /// view, the fraction of skin pixels in the silhouette around the model's head, against the
+    /// cosine and the sine of the horizontal angle from the facing to the direction of the
+    /// camera; returns the covariances of the fraction with the two over the views (the first
+    /// positive: the views the model faces see more skin; both together point at the face).
+    /// A view where a hand ([`Tracker::hands_now`]) covers the head's disc does not count.
+    /// `None` with fewer than three views of the head or too little spread of their skin
+    /// ([`FACE_VIEWS_MIN_SPREAD`]), when the thighs do not hang (see
+    /// [`Tracker::face_side`]) or the head leans ([`head_upright`]).
+    fn face_views(&self, frames: &FrameSet, masks: &[Mask]) -> Option<[f64; 2]> {
         let (head, forward) = self.standing_head()?;
         let forward = Vector3::new(forward.x, forward.y, 0.0).try_normalize(1e-6)?;
-        let mut views: Vec<(f64, f64)> = Vec::new();
+        let hands = self.hands_now();
+        let mut views: Vec<(f64, f64, f64)> = Vec::new();
         let mut samples = Vec::new();
         let skin = self.features.skin_model();
         for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
             let Some(centre) = camera.project(&head) else { continue };
             let depth = (camera.camera_from_world * head).z.max(0.1);
             let radius_px = camera.intrinsics.fx_px * SKIN_SAMPLE_RADIUS_M / depth;
+            // A hand over the head's disc in this view is skin whichever way the face is.
+            let hand_over = |hand: &Point3<f64>| {
+                let depth = (camera.camera_from_world * hand).z.max(0.1);
+                let reach_px = radius_px + camera.intrinsics.fx_px * FACE_VIEW_HAND_RADIUS_M / depth;
+                camera.project(hand).is_some_and(|p| (p - centre).norm() < reach_px)
+            };
+            if hands.iter().any(hand_over) {
+                continue;
+            }
             samples.clear();
             sample_pixels_in_disc(image, mask, centre, radius_px, 1, &mut samples);
             if samples.len() < FACE_VIEW_MIN_PIXELS {
@@ -610,20 +641,31 @@ impl Tracker {
             let Some(to_camera) = Vector3::new(to_camera.x, to_camera.y, 0.0).try_normalize(1e-6) else {
                 continue;
             };
-            views.push((fraction, forward.dot(&to_camera)));
+            views.push((fraction, forward.dot(&to_camera), forward.cross(&to_camera).z));
         }
-        if views.len() < 3 {
-            return None;
+        skin_against_facing(&views)
+    }
+
+    /// The hands as the model has them now and as skin colour found them this frame.
+    fn hands_now(&self) -> Vec<Point3<f64>> {
+        let mut hands = Vec::with_capacity(4);
+        if let Some(subject) = &self.subject {
+            let skeleton = &subject.body.skeleton;
+            let world = skeleton.forward(&subject.q);
+            let [_, left, right] = skin_markers(skeleton);
+            hands.extend([left, right].iter().map(|m| skeleton.marker_position(&world, m)));
         }
-        let n = views.len() as f64;
-        let (mean_s, mean_c) = views.iter().fold((0.0, 0.0), |(a, b), (s, c)| (a + s / n, b + c / n));
-        Some(views.iter().map(|(s, c)| (s - mean_s) * (c - mean_c)).sum::<f64>() / n)
+        if let Some(found) = &self.last_features {
+            hands.extend([found.left_hand, found.right_hand].into_iter().flatten().map(|f| f.position));
+        }
+        hands
     }
 
     /// How far (m) the face's skin, looked for around the model's head, lies in front of the
-    /// head centre along the head's forward axis (negative: behind). `None` when there is no
-    /// face, no model, or the thighs do not hang (seated, crouching: the legs point forward and
-    /// tell front from back, and half a turn would put them through the chair's back).
+    /// head centre along the model's facing ([`facing_axis`]; negative: behind). `None` when
+    /// there is no face, no model, the head leans ([`head_upright`]) or the thighs do not hang
+    /// (seated, crouching: the legs point forward and tell front from back, and half a turn
+    /// would put them through the chair's back).
     fn face_side(&mut self, frames: &FrameSet, masks: &[Mask]) -> Option<f64> {
         let (head, forward) = self.standing_head()?;
         let predicted = Predicted3d { head: Some(head), left_hand: None, right_hand: None };
@@ -631,17 +673,17 @@ impl Tracker {
         Some((face.position - head).dot(&forward))
     }
 
-    /// The model's head centre and the head's forward axis, when there is a model whose thighs
-    /// hang (see [`thighs_hang`]).
+    /// The model's head centre and its facing ([`facing_axis`]), when there is a model whose
+    /// thighs hang ([`thighs_hang`]) and whose head is upright ([`head_upright`]).
     fn standing_head(&self) -> Option<(Point3<f64>, Vector3<f64>)> {
         let subject = self.subject.as_ref()?;
         let skeleton = &subject.body.skeleton;
         let world = skeleton.forward(&subject.q);
-        if !thighs_hang(skeleton, &world) {
+        if !thighs_hang(skeleton, &world) || !head_upright(skeleton, &world) {
             return None;
         }
         let marker = skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
-        Some((skeleton.marker_position(&world, &marker), world[marker.dof].rotation * Vector3::x()))
+        Some((skeleton.marker_position(&world, &marker), facing_axis(skeleton, &world)))
     }
 
     /// Turns the model by half a turn about the vertical and refits it; the filter starts over.
@@ -968,8 +1010,8 @@ impl Tracker {
         };
         let mut quality =
             fit_quality(&subject.body.skeleton, &subject.q, &self.points, self.config.fit.outlier_distance_m);
-        let mut lost = quality.inlier_fraction < self.config.min_inlier_fraction
-            || quality.mean_distance_m > self.config.max_mean_distance_m;
+        let lost_fit = lost_test(&self.config, self.health.active());
+        let mut lost = lost_fit(&quality);
         if !lost
             && !initialized
             && let Some(shape) = &self.config.shape
@@ -977,8 +1019,7 @@ impl Tracker {
                 collect_and_shape(subject, &self.points, &self.field, quality, &self.config.fit, shape)
         {
             quality = refitted;
-            lost = quality.inlier_fraction < self.config.min_inlier_fraction
-                || quality.mean_distance_m > self.config.max_mean_distance_m;
+            lost = lost_fit(&quality);
             if let Some(predictor) = self.predictor.as_mut().filter(|p| p.is_running()) {
                 predictor.set_pose(&subject.q).map_err(filter_err)?;
             }
@@ -1053,6 +1094,68 @@ fn collect_and_shape(
     Some(fit_quality(&subject.body.skeleton, &subject.q, points, fit.outlier_distance_m))
 }
 
+/// The way the model faces, for the front/back check: the x axis of the chest's frame
+/// ([`CHEST_DOF`]), not the head's: the head and neck are capsules about their own axes, so
+/// nothing in the voxels holds the neck's twist (±70°) and the head's axis wanders, while the
+/// chest's is held by the trunk and the shoulders. A model without that DOF: the head's frame.
+fn facing_axis(skeleton: &Skeleton, world: &[nalgebra::Isometry3<f64>]) -> Vector3<f64> {
+    let head = skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()].dof;
+    world[skeleton.dof_index(CHEST_DOF).unwrap_or(head)].rotation * Vector3::x()
+}
+
+/// The covariances over `views` (skin fraction, cosine, sine of the view's angle from the
+/// model's facing) of the fraction with the cosine and with the sine; `None` with fewer than
+/// three views or a spread of the fractions below [`FACE_VIEWS_MIN_SPREAD`].
+fn skin_against_facing(views: &[(f64, f64, f64)]) -> Option<[f64; 2]> {
+    let (least, most) =
+        views.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, m), v| (l.min(v.0), m.max(v.0)));
+    if views.len() < 3 || most - least < FACE_VIEWS_MIN_SPREAD {
+        return None;
+    }
+    let n = views.len() as f64;
+    let mean = views.iter().fold([0.0; 3], |m, (s, c, i)| [m[0] + s / n, m[1] + c / n, m[2] + i / n]);
+    let covariance = |f: fn(&(f64, f64, f64)) -> f64, m: f64| {
+        views.iter().map(|v| (v.0 - mean[0]) * (f(v) - m)).sum::<f64>() / n
+    };
+    Some([covariance(|v| v.1, mean[1]), covariance(|v| v.2, mean[2])])
+}
+
+/// Whether the views' skin ([`Tracker::face_views`]: its covariance with the cosine and the
+/// sine of each view's angle from the model's facing) puts the face behind the model: `Some(true)`
+/// when it lies more than 135° round from the facing, by more than [`FACE_VIEWS_MARGIN`] along
+/// it; `Some(false)` when it lies in front by that margin; `None` in between (a head turned
+/// to the side, or too little contrast to tell).
+fn face_behind([along, across]: [f64; 2]) -> Option<bool> {
+    if along < -FACE_VIEWS_MARGIN && across.abs() <= -along {
+        Some(true)
+    } else if along > FACE_VIEWS_MARGIN {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// Whether the head (the neck's frame, which carries the head's capsule) leans less than
+/// [`FACE_CHECK_MAX_LEAN_RAD`] from upright.
+fn head_upright(skeleton: &Skeleton, world: &[nalgebra::Isometry3<f64>]) -> bool {
+    let head = skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()].dof;
+    (world[head].rotation * Vector3::z()).z >= FACE_CHECK_MAX_LEAN_RAD.cos()
+}
+
+/// The lost test of a fit ([`TrackerConfig::min_inlier_fraction`],
+/// [`TrackerConfig::max_mean_distance_m`]), relaxed by the fraction of cameras carving: the hull
+/// of fewer views holds more phantom volume (with one of four all-round cameras out, the sides
+/// it watched are unbounded), so fewer of its voxels lie near a right model. Unrelaxed, the
+/// demo with its front camera black lost 114 of 120 frames (the test failed on the right pose,
+/// and the re-initialization on the phantom-laden hull went wrong); relaxed, none.
+fn lost_test(config: &TrackerConfig, carving: &[bool]) -> impl Fn(&FitReport) -> bool + use<> {
+    let fraction = carving.iter().filter(|c| **c).count() as f64 / carving.len().max(1) as f64;
+    let fraction = fraction.clamp(0.5, 1.0);
+    let (min_inliers, max_distance) =
+        (config.min_inlier_fraction * fraction, config.max_mean_distance_m / fraction);
+    move |quality| quality.inlier_fraction < min_inliers || quality.mean_distance_m > max_distance
+}
+
 /// Whether the thighs hang within [`FACE_CHECK_MAX_THIGH_RAD`] of straight down on average
 /// (not seated or crouching).
 fn thighs_hang(skeleton: &Skeleton, world: &[nalgebra::Isometry3<f64>]) -> bool {
@@ -1081,4 +1184,92 @@ fn refit_score(
 /// Average proportions for a height, re-exported for callers that build models by hand.
 pub fn dimensions_for_height(height_m: f64) -> BodyDimensions {
     BodyDimensions::from_height(height_m)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+
+    fn report(inlier_fraction: f64, mean_distance_m: f64) -> FitReport {
+        FitReport { iterations: 1, mean_distance_m, inlier_fraction }
+    }
+
+    #[test]
+    fn the_lost_test_relaxes_with_the_cameras_out() {
+        let config = TrackerConfig::with_resolution(64).unwrap();
+        let all = lost_test(&config, &[true; 4]);
+        let three = lost_test(&config, &[true, false, true, true]);
+        let one = lost_test(&config, &[false, false, true, false]);
+        // 0.7 of the voxels near the model: lost with every camera, not with one of four out.
+        assert!(all(&report(0.7, 0.02)) && !three(&report(0.7, 0.02)));
+        assert!(all(&report(0.9, 0.045)) && !three(&report(0.9, 0.045)));
+        // Relaxed by at most half.
+        assert!(one(&report(0.39, 0.02)) && !one(&report(0.41, 0.02)));
+        assert!(one(&report(0.9, 0.081)) && !one(&report(0.9, 0.079)));
+        assert!(!all(&report(0.9, 0.02)));
+    }
+    use voxtrack_body::{human_skeleton, standing_pose};
+
+    /// The facing follows the body's heading and ignores the neck's twist, which the voxels do
+    /// not hold (the head's own axis turns with it).
+    #[test]
+    fn the_facing_ignores_the_necks_twist() {
+        let d = BodyDimensions::from_height(1.75);
+        let skeleton = human_skeleton(&d).unwrap();
+        let heading = 0.7_f64;
+        let mut q = standing_pose(&skeleton, &d, 0.3, -0.2, heading);
+        let expected = Vector3::new(heading.cos(), heading.sin(), 0.0);
+        assert!((facing_axis(&skeleton, &skeleton.forward(&q)) - expected).norm() < 1e-9);
+        let twist = skeleton.dof_index("neck_twist").unwrap();
+        q[twist] = skeleton.dofs()[twist].clamp(70f64.to_radians());
+        let world = skeleton.forward(&q);
+        assert!((facing_axis(&skeleton, &world) - expected).norm() < 1e-9);
+        let marker = skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
+        let head_axis = world[marker.dof].rotation * Vector3::x();
+        assert!(head_axis.dot(&expected) < 0.5, "the head's own axis turns with the neck");
+    }
+
+    /// The face is behind only well round from the facing: straight behind counts, a face
+    /// turned to the side does not, and too little contrast says nothing.
+    #[test]
+    fn the_face_is_behind_only_well_round() {
+        let m = FACE_VIEWS_MARGIN;
+        assert_eq!(face_behind([-2.0 * m, 0.0]), Some(true));
+        assert_eq!(face_behind([-2.0 * m, 1.5 * m]), Some(true));
+        assert_eq!(face_behind([-2.0 * m, -3.0 * m]), None, "a head turned to the side");
+        assert_eq!(face_behind([-0.5 * m, 0.0]), None, "too little contrast");
+        assert_eq!(face_behind([2.0 * m, 5.0 * m]), Some(false));
+    }
+
+    /// Four views round the model: the face's skin behind it, in front of it, and hair taken
+    /// for skin everywhere (too little spread to tell).
+    #[test]
+    fn the_views_skin_against_the_facing() {
+        let angles = [0.0_f64, 90.0, 180.0, 270.0].map(f64::to_radians);
+        let views = |skin: fn(f64) -> f64| -> Vec<(f64, f64, f64)> {
+            angles.iter().map(|&a| (skin(a), a.cos(), a.sin())).collect()
+        };
+        let behind = skin_against_facing(&views(|a| 0.8 - 0.2 * a.cos())).unwrap();
+        assert_eq!(face_behind(behind), Some(true), "{behind:?}");
+        let ahead = skin_against_facing(&views(|a| 0.8 + 0.2 * a.cos())).unwrap();
+        assert_eq!(face_behind(ahead), Some(false), "{ahead:?}");
+        assert_eq!(skin_against_facing(&views(|a| 0.85 - 0.04 * a.cos())), None);
+        assert_eq!(skin_against_facing(&views(|a| a.cos())[..2]), None, "two views");
+    }
+
+    /// A bowed or lowered head shows the crown to the views in front: no face check there.
+    #[test]
+    fn a_lowered_head_is_not_upright() {
+        let d = BodyDimensions::from_height(1.75);
+        let skeleton = human_skeleton(&d).unwrap();
+        let mut q = standing_pose(&skeleton, &d, 0.0, 0.0, 0.0);
+        assert!(head_upright(&skeleton, &skeleton.forward(&q)));
+        let flex = skeleton.dof_index("neck_flex").unwrap();
+        q[flex] = skeleton.dofs()[flex].clamp(20f64.to_radians());
+        assert!(head_upright(&skeleton, &skeleton.forward(&q)), "a nod of 20° is upright");
+        let lumbar = skeleton.dof_index("lumbar_flex").unwrap();
+        q[lumbar] = skeleton.dofs()[lumbar].clamp(30f64.to_radians());
+        assert!(!head_upright(&skeleton, &skeleton.forward(&q)), "a bow of 50° is not");
+    }
 }
