@@ -17,7 +17,7 @@
 use std::io::Write;
 use voxtrack::core::{CanonicalJoint, JointPositions};
 use voxtrack::robustness::{IntervalReport, LongRunConfig, SceneOptions, ping_pong_frame, run_long};
-use voxtrack::synth::{RigSpec, SceneRenderer, SynthConfig};
+use voxtrack::synth::SceneRenderer;
 use voxtrack::{Tracker, TrackerConfig};
 
 /// Resident memory may grow by at most this fraction after the first minute (issue #11).
@@ -118,17 +118,7 @@ fn dump_frames(
     frames: usize,
     path: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let synth = SynthConfig {
-        rig: RigSpec {
-            camera_count: scene.cameras,
-            width_px: scene.width_px,
-            height_px: scene.height_px,
-            ..RigSpec::default()
-        },
-        seed: scene.seed,
-        ..SynthConfig::default()
-    };
-    let mut renderer = SceneRenderer::new(synth, clip)?;
+    let mut renderer = SceneRenderer::new(scene.synth(None), clip)?;
     let (fps, clip_frames) = (renderer.fps(), renderer.frame_count());
     let mut tracker = Tracker::new(renderer.rig(), TrackerConfig::with_resolution(scene.resolution)?)?;
     tracker.learn_background(&renderer.background_plates())?;

@@ -76,7 +76,8 @@ impl Default for SceneOptions {
 }
 
 impl SceneOptions {
-    fn synth(&self, frames: Option<usize>) -> SynthConfig {
+    /// The renderer's configuration for this scene (`frames`: `None` renders the whole clip).
+    pub fn synth(&self, frames: Option<usize>) -> SynthConfig {
         SynthConfig {
             rig: RigSpec {
                 camera_count: self.cameras,
