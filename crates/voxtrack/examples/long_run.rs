@@ -8,17 +8,14 @@
 //! ```
 //!
 //! Prints one line per minute of stream (1800 frames at 30 fps) and a summary: RSS growth
-//! after the first minute, and the MPJPE of the first and last minutes. `--dump FILE` writes
-//! one tab-separated line per frame instead (stream frame, clip frame, playback direction,
-//! lost, initialized, voxels, error, the model's and the truth's heading and their difference)
-//! from its own loop over the same stream, and prints each minute's MPJPE, lost frames and
-//! initializations (no memory or timing figures).
+//! after the first minute, and the MPJPE of the first and last minutes. `--dump FILE` also
+//! writes one tab-separated line per frame (stream frame, clip frame, playback direction, lost,
+//! initialized, voxels, error, the model's and the truth's heading and their difference); the
+//! timings then include those writes.
 
 use std::io::Write;
 use voxtrack::core::{CanonicalJoint, JointPositions};
-use voxtrack::robustness::{IntervalReport, LongRunConfig, SceneOptions, ping_pong_frame, run_long};
-use voxtrack::synth::SceneRenderer;
-use voxtrack::{Tracker, TrackerConfig};
+use voxtrack::robustness::{IntervalReport, LongRunConfig, LongRunFrame, SceneOptions, run_long};
 
 /// Resident memory may grow by at most this fraction after the first minute (issue #11).
 const MAX_RSS_GROWTH: f64 = 0.05;
@@ -57,13 +54,30 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scene.resolution
     );
     let clip = voxtrack::synth::clip_track_from_motion(&motion)?;
-    if let Some(path) = dump {
-        return dump_frames(clip, &scene, frames, &path);
-    }
+    let mut dump = match dump {
+        Some(path) => {
+            let mut out = std::io::BufWriter::new(
+                std::fs::File::create(&path).map_err(|e| format!("--dump {path}: {e}"))?,
+            );
+            writeln!(
+                out,
+                "frame\tclip_frame\tdir\tlost\tinit\tvoxels\terror_mm\tmodel_deg\ttruth_deg\tdiff_deg"
+            )?;
+            Some(out)
+        }
+        None => None,
+    };
+    // The first write error stops the dump; it is returned after the run.
+    let mut dump_error: Option<std::io::Error> = None;
     println!("minute  frames  MPJPE_mm  lost  inits  RSS_kB  wall_s  cpu_s  tracker_ms/frame");
     let config = LongRunConfig { scene, frames, report_every: per_minute };
     let mut reports: Vec<IntervalReport> = Vec::new();
-    run_long(clip, &config, |r| {
+    let on_frame = |f: &LongRunFrame<'_>| {
+        if let Some(out) = dump.as_mut().filter(|_| dump_error.is_none()) {
+            dump_error = dump_line(out, f).err();
+        }
+    };
+    run_long(clip, &config, on_frame, |r| {
         println!(
             "{:>6}  {:>6}  {:>8}  {:>4}  {:>5}  {:>6}  {:>6.0}  {:>5}  {:>6.1}",
             r.interval + 1,
@@ -78,6 +92,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         reports.push(*r);
     })?;
+    if let Some(e) = dump_error {
+        return Err(e.into());
+    }
+    if let Some(out) = dump.as_mut() {
+        out.flush()?;
+    }
     let rss: Vec<u64> = reports.iter().filter_map(|r| r.rss_kb).collect();
     if let (Some(first), Some(max)) = (rss.first(), rss.iter().max()) {
         let growth = (*max as f64 - *first as f64) / *first as f64;
@@ -111,62 +131,24 @@ fn heading_deg(joints: &JointPositions) -> f64 {
     forward.y.atan2(forward.x).to_degrees()
 }
 
-/// The same stream as `run_long`, tracked frame by frame, one line per frame into `path`.
-fn dump_frames(
-    clip: voxtrack::synth::ClipTrack,
-    scene: &SceneOptions,
-    frames: usize,
-    path: &str,
-) -> Result<(), Box<dyn std::error::Error>> {
-    let mut renderer = SceneRenderer::new(scene.synth(None), clip)?;
-    let (fps, clip_frames) = (renderer.fps(), renderer.frame_count());
-    let mut tracker = Tracker::new(renderer.rig(), TrackerConfig::with_resolution(scene.resolution)?)?;
-    tracker.learn_background(&renderer.background_plates())?;
-    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(out, "frame\tclip_frame\tdir\tlost\tinit\tvoxels\terror_mm\tmodel_deg\ttruth_deg\tdiff_deg")?;
-    let mut frame = renderer.blank_frame();
-    let per_minute = (60.0 * fps).round() as usize;
-    let (mut sum_mm, mut with_output, mut lost, mut inits) = (0.0, 0usize, 0usize, 0usize);
-    for k in 0..frames {
-        let clip_frame = ping_pong_frame(k, clip_frames);
-        renderer.render_into(clip_frame, &mut frame)?;
-        frame.frame_set.index = k;
-        frame.frame_set.timestamp = voxtrack::core::Timestamp::from_secs(k as f64 / fps);
-        let state = tracker.step(&frame.frame_set)?;
-        let forward = ping_pong_frame(k + 1, clip_frames) > clip_frame;
-        let truth_deg = heading_deg(&frame.truth);
-        let error = state.joints.as_ref().map(|j| voxtrack::robustness::mean_joint_error_mm(j, &frame.truth));
-        let model_deg = state.joints.as_ref().map(heading_deg);
-        let diff = model_deg.map(|m| (m - truth_deg + 540.0).rem_euclid(360.0) - 180.0);
-        let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
-        writeln!(
-            out,
-            "{k}\t{clip_frame}\t{}\t{}\t{}\t{}\t{}\t{}\t{truth_deg:.1}\t{}",
-            if forward { "+" } else { "-" },
-            u8::from(state.lost),
-            u8::from(state.initialized),
-            state.voxels,
-            show(error),
-            show(model_deg),
-            show(diff)
-        )?;
-        if let Some(e) = error {
-            sum_mm += e;
-            with_output += 1;
-        }
-        lost += usize::from(error.is_none_or(|e| e > voxtrack::mocap::eval::LOST_FRAME_MEAN_ERROR_MM));
-        inits += usize::from(state.initialized);
-        if (k + 1) % per_minute == 0 || k + 1 == frames {
-            let mpjpe = (with_output > 0).then(|| sum_mm / with_output as f64);
-            println!(
-                "{:>6}  frames to {:>6}  MPJPE {} mm  lost {lost}  inits {inits}",
-                k / per_minute + 1,
-                k + 1,
-                show(mpjpe)
-            );
-            (sum_mm, with_output, lost, inits) = (0.0, 0, 0, 0);
-        }
-    }
-    out.flush()?;
-    Ok(())
+/// One frame's line of `--dump`.
+fn dump_line(out: &mut impl Write, f: &LongRunFrame<'_>) -> std::io::Result<()> {
+    let truth_deg = heading_deg(f.truth);
+    let error = f.state.joints.as_ref().map(|j| voxtrack::robustness::mean_joint_error_mm(j, f.truth));
+    let model_deg = f.state.joints.as_ref().map(heading_deg);
+    let diff = model_deg.map(|m| (m - truth_deg + 540.0).rem_euclid(360.0) - 180.0);
+    let show = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}"));
+    writeln!(
+        out,
+        "{}\t{}\t{}\t{}\t{}\t{}\t{}\t{}\t{truth_deg:.1}\t{}",
+        f.stream_frame,
+        f.clip_frame,
+        if f.forward { "+" } else { "-" },
+        u8::from(f.state.lost),
+        u8::from(f.state.initialized),
+        f.state.voxels,
+        show(error),
+        show(model_deg),
+        show(diff)
+    )
 }

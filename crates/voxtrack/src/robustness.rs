@@ -180,13 +180,30 @@ pub fn ping_pong_frame(k: usize, n: usize) -> usize {
     if p < n { p } else { period - p }
 }
 
+/// One tracked frame of [`run_long`], for callers that look at every frame.
+#[derive(Debug, Clone, Copy)]
+pub struct LongRunFrame<'a> {
+    /// Frame of the stream (the frame set's index; its timestamp is this over the frame rate).
+    pub stream_frame: usize,
+    /// The looped clip frame rendered ([`ping_pong_frame`]).
+    pub clip_frame: usize,
+    /// Whether the playback runs forwards here (the next clip frame is a later one).
+    pub forward: bool,
+    /// What the tracker made of it.
+    pub state: &'a TrackState,
+    /// The truth of the clip frame.
+    pub truth: &'a JointPositions,
+}
+
 /// Tracks a stream of `config.frames` frame sets of `clip` looped back and forth (rendered on
-/// the fly, each frame set dropped once tracked), and calls `report` after every
-/// `config.report_every` frames (and after the last). Frame indices and timestamps run on
-/// (frame `k` at `k / fps`); the images and the truth are those of the looped clip frame.
+/// the fly, each frame set dropped once tracked), calls `on_frame` after every frame and
+/// `report` after every `config.report_every` frames (and after the last). Frame indices and
+/// timestamps run on (frame `k` at `k / fps`); the images and the truth are those of the
+/// looped clip frame.
 pub fn run_long(
     clip: ClipTrack,
     config: &LongRunConfig,
+    mut on_frame: impl FnMut(&LongRunFrame<'_>),
     mut report: impl FnMut(&IntervalReport),
 ) -> Result<(), RobustnessError> {
     if config.report_every == 0 {
@@ -211,11 +228,19 @@ pub fn run_long(
     let started = Instant::now();
     let mut interval = IntervalAccumulator::default();
     for k in 0..config.frames {
-        renderer.render_into(ping_pong_frame(k, clip_frames), &mut frame).map_err(synth_err)?;
+        let clip_frame = ping_pong_frame(k, clip_frames);
+        renderer.render_into(clip_frame, &mut frame).map_err(synth_err)?;
         frame.frame_set.index = k;
         frame.frame_set.timestamp = voxtrack_core::Timestamp::from_secs(k as f64 / fps);
         let state = tracker.step(&frame.frame_set).map_err(tracker_err)?;
         interval.add(&state, &frame.truth);
+        on_frame(&LongRunFrame {
+            stream_frame: k,
+            clip_frame,
+            forward: ping_pong_frame(k + 1, clip_frames) > clip_frame,
+            state: &state,
+            truth: &frame.truth,
+        });
         if (k + 1) % config.report_every == 0 || k + 1 == config.frames {
             let first_frame = k + 1 - interval.frames;
             report(&interval.finish(k / config.report_every, first_frame, started.elapsed().as_secs_f64()));
