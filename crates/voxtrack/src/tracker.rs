@@ -1,13 +1,13 @@
 //! The tracker: masks → hull → body fit, frame after frame.
 
-use nalgebra::{Point3, Vector3};
+use nalgebra::{Point2, Point3, Vector3};
 use std::time::Instant;
 use voxtrack_body::{
     BodyDimensions, DistanceField, FitConfig, FitReport, InitConfig, ShapeConfig, ShapeFrame, Skeleton,
     estimate_shape, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality, fit_score,
     initialize, subsample_points, worth_collecting,
 };
-use voxtrack_camera::CameraRig;
+use voxtrack_camera::{Camera, CameraRig};
 use voxtrack_core::{FrameSet, RgbImage};
 use voxtrack_core::{JointPositions, Mask, Timestamp};
 use voxtrack_features::{
@@ -618,14 +618,13 @@ impl Tracker {
         let mut samples = Vec::new();
         let skin = self.features.skin_model();
         for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
-            let Some(centre) = camera.project(&head) else { continue };
-            let depth = (camera.camera_from_world * head).z.max(0.1);
-            let radius_px = camera.intrinsics.fx_px * SKIN_SAMPLE_RADIUS_M / depth;
+            let Some((centre, radius_px)) = disc_in_view(camera, &head, SKIN_SAMPLE_RADIUS_M) else {
+                continue;
+            };
             // A hand over the head's disc in this view is skin whichever way the face is.
             let hand_over = |hand: &Point3<f64>| {
-                let depth = (camera.camera_from_world * hand).z.max(0.1);
-                let reach_px = radius_px + camera.intrinsics.fx_px * FACE_VIEW_HAND_RADIUS_M / depth;
-                camera.project(hand).is_some_and(|p| (p - centre).norm() < reach_px)
+                disc_in_view(camera, hand, FACE_VIEW_HAND_RADIUS_M)
+                    .is_some_and(|(p, hand_px)| (p - centre).norm() < radius_px + hand_px)
             };
             if hands.iter().any(hand_over) {
                 continue;
@@ -720,9 +719,9 @@ impl Tracker {
         if !self.skin_learned {
             let mut samples = Vec::new();
             for ((camera, image), mask) in self.features.rig().cameras.iter().zip(&frames.images).zip(masks) {
-                let Some(centre) = camera.project(&head) else { continue };
-                let depth = (camera.camera_from_world * head).z.max(0.1);
-                let radius_px = camera.intrinsics.fx_px * SKIN_SAMPLE_RADIUS_M / depth;
+                let Some((centre, radius_px)) = disc_in_view(camera, &head, SKIN_SAMPLE_RADIUS_M) else {
+                    continue;
+                };
                 sample_pixels_in_disc(image, mask, centre, radius_px, 1, &mut samples);
             }
             if let Ok(model) = SkinModel::learn(&samples) {
@@ -1094,6 +1093,14 @@ fn collect_and_shape(
     Some(fit_quality(&subject.body.skeleton, &subject.q, points, fit.outlier_distance_m))
 }
 
+/// The image of a disc of `radius_m` about `point` in `camera`: its centre and its radius in
+/// pixels at the point's depth (`None` behind the camera).
+fn disc_in_view(camera: &Camera, point: &Point3<f64>, radius_m: f64) -> Option<(Point2<f64>, f64)> {
+    let centre = camera.project(point)?;
+    let depth = (camera.camera_from_world * point).z.max(0.1);
+    Some((centre, camera.intrinsics.fx_px * radius_m / depth))
+}
+
 /// The way the model faces, for the front/back check: the x axis of the chest's frame
 /// ([`CHEST_DOF`]), not the head's: the head and neck are capsules about their own axes, so
 /// nothing in the voxels holds the neck's twist (±70°) and the head's axis wanders, while the
@@ -1190,6 +1197,7 @@ pub fn dimensions_for_height(height_m: f64) -> BodyDimensions {
 mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
+    use voxtrack_body::{human_skeleton, standing_pose};
 
     fn report(inlier_fraction: f64, mean_distance_m: f64) -> FitReport {
         FitReport { iterations: 1, mean_distance_m, inlier_fraction }
@@ -1209,7 +1217,6 @@ mod tests {
         assert!(one(&report(0.9, 0.081)) && !one(&report(0.9, 0.079)));
         assert!(!all(&report(0.9, 0.02)));
     }
-    use voxtrack_body::{human_skeleton, standing_pose};
 
     /// The facing follows the body's heading and ignores the neck's twist, which the voxels do
     /// not hold (the head's own axis turns with it).
