@@ -224,14 +224,61 @@ impl Builder {
     }
 }
 
+/// Stature the joint-centre offsets were measured at.
+const REFERENCE_HEIGHT_M: f64 = 1.75;
+
+/// Where the motion-capture skeletons put each canonical joint relative to the model's
+/// kinematic centre of it (forward, left, up on the left side; the right side mirrored), metres
+/// at [`REFERENCE_HEIGHT_M`]: the hip joints lie behind and above the pelvis capsule's axis
+/// (the canonical pelvis is their midpoint), the spine's joints near the back rather than
+/// mid-trunk, the shoulder joints below the top of the arm's capsule, the ankles in front of
+/// the shin's end. Measured as the median error of the tracked joints (model minus truth, in
+/// the body's heading frame, left and right pooled; non-lost frames, commit 35b1a64) on four
+/// sets: Bandai Namco dataset-1 (15 clips) and dataset-2 `*_001` (10 clips) and CMU 131_01–03,
+/// first 2 s each, and the embedded choreography (26 s); the offset is their mean, kept only
+/// where all four agree in sign and the mean is at least 15 mm. Left at the model's centres:
+/// the neck and head (the sets disagree by up to 12 cm: the renderer hangs the mesh's head
+/// from its chest, so each skeleton's neck and head points sit in different places of it),
+/// the widths of hips and shoulders (Bandai Namco only), the knees' and ankles' heights and the
+/// elbows and wrists (below 15 mm or disagreeing).
+pub const JOINT_CENTRE_OFFSETS_M: [[f64; 3]; CANONICAL_JOINT_COUNT] = [
+    [0.0, 0.0, 0.0],      // pelvis: the midpoint of the hips
+    [-0.046, 0.0, 0.0],   // spine
+    [0.0, 0.0, 0.0],      // neck
+    [0.0, 0.0, 0.0],      // head
+    [0.0, 0.0, -0.026],   // left shoulder
+    [0.0, 0.0, 0.0],      // left elbow
+    [0.0, 0.0, 0.0],      // left wrist
+    [0.0, 0.0, -0.026],   // right shoulder (mirrored)
+    [0.0, 0.0, 0.0],      // right elbow
+    [0.0, 0.0, 0.0],      // right wrist
+    [-0.033, 0.0, 0.018], // left hip
+    [0.0, 0.0, 0.0],      // left knee
+    [0.035, 0.0, 0.0],    // left ankle
+    [-0.033, 0.0, 0.018], // right hip (mirrored)
+    [0.0, 0.0, 0.0],      // right knee
+    [0.035, 0.0, 0.0],    // right ankle
+];
+
 /// Lateral offset of the twin trunk capsules, as a fraction of the torso radius.
 const TRUNK_HALF_SPREAD: f64 = 0.45;
 
 /// Workspace limits of the root translation (metres); wide enough for any capture volume.
 const ROOT_TRANSLATION_LIMIT_M: f64 = 100.0;
 
-/// Builds the human model for the given dimensions.
+/// Builds the human model for the given dimensions, its canonical joints moved off the
+/// kinematic centres by [`JOINT_CENTRE_OFFSETS_M`].
 pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
+    human_skeleton_with_offsets(d, &JOINT_CENTRE_OFFSETS_M)
+}
+
+/// Builds the human model with the given joint-centre offsets (forward, left, up on the left
+/// side, metres at 1.75 m stature; see [`JOINT_CENTRE_OFFSETS_M`]); all zero puts every
+/// canonical joint on its kinematic centre.
+pub fn human_skeleton_with_offsets(
+    d: &BodyDimensions,
+    offsets: &[[f64; 3]; CANONICAL_JOINT_COUNT],
+) -> Result<Skeleton, BodyError> {
     d.check()?;
     let x = Vector3::x();
     let y = Vector3::y();
@@ -314,7 +361,7 @@ pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
         d.head_radius_m * 0.9,
     );
 
-    let mut shoulders = [0usize; 2];
+    let mut clavicles = [0usize; 2];
     let mut elbows = [0usize; 2];
     let mut wrists = [0usize; 2];
     let mut hips = [0usize; 2];
@@ -398,7 +445,7 @@ pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
             Vector3::new(d.foot_m - d.foot_radius_m, 0.0, d.foot_radius_m - d.ankle_height_m),
             d.foot_radius_m,
         );
-        shoulders[i] = shoulder;
+        clavicles[i] = clavicle;
         elbows[i] = elbow;
         wrists[i] = wrist;
         hips[i] = hip;
@@ -406,29 +453,51 @@ pub fn human_skeleton(d: &BodyDimensions) -> Result<Skeleton, BodyError> {
         ankles[i] = ankle;
     }
 
-    let at = |dof: usize| Marker { dof, local: Vector3::zeros() };
-    let mut markers = [at(pelvis); CANONICAL_JOINT_COUNT];
-    let mut put = |joint: CanonicalJoint, marker: Marker| markers[joint.index()] = marker;
-    // The canonical pelvis is the midpoint of the hip-joint centres.
-    put(CanonicalJoint::Pelvis, Marker { dof: pelvis, local: Vector3::new(0.0, 0.0, -d.pelvis_up_m) });
-    put(CanonicalJoint::Spine, at(thoracic));
-    put(CanonicalJoint::Neck, at(neck));
+    // The canonical joints: each kinematic centre moved by the measured offset of the datasets'
+    // joint centres from it ([`JOINT_CENTRE_OFFSETS_M`], scaled by stature), on the frame of
+    // the segment that carries it (hips on the pelvis, shoulders on the clavicles, ankles on
+    // the shins), so that the offset does not swing with the joint's own rotation.
+    let scale = d.height_m() / REFERENCE_HEIGHT_M;
+    let offset = |j: CanonicalJoint, side: Side| {
+        let [fwd, left, up] = offsets[j.index()];
+        side.point(Vector3::new(fwd, left, up) * scale)
+    };
+    let marker = |dof: usize, centre: Vector3<f64>, j: CanonicalJoint, side: Side| Marker {
+        dof,
+        local: side.point(centre) + offset(j, side),
+    };
+    let mut markers = [Marker { dof: pelvis, local: zero }; CANONICAL_JOINT_COUNT];
+    let mut put = |joint: CanonicalJoint, m: Marker| markers[joint.index()] = m;
+    let l = Side::Left;
+    put(CanonicalJoint::Spine, marker(thoracic, zero, CanonicalJoint::Spine, l));
+    put(CanonicalJoint::Neck, marker(neck, zero, CanonicalJoint::Neck, l));
     put(
         CanonicalJoint::Head,
-        Marker { dof: neck, local: Vector3::new(0.0, 0.0, d.neck_m + d.head_centre_m) },
+        marker(neck, Vector3::new(0.0, 0.0, d.neck_m + d.head_centre_m), CanonicalJoint::Head, l),
     );
-    put(CanonicalJoint::LShoulder, at(shoulders[0]));
-    put(CanonicalJoint::LElbow, at(elbows[0]));
-    put(CanonicalJoint::LWrist, at(wrists[0]));
-    put(CanonicalJoint::RShoulder, at(shoulders[1]));
-    put(CanonicalJoint::RElbow, at(elbows[1]));
-    put(CanonicalJoint::RWrist, at(wrists[1]));
-    put(CanonicalJoint::LHip, at(hips[0]));
-    put(CanonicalJoint::LKnee, at(knees[0]));
-    put(CanonicalJoint::LAnkle, at(ankles[0]));
-    put(CanonicalJoint::RHip, at(hips[1]));
-    put(CanonicalJoint::RKnee, at(knees[1]));
-    put(CanonicalJoint::RAnkle, at(ankles[1]));
+    let sides = [Side::Left, Side::Right];
+    let joints = [
+        [CanonicalJoint::LShoulder, CanonicalJoint::LElbow, CanonicalJoint::LWrist],
+        [CanonicalJoint::RShoulder, CanonicalJoint::RElbow, CanonicalJoint::RWrist],
+    ];
+    let legs = [
+        [CanonicalJoint::LHip, CanonicalJoint::LKnee, CanonicalJoint::LAnkle],
+        [CanonicalJoint::RHip, CanonicalJoint::RKnee, CanonicalJoint::RAnkle],
+    ];
+    for i in 0..2 {
+        let side = sides[i];
+        let [shoulder, elbow, wrist] = joints[i];
+        put(shoulder, marker(clavicles[i], Vector3::new(0.0, d.shoulder_half_width_m, 0.0), shoulder, side));
+        put(elbow, marker(elbows[i], zero, elbow, side));
+        put(wrist, marker(wrists[i], zero, wrist, side));
+        let [hip, knee, ankle] = legs[i];
+        put(hip, marker(pelvis, Vector3::new(0.0, d.hip_half_width_m, -d.pelvis_up_m), hip, side));
+        put(knee, marker(knees[i], zero, knee, side));
+        put(ankle, marker(knees[i], Vector3::new(0.0, 0.0, -d.shin_m), ankle, side));
+    }
+    // The canonical pelvis is the midpoint of the hip-joint centres.
+    let (lh, rh) = (markers[CanonicalJoint::LHip.index()].local, markers[CanonicalJoint::RHip.index()].local);
+    markers[CanonicalJoint::Pelvis.index()] = Marker { dof: pelvis, local: (lh + rh) / 2.0 };
 
     Skeleton::new(b.dofs, b.bones, markers)
 }

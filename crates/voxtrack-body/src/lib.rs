@@ -27,7 +27,9 @@ pub use fit::{
     fit_residual_jacobian, fit_residuals, fit_score, nearest_capsule, normal_equations,
     normal_equations_reference,
 };
-pub use human::{BodyDimensions, human_skeleton, standing_pose};
+pub use human::{
+    BodyDimensions, JOINT_CENTRE_OFFSETS_M, human_skeleton, human_skeleton_with_offsets, standing_pose,
+};
 pub use ik::{
     Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,
     joint_goals,

@@ -490,7 +490,9 @@ fn median(mut values: Vec<f64>) -> Option<f64> {
 /// The oracle's lengths: `reference` with each [`LENGTH_GROUPS`] length set to its median over
 /// known joint positions (both sides pooled; the trunk and neck-head groups keep `reference`'s
 /// split between their parts; hand length is not in the joints and is kept). A group whose
-/// joints never give a finite length keeps `reference`'s value.
+/// joints never give a finite length keeps `reference`'s value. Exact for joints on the
+/// kinematic centres; [`crate::human_skeleton`]'s canonical joints sit off them by up to
+/// 46 mm ([`crate::JOINT_CENTRE_OFFSETS_M`]), which the distances then include.
 pub fn dimensions_from_joints(reference: &BodyDimensions, joints: &[JointPositions]) -> BodyDimensions {
     let pair = |a: J, b: J| -> Vec<f64> {
         joints.iter().map(|j| (j.get(a) - j.get(b)).norm()).filter(|v| v.is_finite() && *v > 0.0).collect()
@@ -821,7 +823,8 @@ mod tests {
     fn oracle_lengths_from_joints_of_a_known_body() {
         let reference = BodyDimensions::from_height(1.7);
         let truth = scaled_dimensions(&reference, &[1.1, 0.95, 1.0, 1.05, 0.9, 1.1, 1.2, 0.9, 1.1, 0.95]);
-        let model = human_skeleton(&truth).unwrap();
+        // Joints on the kinematic centres: the segment lengths are then their distances.
+        let model = crate::human::human_skeleton_with_offsets(&truth, &[[0.0; 3]; 16]).unwrap();
         let joints: Vec<JointPositions> =
             poses(&model, &truth).iter().map(|q| model.canonical_positions(&model.forward(q))).collect();
         let d = dimensions_from_joints(&reference, &joints);

@@ -10,7 +10,9 @@
 //! channels and the `ROOT` six (Blender's importer derives each joint's Euler order from
 //! its channel order). A leaf joint ends in an `End Site`: the neck's is the head centre
 //! (the canonical head), the others the farthest end of the leaf's bone capsule (hand tip,
-//! toe). [`BVH_CANONICAL_RULES`] reads the canonical joints back by joint name, without
+//! toe). A canonical joint that sits off its joint's centre (the model's hips, spine,
+//! shoulders and ankles: `voxtrack_body::JOINT_CENTRE_OFFSETS_M`) is a child joint
+//! `<canonical name>_centre` with zero rotations and a zero End Site. [`BVH_CANONICAL_RULES`] reads the canonical joints back by joint name, without
 //! the model; [`BvhWriter::canonical_map`] gives them exactly. With the same skeleton, our reader's forward
 //! kinematics of the file reproduces the tracker's canonical joints to the rounding of
 //! the file's 6 decimals (see the crate tests).
@@ -49,7 +51,7 @@ use std::fs::File;
 use std::io::{Seek, Write};
 use std::path::Path;
 use voxtrack_body::{DampedLeastSquares, DofKind, Goal, IkSolver, Skeleton};
-use voxtrack_core::{CANONICAL_JOINT_COUNT, JointPositions};
+use voxtrack_core::{CANONICAL_JOINT_COUNT, CanonicalJoint, JointPositions};
 use voxtrack_mocap::{CanonicalMap, CanonicalRule, CanonicalSource, Channel};
 
 /// Decimals of offsets and channel values.
@@ -66,22 +68,22 @@ const REST_YAW_DEG: f64 = 90.0;
 /// the pelvis is the midpoint of the hip centres, the head the neck's End Site, the spine
 /// the thoracic joint, the others the joints of the same name.
 pub static BVH_CANONICAL_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
-    CanonicalRule::Midpoint(&["l_hip"], &["r_hip"]),
-    CanonicalRule::Joint(&["thoracic"]),
-    CanonicalRule::Joint(&["neck"]),
+    CanonicalRule::Midpoint(&["l_hip_centre", "l_hip"], &["r_hip_centre", "r_hip"]),
+    CanonicalRule::Joint(&["spine_centre", "thoracic"]),
+    CanonicalRule::Joint(&["neck_centre", "neck"]),
     CanonicalRule::Joint(&["neck_end"]),
-    CanonicalRule::Joint(&["l_shoulder"]),
-    CanonicalRule::Joint(&["l_elbow"]),
-    CanonicalRule::Joint(&["l_wrist"]),
-    CanonicalRule::Joint(&["r_shoulder"]),
-    CanonicalRule::Joint(&["r_elbow"]),
-    CanonicalRule::Joint(&["r_wrist"]),
-    CanonicalRule::Joint(&["l_hip"]),
-    CanonicalRule::Joint(&["l_knee"]),
-    CanonicalRule::Joint(&["l_ankle"]),
-    CanonicalRule::Joint(&["r_hip"]),
-    CanonicalRule::Joint(&["r_knee"]),
-    CanonicalRule::Joint(&["r_ankle"]),
+    CanonicalRule::Joint(&["l_shoulder_centre", "l_shoulder"]),
+    CanonicalRule::Joint(&["l_elbow_centre", "l_elbow"]),
+    CanonicalRule::Joint(&["l_wrist_centre", "l_wrist"]),
+    CanonicalRule::Joint(&["r_shoulder_centre", "r_shoulder"]),
+    CanonicalRule::Joint(&["r_elbow_centre", "r_elbow"]),
+    CanonicalRule::Joint(&["r_wrist_centre", "r_wrist"]),
+    CanonicalRule::Joint(&["l_hip_centre", "l_hip"]),
+    CanonicalRule::Joint(&["l_knee_centre", "l_knee"]),
+    CanonicalRule::Joint(&["l_ankle_centre", "l_ankle"]),
+    CanonicalRule::Joint(&["r_hip_centre", "r_hip"]),
+    CanonicalRule::Joint(&["r_knee_centre", "r_knee"]),
+    CanonicalRule::Joint(&["r_ankle_centre", "r_ankle"]),
 ];
 
 /// `bvh_from_world`: world (z up) to BVH (y up), `(x, y, z) ↦ (x, z, −y)`.
@@ -189,12 +191,9 @@ impl<W: Write + Seek> BvhWriter<W> {
         let groups = group_dofs(skeleton).map_err(unsupported)?;
         let mut joints = Vec::new();
         let mut group_joint = vec![0usize; groups.len()];
-        let mut marker_end_site = [None; CANONICAL_JOINT_COUNT];
-        let mut out = Emitted {
-            joints: &mut joints,
-            group_joint: &mut group_joint,
-            marker_end_site: &mut marker_end_site,
-        };
+        let mut marker_node = [None; CANONICAL_JOINT_COUNT];
+        let mut out =
+            Emitted { joints: &mut joints, group_joint: &mut group_joint, marker_node: &mut marker_node };
         emit(skeleton, &groups, 0, 0, &mut out)
             .map_err(|reason| ExportError::UnsupportedSkeleton { file: target.name.clone(), reason })?;
         let root_dof = *groups[0].dofs.last().unwrap_or(&0);
@@ -204,17 +203,14 @@ impl<W: Write + Seek> BvhWriter<W> {
                 group_of[d] = g;
             }
         }
-        let m = bvh_from_model();
         let mut canonical = [CanonicalSource::Joint(0); CANONICAL_JOINT_COUNT];
         for (k, marker) in skeleton.markers().iter().enumerate() {
             let g = group_of[marker.dof];
             let joint = group_joint[g];
             canonical[k] = if marker.local.norm() < ZERO_TOLERANCE {
                 CanonicalSource::Joint(joint)
-            } else if let Some(end_site) = marker_end_site[k] {
-                CanonicalSource::Joint(end_site)
-            } else if groups[g].dofs.last() == Some(&marker.dof) {
-                CanonicalSource::Local { joint, offset_m: m * marker.local }
+            } else if let Some(node) = marker_node[k] {
+                CanonicalSource::Joint(node)
             } else {
                 return Err(ExportError::UnsupportedSkeleton {
                     file: target.name.clone(),
@@ -481,8 +477,9 @@ struct Emitted<'a> {
     joints: &'a mut Vec<OutJoint>,
     /// Each group's joint index.
     group_joint: &'a mut [usize],
-    /// For a canonical marker that is a leaf's End Site, the End Site's joint index.
-    marker_end_site: &'a mut [Option<usize>; CANONICAL_JOINT_COUNT],
+    /// For an off-centre canonical marker, the joint index of the node at it: the End Site of
+    /// a leaf, else a `<name>_centre` joint without rotation of its own.
+    marker_node: &'a mut [Option<usize>; CANONICAL_JOINT_COUNT],
 }
 
 /// Emits group `g` and its subtree in depth-first pre-order.
@@ -561,7 +558,7 @@ fn emit(
             skeleton.markers().iter().position(|mk| mk.dof == last && mk.local.norm() >= ZERO_TOLERANCE);
         let tip = match marker {
             Some(k) => {
-                out.marker_end_site[k] = Some(out.joints.len());
+                out.marker_node[k] = Some(out.joints.len());
                 skeleton.markers()[k].local
             }
             None => skeleton
@@ -579,6 +576,37 @@ fn emit(
             end_site: true,
             depth: depth + 1,
             closes: 1,
+        });
+    }
+    // Off-centre canonical markers on the joint's own frame (not the leaf's End Site): a child
+    // joint at each, its rotations zero, ending in a zero End Site.
+    let last = *group.dofs.last().unwrap_or(&first);
+    for (k, marker) in skeleton.markers().iter().enumerate() {
+        if marker.dof != last || marker.local.norm() < ZERO_TOLERANCE || out.marker_node[k].is_some() {
+            continue;
+        }
+        if group.children.is_empty() {
+            return Err(format!("a second off-centre canonical marker on the leaf {}", group.name));
+        }
+        let name = CanonicalJoint::ALL[k].name();
+        out.marker_node[k] = Some(out.joints.len());
+        let still =
+            (0..3).map(|j| (rotation_channel(j), Source::Rotation { dof: None, sign: 1.0, bias_deg: 0.0 }));
+        out.joints.push(OutJoint {
+            name: format!("{name}_centre"),
+            offset: m * marker.local,
+            channels: still.collect(),
+            end_site: false,
+            depth: depth + 1,
+            closes: 0,
+        });
+        out.joints.push(OutJoint {
+            name: String::new(),
+            offset: Vector3::zeros(),
+            channels: Vec::new(),
+            end_site: true,
+            depth: depth + 2,
+            closes: 2,
         });
     }
     for &c in &group.children {

@@ -180,6 +180,9 @@ pub struct ClipResult {
     /// (left, right; before any measurement of the frame) from the truth's.
     #[serde(skip)]
     pub predicted_wrist_errors_m: Vec<[f64; 2]>,
+    /// The renderer's warnings (e.g. no MakeHuman mesh found: capsules drawn instead, which
+    /// changes every figure).
+    pub renderer_warnings: Vec<String>,
 }
 
 /// Errors of the 3-D head and hands found by skin colour, against the truth, per feature in
@@ -433,6 +436,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
     let in_volume =
         if in_volume_truth.frames.is_empty() { None } else { Some(evaluate(&in_volume_truth, &track)?) };
     Ok(ClipResult {
+        renderer_warnings: renderer.warnings().to_vec(),
         name,
         frames: report.frames,
         mpjpe_mm: report.mpjpe_mm,

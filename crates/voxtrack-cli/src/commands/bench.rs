@@ -44,6 +44,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let motion = voxtrack::synth::demo_choreography();
     let suite = voxtrack::suite::SuiteConfig { seconds: args.tracker_seconds, ..Default::default() };
     let tracked = voxtrack::suite::run_motion(&motion, &suite)?;
+    for warning in &tracked.renderer_warnings {
+        eprintln!("warning: {warning}");
+    }
     figures.insert("tracker_fps".into(), json!(tracked.fps));
     figures.insert("tracker_silhouette_ms".into(), json!(tracked.mean_timings.silhouette_ms));
     figures.insert("tracker_hull_ms".into(), json!(tracked.mean_timings.hull_ms));

@@ -59,6 +59,9 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
 }
 
 fn print_summary(result: &voxtrack::suite::ClipResult) {
+    for warning in &result.renderer_warnings {
+        eprintln!("warning: {warning}");
+    }
     println!("{}", result.report);
     println!(
         "per frame: silhouettes {:.2} ms, hull {:.2} ms, fit {:.2} ms, features + filter {:.2} ms → tracker {:.1} fps; {} (re)initializations",

@@ -195,6 +195,7 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             results: Vec::new(),
         });
     }
+    let mut warned: Vec<String> = Vec::new();
     for path in bvh_files(&args.motions)? {
         if args.filter.as_ref().is_some_and(|f| !path.to_string_lossy().contains(f.as_str())) {
             continue;
@@ -202,6 +203,12 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         let motion = Motion::from_bvh_file(&path)?;
         for (k, run) in runs.iter_mut().enumerate() {
             let result = run_motion(&motion, &run.config)?;
+            for warning in
+                result.renderer_warnings.iter().filter(|w| !warned.contains(*w)).cloned().collect::<Vec<_>>()
+            {
+                eprintln!("warning: {warning}");
+                warned.push(warning);
+            }
             if let (Some(dir), 0) = (&args.save_tracks, k) {
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
                 let out = dir.join(format!("{stem}.json"));
