@@ -1,7 +1,7 @@
 //! Cross-validated recognition on Bandai Namco dataset 2, from truth poses.
 //!
 //! `cargo run --release -p voxtrack-motion --example crossval [-- DIR] [--folds K] [--kind full|diagonal|discrete|vlmm]
-//! [--states N] [--topology ergodic|left-right|cyclic] [--symbols M] [--angles]`
+//! [--states N] [--topology ergodic|left-right|cyclic] [--symbols M] [--angles] [--outlier-weight W]`
 //!
 //! Prints accuracy, the confusion matrix and the online latency for (1) k-fold hold-out of
 //! whole clips (stratified; `--folds 0` = leave-one-clip-out) and (2) hold-out of whole
@@ -68,6 +68,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--arm-positions" => config.features.arms = voxtrack_motion::features::ArmFeatures::Positions,
             "--lda" => config.discriminant_dims = args.next().ok_or("--lda P")?.parse()?,
+            "--outlier-weight" => {
+                config.outliers.weight = args.next().ok_or("--outlier-weight W")?.parse()?
+            }
             "--ridge" => config.discriminant_ridge = args.next().ok_or("--ridge R")?.parse()?,
             "--smoothing" => {
                 config.features.velocity_smoothing_secs = args.next().ok_or("--smoothing S")?.parse()?

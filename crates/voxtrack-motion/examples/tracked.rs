@@ -1,17 +1,22 @@
-//! Recognition from *tracked* poses, against the truth of the same frames.
+//! Recognition from *tracked* poses, against the truth of the same frames and the truth of
+//! the frames the tracker has a pose for.
 //!
 //! `cargo run --release -p voxtrack-motion --example tracked -- --train DIR --tracks DIR --clips DIR
 //! [--train-tracks DIR [--tracks-only]] [--seconds S] [--save-model FILE] [--pose-smoothing S]
-//! [--states N] [--ergodic] [--min-variance V] [--kind-diagonal] [--noise A,B]`
+//! [--states N] [--ergodic] [--min-variance V] [--kind-diagonal] [--noise A,B] [--discriminants N]
+//! [--outlier-weight W] [--outlier-sigma S] [--facing-from-travel] [--oscillation-amplitude A]
+//! [--path-turn] [--no-heading-turn] [--no-root-motion] [--turn-window S]`
 //!
 //! Learns from the truth of the clips in `--train` (and, with `--train-tracks`, from the
 //! tracks there of those same training clips, `<clip stem>.json`; tracks of other clips are
 //! ignored, so held-out clips stay held out; `--tracks-only`: from those tracks alone), then
 //! recognizes every track in `--tracks` (its first `--seconds`)
 //! (`<clip stem>.json`, written by `voxtrack recognize --through-tracker --save-track`) and,
-//! for comparison, the truth of the same frames (`--clips DIR/<stem>.bvh`). Prints the
-//! accuracy and confusion matrix of both, the online latency, and the mean absolute value
-//! of every feature from truth and from tracking (which features tracking disturbs).
+//! for comparison, the truth of the same frames (`--clips DIR/<stem>.bvh`) and that truth
+//! with the tracker's lost frames removed ("truth where tracked": what the tracked frames
+//! could tell at best, so what is lost with the frames rather than by tracking error).
+//! Prints the accuracy and confusion matrix of the three, the online latency, and the mean
+//! absolute value of every feature from each (which features tracking disturbs).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -54,6 +59,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 config.augment_noise_m =
                     args.next().ok_or("--noise A,B")?.split(',').map(str::parse).collect::<Result<_, _>>()?
             }
+            "--oscillation-amplitude" => {
+                config.features.oscillation_amplitude =
+                    args.next().ok_or("--oscillation-amplitude A")?.parse()?
+            }
+            "--facing-from-travel" => config.features.facing_from_travel = true,
+            "--discriminants" => {
+                config.discriminant_dims = args.next().ok_or("--discriminants N")?.parse()?
+            }
+            "--outlier-weight" => {
+                config.outliers.weight = args.next().ok_or("--outlier-weight W")?.parse()?
+            }
+            "--outlier-sigma" => config.outliers.sigma = args.next().ok_or("--outlier-sigma S")?.parse()?,
             "--pose-smoothing" => {
                 config.features.pose_smoothing_secs = args.next().ok_or("--pose-smoothing S")?.parse()?
             }
@@ -92,12 +109,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .filter(|p| p.extension().is_some_and(|e| e == "json"))
         .collect();
     paths.sort();
-    let mut confusion =
-        [vec![vec![0usize; labels.len() + 1]; labels.len()], vec![vec![0; labels.len() + 1]; labels.len()]];
-    let mut latency_secs = [0.0, 0.0];
-    let mut feature_abs = [vec![0.0; names.len()], vec![0.0; names.len()]];
-    let mut feature_n = [0.0f64, 0.0];
-    let mut by_style: BTreeMap<String, [usize; 3]> = BTreeMap::new();
+    let mut confusion: [Vec<Vec<usize>>; 3] =
+        std::array::from_fn(|_| vec![vec![0; labels.len() + 1]; labels.len()]);
+    let mut latency_secs = [0.0; 3];
+    let mut feature_abs: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; names.len()]);
+    let mut feature_n = [0.0f64; 3];
+    let mut by_style: BTreeMap<String, [usize; 4]> = BTreeMap::new();
     for path in &paths {
         let stem = path.file_stem().and_then(|s| s.to_str()).ok_or("name")?.to_string();
         let (truth_label, style) = label_from_file_name(&stem).ok_or("label from name")?;
@@ -107,13 +124,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let tracked: Vec<Option<JointPositions>> =
             track.frames.iter().take(keep).map(|f| if f.lost { None } else { f.positions }).collect();
         truth.truncate(tracked.len());
+        // The truth where the tracker has a pose (what the tracked frames could tell at best).
+        let masked: Vec<Option<JointPositions>> =
+            truth.iter().zip(&tracked).map(|(t, k)| k.as_ref().map(|_| *t)).collect();
         let truth: Vec<Option<JointPositions>> = truth.into_iter().map(Some).collect();
         let mut line = format!("{stem:<45}");
-        for (k, poses) in [&truth, &tracked].into_iter().enumerate() {
+        for (k, poses) in [&truth, &tracked, &masked].into_iter().enumerate() {
             let t = labels.binary_search(&truth_label).map_err(|_| "unknown class")?;
             let e = by_style.entry(style.clone()).or_default();
             if k == 0 {
-                e[2] += 1;
+                e[3] += 1;
             }
             // A track without one usable pose is recognized as nothing: counted wrong, in the
             // matrix's last column.
@@ -139,7 +159,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("{line}");
     }
     let n = paths.len().max(1);
-    for (k, name) in ["truth (same frames)", "tracked"].iter().enumerate() {
+    for (k, name) in ["truth (same frames)", "tracked", "truth where tracked"].iter().enumerate() {
         let correct: usize = (0..labels.len()).map(|i| confusion[k][i][i]).sum();
         println!(
             "== {name}: {:.1} % ({correct}/{}), online latency {:.2} s from clip start",
@@ -163,15 +183,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             println!();
         }
     }
-    for (style, [t, k, n]) in by_style {
-        println!("  style {style}: truth {t}/{n}, tracked {k}/{n}");
+    for (style, [t, k, m, n]) in by_style {
+        println!("  style {style}: truth {t}/{n}, tracked {k}/{n}, truth where tracked {m}/{n}");
     }
-    println!("mean |feature|: truth vs tracked");
+    println!("mean |feature|: truth, tracked, truth where tracked");
     for (i, name) in names.iter().enumerate() {
         println!(
-            "  {name:<20} {:>8.3} {:>8.3}",
+            "  {name:<20} {:>8.3} {:>8.3} {:>8.3}",
             feature_abs[0][i] / feature_n[0].max(1.0),
-            feature_abs[1][i] / feature_n[1].max(1.0)
+            feature_abs[1][i] / feature_n[1].max(1.0),
+            feature_abs[2][i] / feature_n[2].max(1.0)
         );
     }
     Ok(())

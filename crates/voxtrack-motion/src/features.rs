@@ -31,7 +31,9 @@
 //!    - `oscillation`: reversals of the wrist's body-frame velocity per second over the last
 //!      [`OSCILLATION_WINDOW_SECS`] (a reversal: the velocity, faster than
 //!      [`OSCILLATION_MIN_SPEED`], points more than 90° away from the last such velocity):
-//!      a rate, so independent of the wave's amplitude (≈ 4 /s waving, ≤ 1 /s raising);
+//!      a rate, so independent of the wave's amplitude (≈ 4 /s waving, ≤ 1 /s raising); with
+//!      [`FeatureConfig::oscillation_amplitude`], turning points of the wrist's body-frame
+//!      path instead, each stroke longer than that amplitude;
 //!    - `vx, vy, vz`: the unsmoothed windowed velocity, compressed as
 //!      `sign(v) · ln(1 + |v| / VELOCITY_LOG_SCALE)` so that small movements count.
 //!
@@ -54,8 +56,10 @@
 //! Everything is causal (a frame's features use only it and earlier frames) so that the batch
 //! [`sequence_features`] and the online [`FeatureExtractor`] give the same numbers.
 //! Missing poses (`None`, non-finite coordinates, or a degenerate body such as a zero trunk)
-//! give missing features; a velocity bridges a gap of at most [`FeatureConfig::max_gap_secs`],
-//! after a longer gap velocities restart at zero.
+//! give missing features; a velocity bridges a gap of at most [`FeatureConfig::max_gap_secs`].
+//! At the sequence's first frame the velocities read zero and their smoothing starts from
+//! there; the first frame after a longer gap (or after missing first frames) reads zero
+//! too, but the smoothing restarts from the next frame's difference, not from that zero.
 
 use crate::MotionError;
 use nalgebra::{Point3, Rotation3, Vector3};
@@ -104,6 +108,34 @@ pub const OSCILLATION_WINDOW_SECS: f64 = 1.0;
 /// Below this horizontal pelvis speed (m/s) the direction of travel is undefined and the
 /// path's turn rate is 0 ([`FeatureConfig::path_turn`]).
 pub const PATH_TURN_MIN_SPEED_MPS: f64 = 0.3;
+
+/// With [`FeatureConfig::facing_from_travel`]: below this horizontal pelvis speed (m/s) the
+/// direction of travel says nothing about where the body faces.
+pub const FACING_MIN_SPEED_MPS: f64 = 0.5;
+
+/// With [`FeatureConfig::facing_from_travel`]: a pose whose heading is more than this (°)
+/// from the direction of travel is taken as turned round.
+pub const FACING_REVERSED_DEG: f64 = 120.0;
+
+/// The pose with left and right exchanged (shoulders, elbows, wrists, hips, knees, ankles):
+/// a model fitted turned round by half a turn, put the right way round. Its heading is the
+/// original's plus π.
+pub fn mirrored(pose: &JointPositions) -> JointPositions {
+    use CanonicalJoint as J;
+    let mut out = *pose;
+    for (l, r) in [
+        (J::LShoulder, J::RShoulder),
+        (J::LElbow, J::RElbow),
+        (J::LWrist, J::RWrist),
+        (J::LHip, J::RHip),
+        (J::LKnee, J::RKnee),
+        (J::LAnkle, J::RAnkle),
+    ] {
+        out.set(l, pose.get(r));
+        out.set(r, pose.get(l));
+    }
+    out
+}
 
 /// Scale of the log compression of the invariant wrist velocities (body-scale units per s).
 pub const VELOCITY_LOG_SCALE: f64 = 0.2;
@@ -158,6 +190,19 @@ pub struct FeatureConfig {
     /// for tracked poses, whose hips and shoulders give a noisy heading).
     #[serde(default = "default_true")]
     pub heading_turn: bool,
+    /// With [`ArmFeatures::Invariant`]: count a wrist's reversals from its body-frame path,
+    /// a stroke counting only when longer than this (body-scale units, turning points with
+    /// hysteresis), instead of from its velocity's direction; 0 = from the velocity. A
+    /// tracker's jitter reverses the velocity of a hand at rest, not its path. Default 0.
+    #[serde(default)]
+    pub oscillation_amplitude: f64,
+    /// Take a pose that faces away from where its pelvis is going (faster than
+    /// [`FACING_MIN_SPEED_MPS`], heading more than [`FACING_REVERSED_DEG`] off) as a model
+    /// turned round by the tracker, and read it [`mirrored`]. Nobody in the training data
+    /// walks backwards; a clip that does would read as walking forwards with left and right
+    /// exchanged. Default false.
+    #[serde(default)]
+    pub facing_from_travel: bool,
 }
 
 fn default_true() -> bool {
@@ -177,6 +222,8 @@ impl Default for FeatureConfig {
             pose_smoothing_secs: 0.0,
             path_turn: false,
             heading_turn: true,
+            oscillation_amplitude: 0.0,
+            facing_from_travel: false,
         }
     }
 }
@@ -202,7 +249,7 @@ impl FeatureConfig {
         }
     }
 
-    /// Checks that the durations are finite and non-negative.
+    /// Checks that the durations and the oscillation amplitude are finite and non-negative.
     pub fn validate(&self) -> Result<(), MotionError> {
         for (field, value) in [
             ("velocity_window_secs", self.velocity_window_secs),
@@ -210,6 +257,7 @@ impl FeatureConfig {
             ("max_gap_secs", self.max_gap_secs),
             ("turn_window_secs", self.turn_window_secs),
             ("pose_smoothing_secs", self.pose_smoothing_secs),
+            ("oscillation_amplitude", self.oscillation_amplitude),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(MotionError::InvalidParameter {
@@ -386,6 +434,10 @@ struct Oscillation {
     last_fast: Option<Vector3<f64>>,
     /// Frames of the reversals within the window.
     reversals: VecDeque<usize>,
+    /// With an amplitude ([`FeatureConfig::oscillation_amplitude`]): the body-frame position
+    /// at the last turning point, the point farthest from it since, and the frame of the
+    /// last position pushed.
+    turning: Option<(Vector3<f64>, Vector3<f64>, usize)>,
 }
 
 impl Oscillation {
@@ -396,6 +448,37 @@ impl Oscillation {
             }
             self.last_fast = Some(v);
         }
+        while self.reversals.front().is_some_and(|r| index - r >= window_frames) {
+            self.reversals.pop_front();
+        }
+    }
+
+    /// Turning points with hysteresis: the wrist at `position` (body frame) reverses when it
+    /// has come back more than `amplitude` from the point farthest from the last turning
+    /// point, itself more than `amplitude` from that turning point. A stroke shorter than
+    /// `amplitude` (a tracker's jitter) never counts. After a gap of more than `max_gap`
+    /// frames the positions before it are forgotten.
+    fn push_position(
+        &mut self,
+        index: usize,
+        position: Vector3<f64>,
+        amplitude: f64,
+        window_frames: usize,
+        max_gap: usize,
+    ) {
+        self.turning = match self.turning {
+            Some((anchor, far, last)) if index - last <= max_gap => {
+                if (position - anchor).norm() >= (far - anchor).norm() {
+                    Some((anchor, position, index))
+                } else if (position - far).norm() > amplitude && (far - anchor).norm() > amplitude {
+                    self.reversals.push_back(index);
+                    Some((far, position, index))
+                } else {
+                    Some((anchor, far, index))
+                }
+            }
+            _ => Some((position, position, index)),
+        };
         while self.reversals.front().is_some_and(|r| index - r >= window_frames) {
             self.reversals.pop_front();
         }
@@ -485,6 +568,29 @@ impl FeatureExtractor {
         out
     }
 
+    /// Whether `pose` faces away from the direction the pelvis travels
+    /// ([`FeatureConfig::facing_from_travel`]): horizontal pelvis speed (the unsmoothed
+    /// windowed difference, so that it is there from the second frame after a gap) above
+    /// [`FACING_MIN_SPEED_MPS`] and the heading more than [`FACING_REVERSED_DEG`] from it.
+    fn faces_against_travel(&self, index: usize, pose: &JointPositions) -> bool {
+        let Some(heading) = heading_rad(pose) else { return false };
+        let recent = |f: &&ValidFrame| index - f.index <= self.max_gap_frames;
+        let reference = self
+            .history
+            .iter()
+            .rev()
+            .filter(recent)
+            .find(|f| index - f.index >= self.window_frames)
+            .or_else(|| self.history.iter().find(recent));
+        let Some(r) = reference else { return false };
+        let v = (pose.get(CanonicalJoint::Pelvis) - r.pelvis) / ((index - r.index) as f64 * self.dt_secs);
+        let speed = v.x.hypot(v.y);
+        if speed.is_nan() || speed <= FACING_MIN_SPEED_MPS {
+            return false;
+        }
+        wrap_angle(v.y.atan2(v.x) - heading).abs() > FACING_REVERSED_DEG.to_radians()
+    }
+
     /// Takes the next frame's pose (`None` when the tracker lost it) and returns its features,
     /// `None` when the pose is missing or degenerate.
     pub fn push(&mut self, pose: Option<&JointPositions>) -> Option<FrameFeatures> {
@@ -492,6 +598,13 @@ impl FeatureExtractor {
         self.frame_index += 1;
         let pose = pose.filter(|p| p.is_finite())?;
         let pose = &self.smooth_pose(index, pose);
+        let turned;
+        let pose = if self.config.facing_from_travel && self.faces_against_travel(index, pose) {
+            turned = mirrored(pose);
+            &turned
+        } else {
+            pose
+        };
         let pelvis = pose.get(CanonicalJoint::Pelvis);
         let trunk_m = (pose.get(CanonicalJoint::Neck) - pelvis).norm();
         if trunk_m.is_nan() || trunk_m < MIN_TRUNK_M {
@@ -535,28 +648,45 @@ impl FeatureExtractor {
             raw.as_ref()
                 .map(|r| Vector3::new(r.joints[3 * slot], r.joints[3 * slot + 1], r.joints[3 * slot + 2]))
         });
-        for (osc, v) in self.oscillation.iter_mut().zip(raw_wrists) {
-            osc.push(index, v, self.oscillation_window_frames);
+        let amplitude = self.config.oscillation_amplitude;
+        for ((osc, v), slot) in self.oscillation.iter_mut().zip(raw_wrists).zip(WRIST_SLOTS) {
+            if amplitude > 0.0 {
+                let p = Vector3::from_column_slice(&body_positions[3 * slot..3 * slot + 3]);
+                osc.push_position(index, p, amplitude, self.oscillation_window_frames, self.max_gap_frames);
+            } else {
+                osc.push(index, v, self.oscillation_window_frames);
+            }
         }
         let alpha = self.smoothing_alpha;
-        self.smoothed = match (raw, self.smoothed.take()) {
+        let velocity = match (raw, self.smoothed.take()) {
             (Some(raw), Some(mut s)) => {
                 for (sv, rv) in s.joints.iter_mut().zip(raw.joints) {
                     *sv += alpha * (rv - *sv);
                 }
                 s.root_world += alpha * (raw.root_world - s.root_world);
                 s.yaw_rate += alpha * (raw.yaw_rate - s.yaw_rate);
-                Some(s)
+                self.smoothed = Some(s.clone());
+                s
             }
-            (Some(raw), None) => Some(raw),
-            // No usable earlier frame: velocities restart at zero.
-            (None, _) => Some(SmoothedVelocity {
-                joints: [0.0; POSITION_DIMS],
-                root_world: Vector3::zeros(),
-                yaw_rate: 0.0,
-            }),
+            (Some(raw), None) => {
+                self.smoothed = Some(raw.clone());
+                raw
+            }
+            // No usable earlier frame: this frame's velocities read zero. At the sequence's
+            // first frame the smoothing starts from these zeros (a movement starts from rest);
+            // after missing frames it restarts from the next frame's difference instead (the
+            // person was moving while the poses were missing: starting from zero would make
+            // the first half second after every gap look slower than it is).
+            (None, _) => {
+                let zero = SmoothedVelocity {
+                    joints: [0.0; POSITION_DIMS],
+                    root_world: Vector3::zeros(),
+                    yaw_rate: 0.0,
+                };
+                self.smoothed = (index == 0).then(|| zero.clone());
+                zero
+            }
         };
-        let velocity = self.smoothed.clone()?;
         while self.headings.front().is_some_and(|(i, _)| index - i > self.turn_window_frames) {
             self.headings.pop_front();
         }
@@ -811,6 +941,101 @@ mod tests {
             pose.set(j, Point3::from(r * Vector3::from(p) + origin));
         }
         pose
+    }
+
+    /// Poses walking along +x at 1.2 m/s, facing `heading`.
+    fn walking(heading: f64, frames: usize) -> Vec<Option<JointPositions>> {
+        (0..frames).map(|t| Some(standing(Vector3::new(1.2 * t as f64 / 30.0, 0.0, 0.0), heading))).collect()
+    }
+
+    #[test]
+    fn facing_from_travel_reads_a_turned_round_walker_mirrored() {
+        let on = FeatureConfig { facing_from_travel: true, ..FeatureConfig::default() };
+        let off = FeatureConfig::default();
+        // Facing the way it goes: nothing changes.
+        let forward = walking(0.0, 30);
+        assert_eq!(
+            sequence_features(&forward, 30.0, &on).unwrap(),
+            sequence_features(&forward, 30.0, &off).unwrap()
+        );
+        // Turned round: from the second frame (the first has no velocity yet) the poses are
+        // read mirrored, so that they face the way they go.
+        let turned = walking(std::f64::consts::PI, 30);
+        let mirrored_poses: Vec<Option<JointPositions>> = turned
+            .iter()
+            .enumerate()
+            .map(|(t, p)| p.as_ref().map(|p| if t == 0 { *p } else { mirrored(p) }))
+            .collect();
+        let a = sequence_features(&turned, 30.0, &on).unwrap();
+        let b = sequence_features(&mirrored_poses, 30.0, &off).unwrap();
+        let plain = sequence_features(&turned, 30.0, &off).unwrap();
+        let names = feature_names(&on);
+        let vx = names.iter().position(|n| n == "root.vx").unwrap();
+        for t in 1..30 {
+            let (a, b) = (a[t].as_ref().unwrap(), b[t].as_ref().unwrap());
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() < 1e-9, "frame {t}: {a:?} vs {b:?}");
+            }
+            assert!(a[vx] > 0.0 && plain[t].as_ref().unwrap()[vx] < 0.0, "frame {t}");
+        }
+        // Standing still turned round: no direction of travel, no change.
+        let still: Vec<Option<JointPositions>> =
+            (0..30).map(|_| Some(standing(Vector3::zeros(), std::f64::consts::PI))).collect();
+        assert_eq!(
+            sequence_features(&still, 30.0, &on).unwrap(),
+            sequence_features(&still, 30.0, &off).unwrap()
+        );
+        // Mirroring twice is the identity.
+        let p = standing(Vector3::new(0.3, -0.2, 0.0), 0.7);
+        assert_eq!(mirrored(&mirrored(&p)), p);
+    }
+
+    #[test]
+    fn velocities_after_a_gap_do_not_restart_from_zero() {
+        let config = FeatureConfig::default();
+        let names = feature_names(&config);
+        let vx = names.iter().position(|n| n == "root.vx").unwrap();
+        let mut poses = walking(0.0, 60);
+        for p in &mut poses[20..40] {
+            *p = None;
+        }
+        let f = sequence_features(&poses, 30.0, &config).unwrap();
+        // Body-scale units per second: 1.2 m/s over a 0.5 m trunk.
+        let speed = 1.2 / 0.5;
+        assert_eq!(f[40].as_ref().unwrap()[vx], 0.0, "first frame after the gap: no velocity yet");
+        for t in 41..44 {
+            let v = f[t].as_ref().unwrap()[vx];
+            assert!((v - speed).abs() < 1e-6, "frame {t}: {v}");
+        }
+    }
+
+    #[test]
+    fn oscillation_amplitude_ignores_jitter_not_waves() {
+        let jitter = FeatureConfig::default();
+        let path = FeatureConfig { oscillation_amplitude: 0.1, ..FeatureConfig::default() };
+        let names = feature_names(&path);
+        let osc = names.iter().position(|n| n == "r_wrist.oscillation").unwrap();
+        // A hand held at the chest jittering ±1.5 cm from frame to frame, and one waving at
+        // 2 Hz with ±8 cm.
+        let take = |amplitude_m: f64, jittering: bool, config: &FeatureConfig| -> f64 {
+            let poses: Vec<Option<JointPositions>> = (0..90)
+                .map(|t| {
+                    let mut p = standing(Vector3::zeros(), 0.0);
+                    let dy = if jittering {
+                        if t % 2 == 0 { amplitude_m } else { -amplitude_m }
+                    } else {
+                        amplitude_m * (std::f64::consts::TAU * 2.0 * t as f64 / 30.0).sin()
+                    };
+                    p.set(CanonicalJoint::RWrist, Point3::new(0.1, -0.3 + dy, 1.4));
+                    Some(p)
+                })
+                .collect();
+            sequence_features(&poses, 30.0, config).unwrap()[80].as_ref().unwrap()[osc]
+        };
+        assert!(take(0.015, true, &jitter) > 10.0, "{}", take(0.015, true, &jitter));
+        assert_eq!(take(0.015, true, &path), 0.0);
+        let wave = take(0.08, false, &path);
+        assert!((wave - 4.0).abs() <= 1.0, "{wave}");
     }
 
     #[test]

@@ -16,7 +16,7 @@ use std::path::Path;
 use voxtrack_core::JointPositions;
 
 /// Version of the model file this build writes and reads.
-pub const MODEL_FORMAT_VERSION: u32 = 2;
+pub const MODEL_FORMAT_VERSION: u32 = 3;
 
 /// Largest forward jump of the default left-to-right class HMMs.
 pub const DEFAULT_MAX_JUMP: usize = 2;
@@ -60,6 +60,72 @@ pub enum Topology {
     },
 }
 
+/// The recognizer's allowance for frames that no movement explains (a tracker's error: an arm
+/// stuck to the body, a model turned round, a pose fitted to a person half out of the box).
+///
+/// Every state's emission density becomes `(1 − weight) · b_i(z) + weight · N(z; 0, sigma² I)`
+/// over the standardised observation `z`; the second term is the same for every class and
+/// state, so a frame far from all of them costs every class about the same and cannot decide
+/// the clip alone, while frames a state explains are scored as before. `weight` 0 = plain
+/// emissions. Only recognition uses it (Baum–Welch learns the plain emissions). For discrete
+/// models the outlier term is uniform over the alphabet.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct OutlierModel {
+    /// Prior probability that a frame is an outlier, in [0, 1). Default 0 (off).
+    pub weight: f64,
+    /// Standard deviation of the outlier density (standardised units, > 0). Default 3.
+    pub sigma: f64,
+}
+
+impl Default for OutlierModel {
+    fn default() -> Self {
+        Self { weight: 0.0, sigma: 3.0 }
+    }
+}
+
+impl OutlierModel {
+    /// No outlier term: the class HMMs' own emissions.
+    pub const NONE: Self = Self { weight: 0.0, sigma: 3.0 };
+
+    /// Checks `weight` in [0, 1) and `sigma` finite and > 0.
+    pub fn validate(&self) -> Result<(), MotionError> {
+        if !(0.0..1.0).contains(&self.weight) {
+            return Err(MotionError::InvalidParameter {
+                field: "outlier weight",
+                value: self.weight.to_string(),
+                why: "must be in [0, 1)",
+            });
+        }
+        if !(self.sigma.is_finite() && self.sigma > 0.0) {
+            return Err(MotionError::InvalidParameter {
+                field: "outlier sigma",
+                value: self.sigma.to_string(),
+                why: "must be finite and > 0",
+            });
+        }
+        Ok(())
+    }
+
+    /// `ln N(z; 0, sigma² I)`.
+    pub fn log_density(&self, z: &[f64]) -> f64 {
+        let var = self.sigma * self.sigma;
+        let q: f64 = z.iter().map(|v| v * v).sum();
+        -0.5 * (z.len() as f64 * (std::f64::consts::TAU * var).ln() + q / var)
+    }
+
+    /// Mixes `log_b` (a state's log emission) with the outlier term `log_outlier`:
+    /// `ln((1 − w) e^log_b + w e^log_outlier)`; `log_b` unchanged when `weight` is 0.
+    pub fn mix(&self, log_b: f64, log_outlier: f64) -> f64 {
+        if self.weight <= 0.0 {
+            return log_b;
+        }
+        let a = (1.0 - self.weight).ln() + log_b;
+        let b = self.weight.ln() + log_outlier;
+        let m = a.max(b);
+        if m == f64::NEG_INFINITY { m } else { m + ((a - m).exp() + (b - m).exp()).ln() }
+    }
+}
+
 /// Learning settings. The defaults are those the crossval figures were measured with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LearnConfig {
@@ -98,6 +164,9 @@ pub struct LearnConfig {
     /// deviation `σ` ([`add_tracking_noise`]), so that the models also cover tracked poses.
     /// Default empty.
     pub augment_noise_m: Vec<f64>,
+    /// The recognizer's outlier term, stored in the model ([`OutlierModel`]). Default
+    /// [`OutlierModel::default`].
+    pub outliers: OutlierModel,
 }
 
 impl Default for LearnConfig {
@@ -116,6 +185,7 @@ impl Default for LearnConfig {
             discriminant_ridge: 0.01,
             augment_tempi: Vec::new(),
             augment_noise_m: Vec::new(),
+            outliers: OutlierModel::default(),
         }
     }
 }
@@ -123,6 +193,7 @@ impl Default for LearnConfig {
 impl LearnConfig {
     fn validate(&self) -> Result<(), MotionError> {
         self.features.validate()?;
+        self.outliers.validate()?;
         let bad = |field, value: String, why| Err(MotionError::InvalidParameter { field, value, why });
         if self.states == 0 {
             return bad("states", "0".into(), "must be >= 1");
@@ -200,6 +271,8 @@ pub struct MotionModelSet {
     pub projection: Option<Projection>,
     /// The class models.
     pub models: ClassModels,
+    /// The recognizer's outlier term ([`OutlierModel`]).
+    pub outliers: OutlierModel,
 }
 
 /// Per-class chain tables in log space, for the online forward recursion.
@@ -241,18 +314,32 @@ impl MotionModelSet {
         }
     }
 
-    /// `log b_i(z)` per class and state for one standardised feature vector.
+    /// `log b_i(z)` per class and state for one standardised feature vector, each mixed with
+    /// the model's outlier term ([`OutlierModel`]).
     pub(crate) fn frame_log_emissions(&self, z: &Vec<f64>) -> Vec<Vec<f64>> {
+        let o = &self.outliers;
         match &self.models {
-            ClassModels::Gaussian { classes } => classes
-                .iter()
-                .map(|c| (0..c.hmm.n_states()).map(|i| c.hmm.emission().log_prob(i, z)).collect())
-                .collect(),
-            ClassModels::Discrete { codebook, classes } => {
-                let s = codebook.quantize(z);
+            ClassModels::Gaussian { classes } => {
+                let log_outlier = o.log_density(z);
                 classes
                     .iter()
-                    .map(|c| (0..c.hmm.n_states()).map(|i| c.hmm.emission().log_prob(i, &s)).collect())
+                    .map(|c| {
+                        (0..c.hmm.n_states())
+                            .map(|i| o.mix(c.hmm.emission().log_prob(i, z), log_outlier))
+                            .collect()
+                    })
+                    .collect()
+            }
+            ClassModels::Discrete { codebook, classes } => {
+                let s = codebook.quantize(z);
+                let log_outlier = -(codebook.k().max(1) as f64).ln();
+                classes
+                    .iter()
+                    .map(|c| {
+                        (0..c.hmm.n_states())
+                            .map(|i| o.mix(c.hmm.emission().log_prob(i, &s), log_outlier))
+                            .collect()
+                    })
                     .collect()
             }
         }
@@ -266,7 +353,8 @@ impl MotionModelSet {
         }
     }
 
-    /// Log-likelihood of an observation sequence under each class (model order).
+    /// Log-likelihood of an observation sequence under each class (model order), with the
+    /// class HMMs' plain emissions (without the [`OutlierModel`] term the recognizer adds).
     pub fn class_log_likelihoods(&self, standardised: &[Option<Vec<f64>>]) -> Vec<f64> {
         match &self.models {
             ClassModels::Gaussian { classes } => {
@@ -310,6 +398,9 @@ impl MotionModelSet {
     pub fn validate(&self) -> Result<(), MotionError> {
         let dim = self.features.dimension();
         let bad = |field: String, why: String| Err(MotionError::InvalidModel { field, why });
+        if let Err(e) = self.outliers.validate() {
+            return bad("outliers".into(), e.to_string());
+        }
         if self.normalizer.dimension() != dim || self.normalizer.std.len() != dim {
             return bad(
                 "normalizer".into(),
@@ -650,6 +741,7 @@ pub(crate) fn learn_from_features(
         normalizer,
         projection,
         models,
+        outliers: config.outliers,
     };
     set.validate()?;
     Ok(set)
@@ -869,4 +961,33 @@ pub fn learn_supervised_with_tracks(
             .map(|(t, s)| (t.label.as_str(), s)),
     );
     learn_from_raw(&labelled, config)
+}
+
+#[cfg(test)]
+mod outlier_tests {
+    use super::OutlierModel;
+
+    #[test]
+    fn outlier_term_bounds_what_one_frame_costs() {
+        let o = OutlierModel { weight: 0.01, sigma: 3.0 };
+        let z = vec![0.5; 4];
+        let log_u = o.log_density(&z);
+        // A frame a state explains well keeps about its own score.
+        assert!((o.mix(-2.0, log_u) - (-2.0 + 0.99f64.ln())).abs() < 1e-3);
+        // A frame no state explains costs at most ln(weight) + the outlier density.
+        let floor = 0.01f64.ln() + log_u;
+        assert!((o.mix(-1e6, log_u) - floor).abs() < 1e-9);
+        assert!((o.mix(f64::NEG_INFINITY, log_u) - floor).abs() < 1e-9);
+        assert!(o.mix(-50.0, log_u) >= floor);
+        // Weight 0: the plain emission.
+        assert_eq!(OutlierModel::NONE.mix(-1e6, log_u), -1e6);
+        // ln N(0; 0, σ² I) in 4 dimensions.
+        let at_zero = OutlierModel { weight: 0.1, sigma: 2.0 }.log_density(&[0.0; 4]);
+        assert!((at_zero + 2.0 * (std::f64::consts::TAU * 4.0).ln()).abs() < 1e-12);
+        assert!(OutlierModel { weight: 1.0, sigma: 1.0 }.validate().is_err());
+        assert!(OutlierModel { weight: -0.1, sigma: 1.0 }.validate().is_err());
+        assert!(OutlierModel { weight: 0.1, sigma: 0.0 }.validate().is_err());
+        assert!(OutlierModel { weight: 0.1, sigma: f64::NAN }.validate().is_err());
+        assert!(OutlierModel::default().validate().is_ok());
+    }
 }

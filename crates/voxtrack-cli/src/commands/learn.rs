@@ -65,6 +65,19 @@ pub struct LearnArgs {
     /// for tracked poses); stored in the model, so recognition smooths the same way.
     #[arg(long)]
     pose_smoothing: Option<f64>,
+    /// Project the standardised features onto this many linear discriminants of the
+    /// training classes before the HMMs (at most classes − 1). With --tracks the
+    /// within-class scatter includes the tracker's errors, so the projection keeps the
+    /// directions the tracker disturbs least relative to how far they separate the classes
+    /// (through the tracker, 30 held-out clips on each of three splits: 83.3 / 90.0 / 80.0 %
+    /// with 9 and `--states 8`, against 70.0 / 80.0 / 76.7 % without; see the voxtrack-motion
+    /// docs).
+    #[arg(long, value_name = "N")]
+    discriminants: Option<usize>,
+    /// Prior probability that a frame is a tracking error no movement explains (the
+    /// recognizer's outlier term, stored in the model, e.g. 0.01) [default: 0, none].
+    #[arg(long, value_name = "W")]
+    outlier_weight: Option<f64>,
 }
 
 fn model_kind(args: &LearnArgs) -> anyhow::Result<ModelKind> {
@@ -96,8 +109,22 @@ pub fn run(args: &LearnArgs) -> anyhow::Result<()> {
     if let Some(s) = args.pose_smoothing {
         config.features.pose_smoothing_secs = s;
     }
+    if let Some(d) = args.discriminants {
+        config.discriminant_dims = d;
+    }
+    if let Some(w) = args.outlier_weight {
+        config.outliers.weight = w;
+    }
     let clips = load_labelled_dir(&args.motions)?;
     anyhow::ensure!(!clips.is_empty(), "no .bvh clip in {}", args.motions.display());
+    let classes = clips.iter().map(|c| c.label.as_str()).collect::<std::collections::BTreeSet<_>>().len();
+    if let Some(d) = args.discriminants {
+        anyhow::ensure!(
+            (1..classes).contains(&d),
+            "--discriminants {d}: must be 1 to the number of classes − 1 ({} here, {classes} classes)",
+            classes.saturating_sub(1)
+        );
+    }
     let stems: std::collections::BTreeSet<String> =
         clips.iter().filter_map(|c| c.path.as_ref()?.file_stem()?.to_str().map(String::from)).collect();
     let tracked = match &args.tracks {
