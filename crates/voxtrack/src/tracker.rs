@@ -132,16 +132,28 @@ const HEAD_OFFSET_RATE: f64 = 0.05;
 
 /// The face's skin must lie at least this far behind the head centre to turn the model round.
 const FACE_BEHIND_MARGIN_M: f64 = 0.01;
-/// Covariance of skin fraction and facing over the views (see `Tracker::face_views`) beyond
-/// which a frame counts for (negative) or against (positive) turning the model round.
-const FACE_VIEWS_MARGIN: f64 = 0.02;
+/// The test of the views' skin ([`face_behind`]) for a model whose facing they have already
+/// put in front by this test since its initialization or its last turn (a confirmed facing):
+/// covariance margin 0.02, the face more than 135° round from the facing, and the views' skin
+/// fractions spread over at least 0.2 (some view sees hair where another sees the face:
+/// brightly lit dark hair passes for skin, and then the views' small differences say nothing;
+/// standing still, CMU 131_02 with the model 30° off put the face behind for 15 frames in a
+/// row with a spread of 0.05 to 0.12); 5 tracked frames in a row turn the model round.
+const FACE_TEST_CONFIRMED: FaceTest =
+    FaceTest { margin: 0.02, min_round_rad: 0.75 * std::f64::consts::PI, min_spread: 0.2, frames: 5 };
+/// The test for a facing not yet confirmed (a fresh initialization, or a model just turned
+/// round): front and back are a coin toss there, so less evidence decides. Measured over the
+/// Bandai Namco and CMU clips (2 s and 10 s, 14 047 frames with a view test): a model facing
+/// backwards from its initialization (walk-turn-left: the person enters the box with their back
+/// to the front cameras) gives covariances of −0.015 to −0.05 with spreads of 0.08 to 0.2 for
+/// tens of frames, which the confirmed test leaves undecided; this test, applied only until the
+/// confirmed test has put the face in front, turned no correctly facing model in a replay of
+/// those frames' measurements.
+const FACE_TEST_UNCONFIRMED: FaceTest =
+    FaceTest { margin: 0.01, min_round_rad: 2.0 * std::f64::consts::FRAC_PI_3, min_spread: 0.0, frames: 3 };
 /// A view whose image of a hand (a disc of this radius, metres, about the model's or the
 /// found hand) overlaps the head's sample disc does not count in `Tracker::face_views`.
 const FACE_VIEW_HAND_RADIUS_M: f64 = 0.1;
-/// The skin fractions of `Tracker::face_views`' views must spread over at least this much (some
-/// view sees hair where another sees the face): brightly lit dark hair passes for skin, and
-/// then the views' small differences say nothing.
-const FACE_VIEWS_MIN_SPREAD: f64 = 0.2;
 /// Fewest silhouette pixels around the head for a view to count in `Tracker::face_views`.
 const FACE_VIEW_MIN_PIXELS: usize = 30;
 /// A head leaning further than this from upright (radians; a bow, a look down): the face looks
@@ -150,8 +162,6 @@ const FACE_VIEW_MIN_PIXELS: usize = 30;
 const FACE_CHECK_MAX_LEAN_RAD: f64 = std::f64::consts::FRAC_PI_6;
 /// The DOF whose frame gives the chest's facing (its x axis) to the front/back check.
 const CHEST_DOF: &str = "thoracic_bend";
-/// Tracked frames in a row with the face behind the head that turn the model round.
-const FACE_BEHIND_FRAMES: usize = 5;
 /// Thighs further than this from hanging straight down (radians; seated, crouching): the
 /// legs point forward and tell front from back, so the face check leaves the model alone (half
 /// a turn would put the legs through the chair's back).
@@ -334,9 +344,8 @@ pub struct Tracker {
     /// The body of the subject last lost and when (s): a re-initialization within
     /// [`REMEMBER_BODY_S`] tries the fresh pose on it first.
     last_body: Option<(Body, f64)>,
-    /// Tracked frames in a row whose face was found behind the model's head (see
-    /// `Tracker::watch_front`).
-    face_behind: usize,
+    /// The front/back watch's state (see `Tracker::watch_front`).
+    face_watch: FaceWatch,
 }
 
 impl Tracker {
@@ -365,7 +374,7 @@ impl Tracker {
             head_offset_m: None,
             race_next: 0,
             last_body: None,
-            face_behind: 0,
+            face_watch: FaceWatch::default(),
             silhouettes,
             health,
             masks,
@@ -535,7 +544,7 @@ impl Tracker {
         let mut state = state?;
         let checked = Instant::now();
         if state.initialized && self.config.face_check {
-            self.face_behind = 0;
+            self.face_watch = FaceWatch::default();
             self.check_front(frames, &masks, &mut state);
         } else if self.config.face_check && !state.lost {
             self.watch_front(frames, &masks, &mut state);
@@ -570,10 +579,12 @@ impl Tracker {
 
     /// Resolves the front/back ambiguity of a fresh initialization (capsules look the same
     /// from both sides): when the views' skin around the head puts the face behind the model
-    /// ([`face_behind`]), or, where the views cannot tell, the face's skin blob lies behind the
-    /// head centre, the model is turned by half a turn and refitted.
+    /// ([`face_behind`] with [`FACE_TEST_UNCONFIRMED`]), or, where the views cannot tell, the
+    /// face's skin blob lies behind the head centre, the model is turned by half a turn and
+    /// refitted.
     fn check_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
-        let behind = match self.face_views(frames, masks).and_then(face_behind) {
+        let test = FACE_TEST_UNCONFIRMED;
+        let behind = match self.face_views(frames, masks).and_then(|score| face_behind(score, &test)) {
             Some(behind) => behind,
             None => self.face_side(frames, masks).is_some_and(|b| b < -FACE_BEHIND_MARGIN_M),
         };
@@ -583,20 +594,17 @@ impl Tracker {
     }
 
     /// The same check while tracking: a model that drifted into facing backwards (a walk that
-    /// entered the workspace, a fast turn) fits the voxels as well as the right one, and
-    /// nothing else notices. Each view sees skin around the head where it faces the face and
-    /// hair where it faces the back ([`Tracker::face_views`]); once the views have put the face
-    /// behind the model ([`face_behind`]) in [`FACE_BEHIND_FRAMES`] tracked frames in a row, the
-    /// model is turned round.
+    /// entered the workspace, a fast turn) or that the initialization left facing backwards
+    /// fits the voxels as well as the right one, and nothing else notices. Each view sees skin
+    /// around the head where it faces the face and hair where it faces the back
+    /// ([`Tracker::face_views`]); once the views have put the face behind the model
+    /// ([`face_behind`]) in the test's [`FaceTest::frames`] tracked frames in a row, the model
+    /// is turned round. The test is [`FACE_TEST_UNCONFIRMED`] until the views have put the
+    /// face in front by [`FACE_TEST_CONFIRMED`], then that one.
     fn watch_front(&mut self, frames: &FrameSet, masks: &[Mask], state: &mut TrackState) {
-        let score = self.face_views(frames, masks);
-        match score.and_then(face_behind) {
-            Some(true) => self.face_behind += 1,
-            Some(false) => self.face_behind = 0,
-            None => {}
-        }
-        if self.face_behind >= FACE_BEHIND_FRAMES {
-            self.face_behind = 0;
+        if let Some(score) = self.face_views(frames, masks)
+            && self.face_watch.turns(score)
+        {
             self.turn_round(state);
         }
     }
@@ -604,13 +612,12 @@ impl Tracker {
     /// Where the views' skin puts the face against the model's facing ([`facing_axis`]): per
     /// view, the fraction of skin pixels in the silhouette around the model's head, against the
     /// cosine and the sine of the horizontal angle from the facing to the direction of the
-    /// camera; returns the covariances of the fraction with the two over the views (the first
-    /// positive: the views the model faces see more skin; both together point at the face).
+    /// camera; returns the covariances of the fraction with the two over the views and the
+    /// fractions' spread ([`skin_against_facing`]).
     /// A view where a hand ([`Tracker::hands_now`]) covers the head's disc does not count.
-    /// `None` with fewer than three views of the head or too little spread of their skin
-    /// ([`FACE_VIEWS_MIN_SPREAD`]), when the thighs do not hang (see
+    /// `None` with fewer than three views of the head, when the thighs do not hang (see
     /// [`Tracker::face_side`]) or the head leans ([`head_upright`]).
-    fn face_views(&self, frames: &FrameSet, masks: &[Mask]) -> Option<[f64; 2]> {
+    fn face_views(&self, frames: &FrameSet, masks: &[Mask]) -> Option<FaceScore> {
         let (head, forward) = self.standing_head()?;
         let forward = Vector3::new(forward.x, forward.y, 0.0).try_normalize(1e-6)?;
         let hands = self.hands_now();
@@ -699,6 +706,7 @@ impl Tracker {
         if let Some(predictor) = self.predictor.as_mut() {
             predictor.clear();
         }
+        self.face_watch = FaceWatch::default();
         self.head_offset_m = None;
         self.previous_features = None;
         state.joints =
@@ -1110,13 +1118,70 @@ fn facing_axis(skeleton: &Skeleton, world: &[nalgebra::Isometry3<f64>]) -> Vecto
     world[skeleton.dof_index(CHEST_DOF).unwrap_or(head)].rotation * Vector3::x()
 }
 
+/// The skin the views see around the model's head against its facing
+/// ([`skin_against_facing`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FaceScore {
+    /// Covariance over the views of the skin fraction with the cosine of the view's angle from
+    /// the facing (positive: the views the model faces see more skin).
+    along: f64,
+    /// Its covariance with the sine (with `along`, it points at the face).
+    across: f64,
+    /// The largest skin fraction less the smallest.
+    spread: f64,
+}
+
+/// How much the views' skin must say to put the face behind or in front of the model
+/// ([`face_behind`]), and how many tracked frames in a row behind turn it round.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct FaceTest {
+    /// [`FaceScore::along`] beyond this (either side) decides.
+    margin: f64,
+    /// The face is behind only this far round from the facing or further (radians).
+    min_round_rad: f64,
+    /// Below this [`FaceScore::spread`], no decision.
+    min_spread: f64,
+    /// Tracked frames in a row with the face behind that turn the model round.
+    frames: usize,
+}
+
+/// The front/back watch over the tracked frames of one model ([`Tracker::watch_front`]); the
+/// default is that of a fresh model (or one just turned round).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct FaceWatch {
+    /// Tracked frames in a row whose views put the face behind the model.
+    behind: usize,
+    /// Whether the views have put the face in front of the model by [`FACE_TEST_CONFIRMED`].
+    confirmed: bool,
+}
+
+impl FaceWatch {
+    /// Takes this frame's score: whether the model is to be turned round now (the watch then
+    /// starts over, as for a fresh model). The test is [`FACE_TEST_UNCONFIRMED`] until
+    /// [`FACE_TEST_CONFIRMED`] has put the face in front, then that one.
+    fn turns(&mut self, score: FaceScore) -> bool {
+        let test = if self.confirmed { FACE_TEST_CONFIRMED } else { FACE_TEST_UNCONFIRMED };
+        match face_behind(score, &test) {
+            Some(true) => self.behind += 1,
+            Some(false) => self.behind = 0,
+            None => {}
+        }
+        self.confirmed |= face_behind(score, &FACE_TEST_CONFIRMED) == Some(false);
+        let turn = self.behind >= test.frames;
+        if turn {
+            *self = Self::default();
+        }
+        turn
+    }
+}
+
 /// The covariances over `views` (skin fraction, cosine, sine of the view's angle from the
-/// model's facing) of the fraction with the cosine and with the sine; `None` with fewer than
-/// three views or a spread of the fractions below [`FACE_VIEWS_MIN_SPREAD`].
-fn skin_against_facing(views: &[(f64, f64, f64)]) -> Option<[f64; 2]> {
+/// model's facing) of the fraction with the cosine and with the sine, and the spread of the
+/// fractions; `None` with fewer than three views.
+fn skin_against_facing(views: &[(f64, f64, f64)]) -> Option<FaceScore> {
     let (least, most) =
         views.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, m), v| (l.min(v.0), m.max(v.0)));
-    if views.len() < 3 || most - least < FACE_VIEWS_MIN_SPREAD {
+    if views.len() < 3 {
         return None;
     }
     let n = views.len() as f64;
@@ -1124,18 +1189,24 @@ fn skin_against_facing(views: &[(f64, f64, f64)]) -> Option<[f64; 2]> {
     let covariance = |f: fn(&(f64, f64, f64)) -> f64, m: f64| {
         views.iter().map(|v| (v.0 - mean[0]) * (f(v) - m)).sum::<f64>() / n
     };
-    Some([covariance(|v| v.1, mean[1]), covariance(|v| v.2, mean[2])])
+    Some(FaceScore {
+        along: covariance(|v| v.1, mean[1]),
+        across: covariance(|v| v.2, mean[2]),
+        spread: most - least,
+    })
 }
 
-/// Whether the views' skin ([`Tracker::face_views`]: its covariance with the cosine and the
-/// sine of each view's angle from the model's facing) puts the face behind the model: `Some(true)`
-/// when it lies more than 135° round from the facing, by more than [`FACE_VIEWS_MARGIN`] along
-/// it; `Some(false)` when it lies in front by that margin; `None` in between (a head turned
-/// to the side, or too little contrast to tell).
-fn face_behind([along, across]: [f64; 2]) -> Option<bool> {
-    if along < -FACE_VIEWS_MARGIN && across.abs() <= -along {
+/// Whether the views' skin ([`Tracker::face_views`]) puts the face behind the model by `test`:
+/// `Some(true)` when it lies at least [`FaceTest::min_round_rad`] round from the facing, by
+/// more than [`FaceTest::margin`] along it; `Some(false)` when it lies in front by that margin;
+/// `None` in between (a head turned to the side, or too little contrast to tell) and when the
+/// fractions spread less than [`FaceTest::min_spread`].
+fn face_behind(score: FaceScore, test: &FaceTest) -> Option<bool> {
+    if score.spread < test.min_spread {
+        None
+    } else if score.along < -test.margin && score.across.atan2(score.along).abs() >= test.min_round_rad {
         Some(true)
-    } else if along > FACE_VIEWS_MARGIN {
+    } else if score.along > test.margin {
         Some(false)
     } else {
         None
@@ -1241,12 +1312,46 @@ mod tests {
     /// turned to the side does not, and too little contrast says nothing.
     #[test]
     fn the_face_is_behind_only_well_round() {
-        let m = FACE_VIEWS_MARGIN;
-        assert_eq!(face_behind([-2.0 * m, 0.0]), Some(true));
-        assert_eq!(face_behind([-2.0 * m, 1.5 * m]), Some(true));
-        assert_eq!(face_behind([-2.0 * m, -3.0 * m]), None, "a head turned to the side");
-        assert_eq!(face_behind([-0.5 * m, 0.0]), None, "too little contrast");
-        assert_eq!(face_behind([2.0 * m, 5.0 * m]), Some(false));
+        let (strict, loose) = (&FACE_TEST_CONFIRMED, &FACE_TEST_UNCONFIRMED);
+        let m = strict.margin;
+        let score = |along: f64, across: f64| FaceScore { along, across, spread: 0.5 };
+        assert_eq!(face_behind(score(-2.0 * m, 0.0), strict), Some(true));
+        assert_eq!(face_behind(score(-2.0 * m, 1.5 * m), strict), Some(true), "143° round");
+        assert_eq!(face_behind(score(-2.0 * m, -3.0 * m), strict), None, "124°: a head turned aside");
+        assert_eq!(face_behind(score(-2.0 * m, -3.0 * m), loose), Some(true), "124° for a fresh model");
+        assert_eq!(face_behind(score(-2.0 * m, -4.0 * m), loose), None, "117°");
+        assert_eq!(face_behind(score(-0.4 * m, 0.0), strict), None, "too little contrast");
+        assert_eq!(face_behind(score(-0.4 * m, 0.0), loose), None, "too little contrast");
+        assert_eq!(face_behind(score(-0.7 * m, 0.0), loose), Some(true));
+        assert_eq!(face_behind(score(2.0 * m, 5.0 * m), strict), Some(false));
+        let flat = FaceScore { spread: 0.1, ..score(-2.0 * m, 0.0) };
+        assert_eq!(face_behind(flat, strict), None, "the views' skin barely differs");
+        assert_eq!(face_behind(flat, loose), Some(true));
+    }
+
+    /// A fresh model turns on weak evidence in a few frames; once the views have put the face
+    /// in front, the same evidence never turns it, strong evidence does in more frames, and
+    /// the turned model is fresh again.
+    #[test]
+    fn the_watch_asks_more_of_a_confirmed_facing() {
+        let weak_behind = FaceScore { along: -0.015, across: 0.0, spread: 0.1 };
+        let strong_behind = FaceScore { along: -0.05, across: 0.01, spread: 0.3 };
+        let ahead = FaceScore { along: 0.05, across: 0.0, spread: 0.3 };
+        let mut fresh = FaceWatch::default();
+        let turned: Vec<bool> = (0..3).map(|_| fresh.turns(weak_behind)).collect();
+        assert_eq!(turned, [false, false, true]);
+        assert_eq!(fresh, FaceWatch::default());
+        let mut watch = FaceWatch::default();
+        assert!(!watch.turns(ahead) && watch.confirmed);
+        assert!((0..50).all(|_| !watch.turns(weak_behind)));
+        let turned: Vec<bool> = (0..5).map(|_| watch.turns(strong_behind)).collect();
+        assert_eq!(turned, [false, false, false, false, true]);
+        assert!(!watch.confirmed);
+        // A frame in front in between starts the count over.
+        let mut watch = FaceWatch::default();
+        assert!(!watch.turns(weak_behind) && !watch.turns(weak_behind));
+        assert!(!watch.turns(FaceScore { along: 0.012, across: 0.0, spread: 0.1 }));
+        assert!(!watch.turns(weak_behind) && !watch.turns(weak_behind) && watch.turns(weak_behind));
     }
 
     /// Four views round the model: the face's skin behind it, in front of it, and hair taken
@@ -1257,11 +1362,14 @@ mod tests {
         let views = |skin: fn(f64) -> f64| -> Vec<(f64, f64, f64)> {
             angles.iter().map(|&a| (skin(a), a.cos(), a.sin())).collect()
         };
+        let strict = &FACE_TEST_CONFIRMED;
         let behind = skin_against_facing(&views(|a| 0.8 - 0.2 * a.cos())).unwrap();
-        assert_eq!(face_behind(behind), Some(true), "{behind:?}");
+        assert_eq!(face_behind(behind, strict), Some(true), "{behind:?}");
         let ahead = skin_against_facing(&views(|a| 0.8 + 0.2 * a.cos())).unwrap();
-        assert_eq!(face_behind(ahead), Some(false), "{ahead:?}");
-        assert_eq!(skin_against_facing(&views(|a| 0.85 - 0.04 * a.cos())), None);
+        assert_eq!(face_behind(ahead, strict), Some(false), "{ahead:?}");
+        let hair = skin_against_facing(&views(|a| 0.85 - 0.04 * a.cos())).unwrap();
+        assert!((hair.spread - 0.08).abs() < 1e-9 && (hair.along + 0.02).abs() < 1e-9, "{hair:?}");
+        assert_eq!(face_behind(hair, strict), None, "too little spread for a confirmed facing");
         assert_eq!(skin_against_facing(&views(|a| a.cos())[..2]), None, "two views");
     }
 
