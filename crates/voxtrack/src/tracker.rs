@@ -3,9 +3,9 @@
 use nalgebra::{Point2, Point3, Vector3};
 use std::time::Instant;
 use voxtrack_body::{
-    BodyDimensions, DistanceField, FitConfig, FitReport, InitConfig, ShapeConfig, ShapeFrame, Skeleton,
-    estimate_shape, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality, fit_score,
-    initialize, subsample_points, worth_collecting,
+    BodyDimensions, DistanceField, FitConfig, FitReport, InitConfig, ShapeConfig, ShapeDistance, ShapeFrame,
+    Skeleton, estimate_shape, fit_levenberg_marquardt, fit_levenberg_marquardt_with_goals, fit_quality,
+    fit_score, initialize, subsample_points, worth_collecting,
 };
 use voxtrack_camera::{Camera, CameraRig};
 use voxtrack_core::{FrameSet, RgbImage};
@@ -83,6 +83,15 @@ pub struct TrackerConfig {
     /// done so for a few frames in a row (a model facing backwards fits the voxels as well as
     /// the right one).
     pub face_check: bool,
+    /// After each frame's fit, pull out an arm the fit left in the trunk while the person's arm
+    /// is out (`rescue_arms`). Off: measured at 43e30b6 + this option (the previous binary and
+    /// this one one after the other; MPJPE mm / lost frames, with prediction | without), suite
+    /// dataset-2 wave 2 s 63.4 / 48 → 60.5 / 20 | 73.7 / 20 → 71.0 / 20, walk 2 s 70.5 / 45 →
+    /// 70.3 / 45 | 83.7 / 135 → 82.9 / 119, dataset-1 2 s 82.7 / 28 → 79.8 / 28 | 86.5 / 20 →
+    /// 83.5 / 20, long run 3 min 19 → 0 lost, but CMU 10 s with prediction 114.7 / 840 → 119.6 /
+    /// 832 (131_03 108.4 → 122.6, 131_01 156.9 → 162.8; without prediction 143.6 / 1154 →
+    /// 139.4 / 1105).
+    pub rescue_arms: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None` (the default):
     /// never, re-initialize only when lost.
@@ -202,6 +211,7 @@ impl TrackerConfig {
             hands: false,
             hand_weight: DEFAULT_HAND_WEIGHT,
             face_check: true,
+            rescue_arms: false,
             // A person who keeps still would be absorbed into the background after
             // `absorb_frames`; the tracker keeps the largest component anyway, so a newly
             // static object elsewhere does no harm. Measured on the demo: see the note.
@@ -980,6 +990,17 @@ impl Tracker {
                 &goals,
                 &self.config.fit,
             );
+            // An arm the fit left in the trunk while the person's is out: pulled out before the
+            // filter takes the pose.
+            if self.config.rescue_arms {
+                rescue_arms(
+                    &subject.body.skeleton,
+                    &mut subject.q,
+                    &self.points,
+                    Some(&self.field),
+                    &self.config.fit,
+                );
+            }
             if predicting && let Some(predictor) = self.predictor.as_mut() {
                 predictor.update_fit(&subject.q).map_err(filter_err)?;
                 if self.config.prediction.output_filtered
@@ -1099,6 +1120,84 @@ fn collect_and_shape(
     subject.body.skeleton.clamp(&mut subject.q);
     fit_levenberg_marquardt(&subject.body.skeleton, &mut subject.q, points, Some(field), fit);
     Some(fit_quality(&subject.body.skeleton, &subject.q, points, fit.outlier_distance_m))
+}
+
+/// Voxels further than this from every capsule of the fitted model are unexplained (metres).
+const ARM_RESCUE_OUTSIDE_M: f64 = 0.08;
+/// An arm is rescued when at least this fraction of the fit's voxels is unexplained within its
+/// reach ([`rescue_arms`]).
+const ARM_RESCUE_MIN_FRACTION: f64 = 0.03;
+/// Weight of the goal that pulls the wrist out to the unexplained voxels.
+const ARM_RESCUE_GOAL_WEIGHT: f64 = 200.0;
+/// A rescued arm is kept when its pose's [`fit_score`] is below this fraction of the fitted one's.
+const ARM_RESCUE_MARGIN: f64 = 0.95;
+
+/// An arm the fit left inside the trunk or the head while the person's arm is out (a wave, a
+/// raise faster than the fit follows; the fit's pull on the arm from the far voxels is weak
+/// once another capsule is nearer to them): when enough voxels within the arm's reach of its
+/// shoulder (hand included), on its side and above the hip joints, are far from every capsule, the wrist is pulled out to the farthest
+/// of them by a goal, the pose refitted without it, and kept when it explains the voxels
+/// clearly better ([`ARM_RESCUE_MARGIN`]).
+fn rescue_arms(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    fit: &FitConfig,
+) {
+    use voxtrack_core::CanonicalJoint as J;
+    let world = skeleton.forward(q);
+    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&world, b)).collect();
+    let capsules = voxtrack_body::Capsules::new(skeleton.bones(), &segments);
+    let outside: Vec<Point3<f64>> = points
+        .iter()
+        .filter(|p| capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
+        .copied()
+        .collect();
+    let min_points = (ARM_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
+    if outside.len() < min_points {
+        return;
+    }
+    let joints = skeleton.canonical_positions(&world);
+    // The legs' voxels lie below the hip joints: an arm never takes them.
+    let hips_z = joints.get(J::LHip).z.max(joints.get(J::RHip).z);
+    let outside: Vec<Point3<f64>> = outside.into_iter().filter(|p| p.z > hips_z).collect();
+    let left_axis = joints.get(J::LShoulder) - joints.get(J::RShoulder);
+    let centre = nalgebra::center(&joints.get(J::LShoulder), &joints.get(J::RShoulder));
+    let mut score = fit_score(skeleton, q, points, shape, fit);
+    for (sign, side, shoulder, elbow, wrist) in
+        [(1.0, "l", J::LShoulder, J::LElbow, J::LWrist), (-1.0, "r", J::RShoulder, J::RElbow, J::RWrist)]
+    {
+        let s = joints.get(shoulder);
+        // Shoulder to wrist, and the hand's capsule beyond the wrist.
+        let hand = format!("{side}_hand");
+        let hand_m =
+            skeleton.bones().iter().find(|b| b.name == hand).map_or(0.0, |b| b.end.norm() + b.radius_m);
+        let reach = (joints.get(elbow) - s).norm() + (joints.get(wrist) - joints.get(elbow)).norm() + hand_m;
+        let mine: Vec<&Point3<f64>> = outside
+            .iter()
+            .filter(|p| (*p - s).norm() <= reach && sign * (*p - centre).dot(&left_axis) > 0.0)
+            .collect();
+        if mine.len() < min_points {
+            continue;
+        }
+        let Some(far) = mine.iter().max_by(|a, b| (**a - s).norm().total_cmp(&(**b - s).norm())) else {
+            continue;
+        };
+        let goal = voxtrack_body::Goal {
+            marker: skeleton.markers()[wrist.index()],
+            target: **far,
+            weight: ARM_RESCUE_GOAL_WEIGHT,
+        };
+        let mut candidate = q.to_vec();
+        fit_levenberg_marquardt_with_goals(skeleton, &mut candidate, points, shape, &[goal], fit);
+        fit_levenberg_marquardt(skeleton, &mut candidate, points, shape, fit);
+        let candidate_score = fit_score(skeleton, &candidate, points, shape, fit);
+        if candidate_score < score * ARM_RESCUE_MARGIN {
+            q.copy_from_slice(&candidate);
+            score = candidate_score;
+        }
+    }
 }
 
 /// The image of a disc of `radius_m` about `point` in `camera`: its centre and its radius in
@@ -1371,6 +1470,63 @@ mod tests {
         assert!((hair.spread - 0.08).abs() < 1e-9 && (hair.along + 0.02).abs() < 1e-9, "{hair:?}");
         assert_eq!(face_behind(hair, strict), None, "too little spread for a confirmed facing");
         assert_eq!(skin_against_facing(&views(|a| a.cos())[..2]), None, "two views");
+    }
+
+    /// Points on the capsules of `q` (a fixed pattern: `rings` rings of 12 per bone).
+    fn capsule_points(skeleton: &Skeleton, q: &[f64], rings: usize) -> Vec<Point3<f64>> {
+        let world = skeleton.forward(q);
+        let mut points = Vec::new();
+        for bone in skeleton.bones() {
+            let (a, b) = skeleton.bone_segment(&world, bone);
+            let axis = (b - a).try_normalize(1e-12).unwrap_or(Vector3::z());
+            let helper = if axis.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+            let u = axis.cross(&helper).normalize();
+            let v = axis.cross(&u);
+            for t in 0..rings {
+                for k in 0..12 {
+                    let phi = k as f64 * std::f64::consts::TAU / 12.0;
+                    let along = (t as f64 + 0.5) / rings as f64;
+                    points.push(a + (b - a) * along + (u * phi.cos() + v * phi.sin()) * bone.radius_m);
+                }
+            }
+        }
+        points
+    }
+
+    /// An arm out to the side while the model holds it folded against the chest: the fit alone
+    /// leaves it there, the rescue pulls it out onto the arm's points; a model that fits is
+    /// left alone.
+    #[test]
+    fn an_arm_left_in_the_trunk_is_pulled_out() {
+        use voxtrack_core::CanonicalJoint as J;
+        let d = BodyDimensions::from_height(1.75);
+        let skeleton = human_skeleton(&d).unwrap();
+        let fit = TrackerConfig::with_resolution(128).unwrap().fit;
+        let set = |q: &mut Vec<f64>, name: &str, deg: f64| {
+            let i = skeleton.dof_index(name).unwrap();
+            q[i] = skeleton.dofs()[i].clamp(deg.to_radians());
+        };
+        let mut truth = standing_pose(&skeleton, &d, 0.0, 0.0, 0.0);
+        set(&mut truth, "l_shoulder_abduct", 90.0);
+        let points = capsule_points(&skeleton, &truth, 8);
+        let wrist_error = |q: &[f64]| {
+            let (a, b) = (skeleton.forward(q), skeleton.forward(&truth));
+            (skeleton.canonical_positions(&a).get(J::LWrist)
+                - skeleton.canonical_positions(&b).get(J::LWrist))
+            .norm()
+        };
+        let mut q = standing_pose(&skeleton, &d, 0.0, 0.0, 0.0);
+        set(&mut q, "l_shoulder_flex", 30.0);
+        set(&mut q, "l_elbow_flex", 140.0);
+        fit_levenberg_marquardt(&skeleton, &mut q, &points, None, &fit);
+        assert!(wrist_error(&q) > 0.3, "the fit alone frees the arm: {:.3} m", wrist_error(&q));
+        rescue_arms(&skeleton, &mut q, &points, None, &fit);
+        assert!(wrist_error(&q) < 0.05, "left wrist {:.3} m from the truth", wrist_error(&q));
+        let mut fitted = truth.clone();
+        fit_levenberg_marquardt(&skeleton, &mut fitted, &points, None, &fit);
+        let before = fitted.clone();
+        rescue_arms(&skeleton, &mut fitted, &points, None, &fit);
+        assert_eq!(fitted, before);
     }
 
     /// A bowed or lowered head shows the crown to the views in front: no face check there.
