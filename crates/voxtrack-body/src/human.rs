@@ -229,12 +229,12 @@ const REFERENCE_HEIGHT_M: f64 = 1.75;
 
 /// Where the motion-capture skeletons put each canonical joint relative to the model's
 /// kinematic centre of it (forward, left, up on the left side; the right side mirrored), metres
-/// at [`REFERENCE_HEIGHT_M`]: the hip joints lie behind and above the pelvis capsule's axis
+/// at 1.75 m stature: the hip joints lie behind and above the pelvis capsule's axis
 /// (the canonical pelvis is their midpoint), the spine's joints near the back rather than
 /// mid-trunk, the shoulder joints below the top of the arm's capsule, the ankles in front of
 /// the shin's end. Measured as the median error of the tracked joints (model minus truth, in
 /// the body's heading frame, left and right pooled; non-lost frames, commit 35b1a64) on four
-/// sets: Bandai Namco dataset-1 (15 clips) and dataset-2 `*_001` (10 clips) and CMU 131_01–03,
+/// sets: Bandai Namco dataset-1 (15 clips) and dataset-2 `*_001` (30 clips) and CMU 131_01–03,
 /// first 2 s each, and the embedded choreography (26 s); the offset is their mean, kept only
 /// where all four agree in sign and the mean is at least 15 mm. Left at the model's centres:
 /// the neck and head (the sets disagree by up to 12 cm: the renderer hangs the mesh's head
