@@ -84,13 +84,17 @@ pub struct TrackerConfig {
     /// the right one).
     pub face_check: bool,
     /// After each frame's fit, pull out an arm the fit left in the trunk while the person's arm
-    /// is out (`rescue_arms`). Off: measured at 43e30b6 + this option (the previous binary and
-    /// this one one after the other; MPJPE mm / lost frames, with prediction | without), suite
-    /// dataset-2 wave 2 s 63.4 / 48 → 60.5 / 20 | 73.7 / 20 → 71.0 / 20, walk 2 s 70.5 / 45 →
-    /// 70.3 / 45 | 83.7 / 135 → 82.9 / 119, dataset-1 2 s 82.7 / 28 → 79.8 / 28 | 86.5 / 20 →
-    /// 83.5 / 20, long run 3 min 19 → 0 lost, but CMU 10 s with prediction 114.7 / 840 → 119.6 /
-    /// 832 (131_03 108.4 → 122.6, 131_01 156.9 → 162.8; without prediction 143.6 / 1154 →
-    /// 139.4 / 1105).
+    /// is out (`rescue_arms`), unless the hull touches a vertical side of the workspace box (a
+    /// body cut by the box leaves voxels no capsule explains). On. Measured without that guard
+    /// at 43e30b6 (MPJPE mm / lost frames, with prediction | without): dataset-2 wave 2 s 63.4 /
+    /// 48 → 60.5 / 20 | 73.7 / 20 → 71.0 / 20, long run 3 min 19 → 0 lost, but CMU 10 s with
+    /// prediction 114.7 → 119.6 mm (131_03 108.4 → 122.6). With the guard, at 2cedeca against
+    /// the option off, same machine one after the other (`voxtrack suite … --compare`): CMU 10 s
+    /// 112.6 / 837 → 112.7 / 837 | 140.8 / 1161 → 133.5 / 1103; dataset-2 wave 2 s 56.8 / 47 →
+    /// 54.0 / 19 | 65.5 / 18 → 62.9 / 18; dataset-1 2 s 77.4 / 25 → 75.9 / 25 | 80.1 / 20 →
+    /// 77.2 / 20; dataset-2 walk 2 s 66.3 / 35 → 66.3 / 35 | 78.9 / 122 → 78.2 / 109; dataset-2
+    /// raise 2 s 49.9 / 0 → 49.2 / 0 | 64.4 / 38 → 59.1 / 0 (over the five sets, 11 474 frames:
+    /// 74.9 → 74.0 mm, lost 944 → 916 | 90.8 → 86.7 mm, lost 1359 → 1250).
     pub rescue_arms: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None` (the default):
@@ -211,7 +215,7 @@ impl TrackerConfig {
             hands: false,
             hand_weight: DEFAULT_HAND_WEIGHT,
             face_check: true,
-            rescue_arms: false,
+            rescue_arms: true,
             // A person who keeps still would be absorbed into the background after
             // `absorb_frames`; the tracker keeps the largest component anyway, so a newly
             // static object elsewhere does no harm. Measured on the demo: see the note.
@@ -992,7 +996,7 @@ impl Tracker {
             );
             // An arm the fit left in the trunk while the person's is out: pulled out before the
             // filter takes the pose.
-            if self.config.rescue_arms {
+            if self.config.rescue_arms && !touches_box_side(&self.points, &self.config.grid) {
                 rescue_arms(
                     &subject.body.skeleton,
                     &mut subject.q,
@@ -1124,6 +1128,18 @@ fn collect_and_shape(
 
 /// Voxels further than this from every capsule of the fitted model are unexplained (metres).
 const ARM_RESCUE_OUTSIDE_M: f64 = 0.08;
+/// Voxels this close to a vertical side of the workspace box: the person is partly outside it.
+const BOX_SIDE_MARGIN_M: f64 = 0.05;
+
+/// Whether any of `points` lies within [`BOX_SIDE_MARGIN_M`] of a vertical side of the grid's
+/// box (a body cut by the box leaves voxels no capsule explains; the arm rescue leaves it be).
+fn touches_box_side(points: &[Point3<f64>], grid: &VoxelGrid) -> bool {
+    let (min, max) = (grid.min_m(), grid.max_m());
+    points
+        .iter()
+        .any(|p| (0..2).any(|a| p[a] < min[a] + BOX_SIDE_MARGIN_M || p[a] > max[a] - BOX_SIDE_MARGIN_M))
+}
+
 /// An arm is rescued when at least this fraction of the fit's voxels is unexplained within its
 /// reach ([`rescue_arms`]).
 const ARM_RESCUE_MIN_FRACTION: f64 = 0.03;
