@@ -366,7 +366,6 @@ pub fn human_skeleton_with_offsets(
     let mut wrists = [0usize; 2];
     let mut hips = [0usize; 2];
     let mut knees = [0usize; 2];
-    let mut ankles = [0usize; 2];
     for (i, side) in [Side::Left, Side::Right].into_iter().enumerate() {
         let p = side.prefix();
         // Clavicle: its bone points laterally from the sternum to the shoulder.
@@ -450,7 +449,6 @@ pub fn human_skeleton_with_offsets(
         wrists[i] = wrist;
         hips[i] = hip;
         knees[i] = knee;
-        ankles[i] = ankle;
     }
 
     // The canonical joints: each kinematic centre moved by the measured offset of the datasets'

@@ -12,10 +12,11 @@
 //! (the canonical head), the others the farthest end of the leaf's bone capsule (hand tip,
 //! toe). A canonical joint that sits off its joint's centre (the model's hips, spine,
 //! shoulders and ankles: `voxtrack_body::JOINT_CENTRE_OFFSETS_M`) is a child joint
-//! `<canonical name>_centre` with zero rotations and a zero End Site. [`BVH_CANONICAL_RULES`] reads the canonical joints back by joint name, without
-//! the model; [`BvhWriter::canonical_map`] gives them exactly. With the same skeleton, our reader's forward
-//! kinematics of the file reproduces the tracker's canonical joints to the rounding of
-//! the file's 6 decimals (see the crate tests).
+//! `<canonical name>_centre` with zero rotations and a zero End Site.
+//! [`BVH_CANONICAL_RULES`] reads the canonical joints back by joint name, without the model;
+//! [`BvhWriter::canonical_map`] gives them exactly. With the same skeleton, our reader's
+//! forward kinematics of the file reproduces the tracker's canonical joints to the rounding
+//! of the file's 6 decimals (see the crate tests).
 //!
 //! The hierarchy is written once, for the skeleton of the first tracked frame. When the
 //! tracker later re-initializes with other body dimensions, the pose is retargeted onto
@@ -65,8 +66,9 @@ const REST_YAW_DEG: f64 = 90.0;
 
 /// The canonical joints by joint name in a file written from
 /// [`voxtrack_body::human_skeleton`] (for [`voxtrack_mocap::CanonicalMap::from_rules`]):
-/// the pelvis is the midpoint of the hip centres, the head the neck's End Site, the spine
-/// the thoracic joint, the others the joints of the same name.
+/// the pelvis is the midpoint of the hips, the head the neck's End Site; the others, and each
+/// hip, are their `<name>_centre` joint where the file has one (off the kinematic centre), else
+/// the spine the thoracic joint and the rest the joints of the same name.
 pub static BVH_CANONICAL_RULES: [CanonicalRule; CANONICAL_JOINT_COUNT] = [
     CanonicalRule::Midpoint(&["l_hip_centre", "l_hip"], &["r_hip_centre", "r_hip"]),
     CanonicalRule::Joint(&["spine_centre", "thoracic"]),

@@ -203,11 +203,11 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         let motion = Motion::from_bvh_file(&path)?;
         for (k, run) in runs.iter_mut().enumerate() {
             let result = run_motion(&motion, &run.config)?;
-            for warning in
-                result.renderer_warnings.iter().filter(|w| !warned.contains(*w)).cloned().collect::<Vec<_>>()
-            {
-                eprintln!("warning: {warning}");
-                warned.push(warning);
+            for warning in &result.renderer_warnings {
+                if !warned.contains(warning) {
+                    eprintln!("warning: {warning}");
+                    warned.push(warning.clone());
+                }
             }
             if let (Some(dir), 0) = (&args.save_tracks, k) {
                 let stem = path.file_stem().unwrap_or_default().to_string_lossy();
