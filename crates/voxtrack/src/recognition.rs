@@ -24,15 +24,20 @@
 //! [`RecognitionConfig::min_confidence`], before the filter runs, or when the filter's
 //! control is not a position offset.
 //!
-//! # Measured (2-core shared machine; commit 3e54ca0, all-round rig)
-//! `voxtrack suite --motions WAVES --every 4 --seconds 10 --hmm-control MODEL [--control-gain G]`
-//! on the 9 held-out wave clips (3 classes × 3 styles), MODEL learned from the truth of the
-//! other 110 clips (`voxtrack learn --motions TRAIN`): MPJPE 57.9 mm with the control (gain
-//! 0.3) and 58.1 mm (gain 0.5) against 58.0 mm with constant velocity alone, same run: no
-//! effect (the issue asks 15 % lower). The predicted wrists are 138 / 145 mm from the truth
-//! against 132 mm without control: four frames ahead the movement model predicts the wrists
-//! no better than constant velocity (as on truth poses in `voxtrack-motion`'s prediction
-//! example), so it cannot lower the error.
+//! # Measured
+//! `voxtrack suite --motions WAVES --every 4 --seconds 10 --hmm-control MODEL` on the 9
+//! held-out wave clips (`dataset-2/wave-*_001`: 3 classes × 3 styles), MODEL learned from the
+//! truth of the other 110 dataset-2 clips (`voxtrack learn --motions TRAIN`), same run:
+//! MPJPE 60.3 mm with the control against 57.6 mm with constant velocity alone (+4.7 %; the
+//! issue asks 15 % lower); the predicted wrists are 105 mm from the truth against 97 mm
+//! without control. Four frames ahead the movement model predicts the wrists no better than
+//! constant velocity (as on truth poses in `voxtrack-motion`'s prediction example).
+//!
+//! The ceiling (`voxtrack suite ... --oracle-control --control-gain 1`: the truth wrists of
+//! the next tracked frame as the targets, no cap, 10 Gauss–Newton steps): predicted wrists
+//! 22 mm from the truth, MPJPE 54.7 mm against 57.6 (−4.9 %). Even a perfect prediction of
+//! the wrists lowers the error by 5 %: the fit to the hull, not its start, sets the error at
+//! this frame rate. Both at commit 7036f5e + the ceiling test, all-round rig, 128³.
 
 use crate::Tracker;
 use crate::prediction::ControlInput;
@@ -172,51 +177,84 @@ impl OnlineMotion {
         if predicted.confidence < self.config.min_confidence {
             return None;
         }
-        let skeleton = tracker.skeleton()?;
-        let (q, rates) = tracker.filter_state()?;
-        let n = skeleton.dof_count();
-        if q.len() != n || rates.len() != n {
-            return None;
-        }
-        let dt_secs = self.every as f64 / self.fps;
-        let q_cv: Vec<f64> = q.iter().zip(&rates).map(|(p, v)| p + v * dt_secs).collect();
-        let arm: Vec<usize> = skeleton
-            .dofs()
-            .iter()
-            .enumerate()
-            .filter(|(_, d)| ARM_JOINTS.iter().any(|j| d.name.starts_with(j)))
-            .map(|(i, _)| i)
-            .collect();
-        if arm.is_empty() {
-            return None;
-        }
-        let frames = skeleton.forward(&q_cv);
-        let markers = skeleton.markers();
-        let goals: Vec<Goal> = CONTROLLED
-            .iter()
-            .map(|&joint| {
-                let marker = markers[joint.index()];
-                let cv = skeleton.marker_position(&frames, &marker);
-                let mut shift = (predicted.joints.get(joint) - cv) * self.config.gain;
-                let norm = shift.norm();
-                if norm > self.config.max_shift_m {
-                    shift *= self.config.max_shift_m / norm;
-                }
-                Goal { marker, target: cv + shift, weight: 1.0 }
-            })
-            .collect();
-        if goals.iter().any(|g| !g.target.coords.iter().all(|v| v.is_finite())) {
-            return None;
-        }
-        let mut q_new = q_cv.clone();
-        arm_least_squares(skeleton, &mut q_new, &goals, &arm, &self.config);
-        let u: Vec<f64> = q_new.iter().zip(&q_cv).map(|(a, b)| a - b).collect();
-        u.iter().all(|v| v.is_finite()).then_some(u)
+        let targets = CONTROLLED.map(|joint| predicted.joints.get(joint));
+        steer_wrists(tracker, &targets, self.every as f64 / self.fps, &self.config)
     }
 }
 
+/// The control input that moves the filter's constant-velocity prediction `dt_secs` ahead so
+/// that its wrists go `config.gain` of the way towards `targets` (left, right wrist; each
+/// shift capped at [`RecognitionConfig::max_shift_m`]) by damped least squares over the arms
+/// (steps 1, 3 and 4 of the module docs). `None` before the filter runs, or when the targets
+/// or the solution are not finite. [`OnlineMotion::control`] passes the movement model's
+/// prediction; the suite's ceiling test (`SuiteConfig::oracle_control`) the truth.
+pub fn steer_wrists(
+    tracker: &Tracker,
+    targets: &[nalgebra::Point3<f64>; 2],
+    dt_secs: f64,
+    config: &RecognitionConfig,
+) -> Option<Vec<f64>> {
+    let skeleton = tracker.skeleton()?;
+    let (q, rates) = tracker.filter_state()?;
+    let goals: Vec<_> = CONTROLLED.iter().copied().zip(targets.iter().copied()).collect();
+    steer(
+        skeleton,
+        &q,
+        &rates,
+        &goals,
+        |name| ARM_JOINTS.iter().any(|j| name.starts_with(j)),
+        dt_secs,
+        config,
+    )
+}
+
+/// Steps 1, 3 and 4 of the module docs from the filter's pose `q` and `rates`, for `goals`
+/// (joint, target) over the DOFs whose name `moves` accepts.
+fn steer(
+    skeleton: &voxtrack_body::Skeleton,
+    q: &[f64],
+    rates: &[f64],
+    goals: &[(CanonicalJoint, nalgebra::Point3<f64>)],
+    moves: impl Fn(&str) -> bool,
+    dt_secs: f64,
+    config: &RecognitionConfig,
+) -> Option<Vec<f64>> {
+    let n = skeleton.dof_count();
+    if q.len() != n || rates.len() != n {
+        return None;
+    }
+    let q_cv: Vec<f64> = q.iter().zip(rates).map(|(p, v)| p + v * dt_secs).collect();
+    let dofs: Vec<usize> =
+        skeleton.dofs().iter().enumerate().filter(|(_, d)| moves(&d.name)).map(|(i, _)| i).collect();
+    if dofs.is_empty() {
+        return None;
+    }
+    let frames = skeleton.forward(&q_cv);
+    let markers = skeleton.markers();
+    let goals: Vec<Goal> = goals
+        .iter()
+        .map(|&(joint, target)| {
+            let marker = markers[joint.index()];
+            let cv = skeleton.marker_position(&frames, &marker);
+            let mut shift = (target - cv) * config.gain;
+            let norm = shift.norm();
+            if norm > config.max_shift_m {
+                shift *= config.max_shift_m / norm;
+            }
+            Goal { marker, target: cv + shift, weight: 1.0 }
+        })
+        .collect();
+    if goals.iter().any(|g| !g.target.coords.iter().all(|v| v.is_finite())) {
+        return None;
+    }
+    let mut q_new = q_cv.clone();
+    least_squares(skeleton, &mut q_new, &goals, &dofs, config);
+    let u: Vec<f64> = q_new.iter().zip(&q_cv).map(|(a, b)| a - b).collect();
+    u.iter().all(|v| v.is_finite()).then_some(u)
+}
+
 /// Damped Gauss–Newton over the DOFs `dofs` only: `Δ = (JᵀJ + λI)⁻¹ Jᵀ r`.
-fn arm_least_squares(
+fn least_squares(
     skeleton: &voxtrack_body::Skeleton,
     q: &mut [f64],
     goals: &[Goal],
@@ -264,7 +302,7 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
 
-    use nalgebra::Point3;
+    use nalgebra::{Point3, Vector3};
     use voxtrack_motion::{LabelledClip, LearnConfig, learn_supervised};
 
     fn clip(label: &str, wave: bool, phase: f64) -> LabelledClip {
@@ -324,6 +362,45 @@ mod tests {
             RecognitionConfig { damping: 0.0, ..RecognitionConfig::default() },
         ] {
             assert!(OnlineMotion::new(&model, 30.0, 1, bad).is_err());
+        }
+    }
+
+    #[test]
+    fn steering_moves_the_predicted_wrists_towards_their_targets() {
+        use voxtrack_body::{BodyDimensions, human_skeleton, standing_pose};
+        let d = BodyDimensions::from_height(1.75);
+        let skeleton = human_skeleton(&d).unwrap();
+        let q = standing_pose(&skeleton, &d, 0.0, 0.0, 0.0);
+        let rates = vec![0.0; q.len()];
+        let wrists = |q: &[f64]| {
+            let p = skeleton.canonical_positions(&skeleton.forward(q));
+            CONTROLLED.map(|j| p.get(j))
+        };
+        let start = wrists(&q);
+        let targets = [start[0] + Vector3::new(0.05, 0.0, 0.15), start[1] + Vector3::new(0.1, 0.0, 0.1)];
+        let goals: Vec<_> = CONTROLLED.iter().copied().zip(targets).collect();
+        let arms = |name: &str| ARM_JOINTS.iter().any(|j| name.starts_with(j));
+        let config = RecognitionConfig { gain: 1.0, max_shift_m: 1.0, iterations: 10, ..Default::default() };
+        let u = steer(&skeleton, &q, &rates, &goals, arms, 0.1, &config).unwrap();
+        let moved: Vec<f64> = q.iter().zip(&u).map(|(a, b)| a + b).collect();
+        for (k, (w, t)) in wrists(&moved).iter().zip(&targets).enumerate() {
+            assert!((w - t).norm() < 0.02, "wrist {k} {:.3} m from its target", (w - t).norm());
+        }
+        // Only the arms move, and gain 0 asks for nothing.
+        for (i, dof) in skeleton.dofs().iter().enumerate() {
+            if !arms(&dof.name) {
+                assert_eq!(u[i], 0.0, "{}", dof.name);
+            }
+        }
+        let still = RecognitionConfig { gain: 0.0, ..config };
+        let u0 = steer(&skeleton, &q, &rates, &goals, arms, 0.1, &still).unwrap();
+        assert!(u0.iter().all(|v| v.abs() < 1e-9));
+        // The shift cap holds the wrists back.
+        let capped = RecognitionConfig { max_shift_m: 0.05, ..config };
+        let u = steer(&skeleton, &q, &rates, &goals, arms, 0.1, &capped).unwrap();
+        let moved: Vec<f64> = q.iter().zip(&u).map(|(a, b)| a + b).collect();
+        for (w, s) in wrists(&moved).iter().zip(&start) {
+            assert!((w - s).norm() < 0.06);
         }
     }
 

@@ -99,6 +99,11 @@ pub struct SuiteConfig {
     /// every tracked frame, and with [`RecognitionConfig::control`] the model's prediction
     /// as the filter's control input. `None`: no recognizer.
     pub recognition: Option<(Arc<MotionModelSet>, RecognitionConfig)>,
+    /// The control input's ceiling: after each tracked frame, the truth wrists of the next
+    /// tracked frame are the targets of [`crate::recognition::steer_wrists`] with these options
+    /// (what a perfect movement model could give the filter). A diagnostic, not tracking:
+    /// it reads the truth. `None`: off.
+    pub oracle_control: Option<RecognitionConfig>,
 }
 
 impl Default for SuiteConfig {
@@ -119,6 +124,7 @@ impl Default for SuiteConfig {
             prediction: None,
             hide_hands_s: None,
             recognition: None,
+            oracle_control: None,
         }
     }
 }
@@ -359,6 +365,19 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
             let joints = if state.lost { None } else { state.joints.as_ref() };
             labels.push(online.observe(index, joints).map(String::from));
             let u = online.control(&tracker);
+            controlled_frames += usize::from(u.is_some());
+            tracker.set_control(u);
+        }
+        if let Some(oracle) = &config.oracle_control {
+            let next = index + every;
+            let u = if next < count {
+                use voxtrack_core::CanonicalJoint as CJ;
+                let truth = renderer.truth(next).map_err(synth_err)?;
+                let targets = [truth.get(CJ::LWrist), truth.get(CJ::RWrist)];
+                crate::recognition::steer_wrists(&tracker, &targets, every as f64 / fps, oracle)
+            } else {
+                None
+            };
             controlled_frames += usize::from(u.is_some());
             tracker.set_control(u);
         }

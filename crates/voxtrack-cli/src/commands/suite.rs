@@ -63,7 +63,13 @@ pub struct SuiteArgs {
     /// control input, and both are printed with the change of MPJPE.
     #[arg(long, value_name = "MODEL", conflicts_with_all = ["compare", "no_predict"])]
     hmm_control: Option<PathBuf>,
-    /// With --hmm-control: how far the control moves the wrists from the constant-velocity
+    /// The control input's ceiling (a diagnostic that reads the truth): every clip is tracked
+    /// twice, with constant-velocity prediction alone and with the truth wrists of the next
+    /// tracked frame as the control's targets (what a perfect movement model could give),
+    /// and both are printed with the change of MPJPE.
+    #[arg(long, conflicts_with_all = ["compare", "no_predict", "hmm_control"])]
+    oracle_control: bool,
+    /// With --hmm-control or --oracle-control: how far the control moves the wrists from the constant-velocity
     /// prediction towards the HMM's (0–1).
     #[arg(long, default_value_t = voxtrack::recognition::DEFAULT_CONTROL_GAIN)]
     control_gain: f64,
@@ -181,6 +187,21 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
                 overlay: None,
                 ..config.clone()
             },
+            results: Vec::new(),
+        });
+    }
+    if args.oracle_control {
+        let oracle = RecognitionConfig {
+            control: true,
+            gain: args.control_gain,
+            max_shift_m: f64::INFINITY,
+            iterations: 10,
+            ..RecognitionConfig::default()
+        };
+        runs[0].label = "cv:     ";
+        runs.push(Run {
+            label: "oracle: ",
+            config: SuiteConfig { oracle_control: Some(oracle), overlay: None, ..config.clone() },
             results: Vec::new(),
         });
     }
@@ -311,7 +332,7 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         }
     }
     if let [cv, hmm] = runs.as_slice()
-        && args.hmm_control.is_some()
+        && (args.hmm_control.is_some() || args.oracle_control)
     {
         let (a, b) = (overall(&cv.results).mpjpe_mm, overall(&hmm.results).mpjpe_mm);
         if let (Some(a), Some(b), false) = (a, b, args.json) {
@@ -324,7 +345,8 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
                 1e3 * e.iter().sum::<f64>() / e.len().max(1) as f64
             };
             println!(
-                "HMM control vs constant velocity alone: MPJPE {b:.1} vs {a:.1} mm ({:+.1} %); predicted wrists {:.1} vs {:.1} mm from the truth",
+                "{} control vs constant velocity alone: MPJPE {b:.1} vs {a:.1} mm ({:+.1} %); predicted wrists {:.1} vs {:.1} mm from the truth",
+                if args.oracle_control { "Oracle (truth)" } else { "HMM" },
                 100.0 * (b - a) / a.max(1e-9),
                 wrists(hmm),
                 wrists(cv)
@@ -334,7 +356,13 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
     if args.json {
         let mut first = json_runs.remove(0);
         if let Some(second) = json_runs.pop() {
-            let key = if args.hmm_control.is_some() { "hmm_control" } else { "no_predict" };
+            let key = if args.hmm_control.is_some() {
+                "hmm_control"
+            } else if args.oracle_control {
+                "oracle_control"
+            } else {
+                "no_predict"
+            };
             first[key] = second;
         }
         println!("{first}");
