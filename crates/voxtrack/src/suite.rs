@@ -6,6 +6,7 @@ use crate::tracker::{StageTimings, Tracker, TrackerConfig, TrackerError};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use voxtrack_hull::VoxelGrid;
 use voxtrack_mocap::{EvalReport, MocapError, Motion, Track, TrackFrame, evaluate};
 use voxtrack_motion::MotionModelSet;
 use voxtrack_synth::{RigSpec, SceneRenderer, SynthConfig, SynthError, clip_track_from_motion};
@@ -523,6 +524,89 @@ pub struct Overall {
     pub in_volume_lost_frames: usize,
 }
 
+/// One canonical joint's error over many frames, in the truth body's heading frame (x
+/// forward, y to the body's left, z up; heading from the truth hips): see [`joint_errors`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct JointError {
+    /// Frames counted.
+    pub frames: usize,
+    /// Mean distance from the truth (mm).
+    pub mean_mm: f64,
+    /// Mean of tracked minus truth (mm, forward / left / up): the joint's bias. The right
+    /// joints' y is mirrored (+y is outwards for both sides).
+    pub bias_mm: [f64; 3],
+    /// Standard deviation of tracked minus truth about the bias (mm, per axis).
+    pub spread_mm: [f64; 3],
+}
+
+/// Per canonical joint (canonical order), its error over the frames of `results` where the
+/// tracker had a pose and the frame's mean joint error is under 150 mm (not lost), and, with
+/// `in_volume_only`, the whole person is inside `grid`'s box. Tells a constant offset (a
+/// joint placed off where the data puts it: the bias) from tracking noise (the spread).
+pub fn joint_errors(results: &[ClipResult], grid: &VoxelGrid, in_volume_only: bool) -> Vec<JointError> {
+    let pairs = results.iter().flat_map(|r| r.truth.frames.iter().zip(&r.track.frames));
+    joint_errors_over(pairs, grid, in_volume_only)
+}
+
+/// [`joint_errors`] over (truth, track) frame pairs.
+fn joint_errors_over<'a>(
+    pairs: impl Iterator<Item = (&'a TrackFrame, &'a TrackFrame)>,
+    grid: &VoxelGrid,
+    in_volume_only: bool,
+) -> Vec<JointError> {
+    use voxtrack_core::CanonicalJoint as CJ;
+    let (box_min, box_max) = (grid.min_m(), grid.max_m());
+    let mut sums = vec![([0.0f64; 3], [0.0f64; 3], 0.0f64, 0usize); CJ::ALL.len()];
+    for (truth, track) in pairs {
+        let (Some(t), Some(m)) = (&truth.positions, &track.positions) else { continue };
+        if track.lost || truth.index != track.index {
+            continue;
+        }
+        let inside = t.positions.iter().all(|q| (0..3).all(|a| q[a] >= box_min[a] && q[a] <= box_max[a]));
+        if in_volume_only && !inside {
+            continue;
+        }
+        let mean_error: f64 = t.positions.iter().zip(&m.positions).map(|(a, b)| (a - b).norm()).sum::<f64>()
+            / t.positions.len().max(1) as f64;
+        if 1e3 * mean_error > voxtrack_mocap::eval::LOST_FRAME_MEAN_ERROR_MM {
+            continue;
+        }
+        let mut left = t.get(CJ::LHip) - t.get(CJ::RHip);
+        left.z = 0.0;
+        if left.norm() < 1e-6 {
+            continue;
+        }
+        let left = left.normalize();
+        let forward = left.cross(&nalgebra::Vector3::z());
+        for (j, joint) in CJ::ALL.iter().enumerate() {
+            let d = m.get(*joint) - t.get(*joint);
+            let side = if joint.name().starts_with("r_") { -1.0 } else { 1.0 };
+            let local = [d.dot(&forward), side * d.dot(&left), d.z];
+            let entry = &mut sums[j];
+            for (a, v) in local.iter().enumerate() {
+                entry.0[a] += v;
+                entry.1[a] += v * v;
+            }
+            entry.2 += d.norm();
+            entry.3 += 1;
+        }
+    }
+    sums.iter()
+        .map(|(sum, squares, distance, n)| {
+            let k = (*n).max(1) as f64;
+            let bias = sum.map(|v| v / k);
+            let spread: [f64; 3] =
+                std::array::from_fn(|a| (squares[a] / k - bias[a] * bias[a]).max(0.0).sqrt());
+            JointError {
+                frames: *n,
+                mean_mm: 1e3 * distance / k,
+                bias_mm: bias.map(|v| 1e3 * v),
+                spread_mm: spread.map(|v| 1e3 * v),
+            }
+        })
+        .collect()
+}
+
 /// Combines clip results.
 pub fn overall(results: &[ClipResult]) -> Overall {
     let frames: usize = results.iter().map(|r| r.frames).sum();
@@ -549,5 +633,61 @@ pub fn overall(results: &[ClipResult]) -> Overall {
         out_of_volume_frames: results.iter().map(|r| r.out_of_volume_frames).sum(),
         in_volume_mpjpe_mm,
         in_volume_lost_frames: in_volume.iter().map(|r| r.lost_frames).sum(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::expect_used)]
+    use super::*;
+    use nalgebra::{Point3, Vector3};
+    use voxtrack_core::{CanonicalJoint as CJ, JointPositions};
+
+    fn frame(index: usize, positions: JointPositions) -> TrackFrame {
+        TrackFrame { index, time_s: index as f64 / 30.0, lost: false, positions: Some(positions) }
+    }
+
+    #[test]
+    fn joint_errors_split_bias_from_spread_in_the_heading_frame() {
+        // A body facing +y (its left is −x), every joint at a distinct place.
+        let mut truth = JointPositions::zeros();
+        for (k, j) in CJ::ALL.iter().enumerate() {
+            truth.set(*j, Point3::new(0.01 * k as f64, 0.0, 0.1 + 0.1 * k as f64));
+        }
+        truth.set(CJ::LHip, Point3::new(-0.1, 0.0, 0.9));
+        truth.set(CJ::RHip, Point3::new(0.1, 0.0, 0.9));
+        // Tracked: 20 mm forward, the left wrist also 10 mm outwards (−x), the right wrist 10 mm
+        // outwards (+x); the head alternately 10 mm up and down.
+        let shifted = |sign: f64| {
+            let mut m = truth;
+            for j in CJ::ALL {
+                m.set(j, truth.get(j) + Vector3::new(0.0, 0.02, 0.0));
+            }
+            m.set(CJ::LWrist, m.get(CJ::LWrist) + Vector3::new(-0.01, 0.0, 0.0));
+            m.set(CJ::RWrist, m.get(CJ::RWrist) + Vector3::new(0.01, 0.0, 0.0));
+            m.set(CJ::Head, m.get(CJ::Head) + Vector3::new(0.0, 0.0, 0.01 * sign));
+            m
+        };
+        let truth_frames = [frame(0, truth), frame(1, truth), frame(2, truth)];
+        let mut lost = frame(2, shifted(1.0));
+        lost.lost = true;
+        let track_frames = [frame(0, shifted(1.0)), frame(1, shifted(-1.0)), lost];
+        let grid = VoxelGrid::default_workspace(16).unwrap();
+        let errors = joint_errors_over(truth_frames.iter().zip(&track_frames), &grid, false);
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-6;
+        for e in &errors {
+            assert_eq!(e.frames, 2, "the lost frame is not counted");
+            assert!(close(e.bias_mm[0], 20.0), "{e:?}");
+        }
+        let wrists = [&errors[CJ::LWrist.index()], &errors[CJ::RWrist.index()]];
+        for w in wrists {
+            assert!(close(w.bias_mm[1], 10.0), "outwards on both sides: {w:?}");
+        }
+        let head = &errors[CJ::Head.index()];
+        assert!(close(head.bias_mm[2], 0.0) && close(head.spread_mm[2], 10.0), "{head:?}");
+        assert!(close(head.mean_mm, (20.0f64.powi(2) + 10.0f64.powi(2)).sqrt()));
+        // Inside the box only: the truth's joints reach 1.6 m up, inside the 2.2 m box.
+        let inside = joint_errors_over(truth_frames.iter().zip(&track_frames), &grid, true);
+        assert_eq!(inside[0].frames, 2);
     }
 }

@@ -7,7 +7,8 @@ use std::sync::Arc;
 use voxtrack::mocap::Motion;
 use voxtrack::recognition::RecognitionConfig;
 use voxtrack::suite::{
-    ClipResult, FeatureErrors, MaskSource, SuiteConfig, bvh_files, overall, recovery_frames, run_motion,
+    ClipResult, FeatureErrors, JointError, MaskSource, SuiteConfig, bvh_files, joint_errors, overall,
+    recovery_frames, run_motion,
 };
 use voxtrack_motion::MotionModelSet;
 
@@ -54,6 +55,11 @@ pub struct SuiteArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Also report each joint's error in the body's heading frame over the frames not lost
+    /// with the person inside the box: mean distance, bias (mean of tracked minus truth,
+    /// forward / outwards / up) and spread; in the JSON as `per_joint`.
+    #[arg(long)]
+    per_joint: bool,
     /// Movement model (`voxtrack learn`): recognize each clip online from its tracked poses
     /// and print the label (the recognizer does not steer the tracker).
     #[arg(long, value_name = "MODEL", conflicts_with = "hmm_control")]
@@ -117,6 +123,28 @@ fn features_json(f: &FeatureErrors) -> serde_json::Value {
         })
         .collect();
     serde_json::Value::Object(per)
+}
+
+/// The per-joint table of `--per-joint`.
+fn print_joint_errors(label: &str, errors: &[JointError]) {
+    println!(
+        "{label}per joint, in the box, not lost (mm; bias = mean tracked - truth, forward / outwards / up):"
+    );
+    println!("{label}  {:<11} {:>6} {:>7} {:>22} {:>22}", "joint", "frames", "mean", "bias", "spread");
+    for (joint, e) in voxtrack::core::CanonicalJoint::ALL.iter().zip(errors) {
+        println!(
+            "{label}  {:<11} {:>6} {:>7.1} {:>6.1} {:>6.1} {:>6.1}    {:>6.1} {:>6.1} {:>6.1}",
+            joint.name(),
+            e.frames,
+            e.mean_mm,
+            e.bias_mm[0],
+            e.bias_mm[1],
+            e.bias_mm[2],
+            e.spread_mm[0],
+            e.spread_mm[1],
+            e.spread_mm[2]
+        );
+    }
 }
 
 /// One line per feature: found fraction and median errors.
@@ -292,8 +320,10 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
     }
     anyhow::ensure!(runs.iter().all(|r| !r.results.is_empty()), "no clip matched");
     let mut json_runs = Vec::new();
+    let grid = voxtrack::TrackerConfig::with_resolution(args.resolution)?.grid;
     for run in &runs {
         let all = overall(&run.results);
+        let per_joint = args.per_joint.then(|| joint_errors(&run.results, &grid, true));
         let mut features = FeatureErrors::default();
         for r in &run.results {
             features.extend(&r.features);
@@ -303,6 +333,16 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
             let mut object = serde_json::json!({ "clips": clips, "overall": all });
             if features.frames > 0 {
                 object["features"] = features_json(&features);
+            }
+            if let Some(per_joint) = &per_joint {
+                let names = voxtrack::core::CanonicalJoint::ALL.map(|j| j.name());
+                object["per_joint"] = serde_json::json!(
+                    names
+                        .iter()
+                        .zip(per_joint)
+                        .map(|(n, e)| (n.to_string(), serde_json::json!(e)))
+                        .collect::<serde_json::Map<_, _>>()
+                );
             }
             json_runs.push(object);
         } else {
@@ -329,6 +369,9 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
                 );
             }
             print_features(run.label, &features);
+            if let Some(per_joint) = &per_joint {
+                print_joint_errors(run.label, per_joint);
+            }
         }
     }
     if let [cv, hmm] = runs.as_slice()
