@@ -232,20 +232,28 @@ const REFERENCE_HEIGHT_M: f64 = 1.75;
 /// at 1.75 m stature: the hip joints lie behind and above the pelvis capsule's axis
 /// (the canonical pelvis is their midpoint), the spine's joints near the back rather than
 /// mid-trunk, the shoulder joints below the top of the arm's capsule, the ankles in front of
-/// the shin's end. Measured as the median error of the tracked joints (model minus truth, in
-/// the body's heading frame, left and right pooled; non-lost frames, commit 35b1a64) on four
-/// sets: Bandai Namco dataset-1 (15 clips) and dataset-2 `*_001` (30 clips) and CMU 131_01–03,
-/// first 2 s each, and the embedded choreography (26 s); the offset is their mean, kept only
-/// where all four agree in sign and the mean is at least 15 mm. Left at the model's centres:
-/// the neck and head (the sets disagree by up to 12 cm: the renderer hangs the mesh's head
-/// from its chest, so each skeleton's neck and head points sit in different places of it),
-/// the widths of hips and shoulders (Bandai Namco only), the knees' and ankles' heights and the
-/// elbows and wrists (below 15 mm or disagreeing).
+/// the shin's end, the head joint below the head's centre. Measured as the median error of the
+/// tracked joints (model minus truth, in the body's heading frame, left and right pooled;
+/// non-lost frames, commit 35b1a64) on four sets: Bandai Namco dataset-1 (15 clips) and
+/// dataset-2 `*_001` (30 clips) and CMU 131_01–03, first 2 s each, and the embedded
+/// choreography (26 s); the offset is their mean, kept only where all four agree in sign and
+/// the mean is at least 15 mm.
+///
+/// The head is the exception: the three motion-capture sets agree (the model's head centre
+/// 55–63 mm above their head joint: `voxtrack suite --per-joint`, commit 7036f5e), the
+/// embedded choreography, whose skeleton puts its head joint at the rendered head's centre,
+/// does not (65 mm below). The offset follows the motion-capture data (the renderer places the
+/// mesh's head from its chest, so the datasets' head points sit low in it); the skin of the
+/// head is still measured from the capsule's centre ([`head_centre_marker`]).
+///
+/// Left at the model's centres: the neck (the sets disagree), the widths of hips and shoulders
+/// (Bandai Namco only), the knees' and ankles' heights and the elbows and wrists (below 15 mm
+/// or disagreeing).
 pub const JOINT_CENTRE_OFFSETS_M: [[f64; 3]; CANONICAL_JOINT_COUNT] = [
     [0.0, 0.0, 0.0],      // pelvis: the midpoint of the hips
     [-0.046, 0.0, 0.0],   // spine
     [0.0, 0.0, 0.0],      // neck
-    [0.0, 0.0, 0.0],      // head
+    [0.0, 0.0, -0.058],   // head, on the neck
     [0.0, 0.0, -0.026],   // left shoulder
     [0.0, 0.0, 0.0],      // left elbow
     [0.0, 0.0, 0.0],      // left wrist
@@ -265,6 +273,14 @@ const TRUNK_HALF_SPREAD: f64 = 0.45;
 
 /// Workspace limits of the root translation (metres); wide enough for any capture volume.
 const ROOT_TRANSLATION_LIMIT_M: f64 = 100.0;
+
+/// The centre of the human model's head capsule (on the neck's DOF), whatever the canonical
+/// head's offset: where the head's skin is measured from ([`JOINT_CENTRE_OFFSETS_M`] moves the
+/// canonical head below it). `None` for a skeleton without a `head` bone.
+pub fn head_centre_marker(skeleton: &Skeleton) -> Option<Marker> {
+    let bone = skeleton.bones().iter().find(|b| b.name == "head")?;
+    Some(Marker { dof: bone.dof, local: (bone.start + bone.end) / 2.0 })
+}
 
 /// Builds the human model for the given dimensions, its canonical joints moved off the
 /// kinematic centres by [`JOINT_CENTRE_OFFSETS_M`].

@@ -28,7 +28,8 @@ pub use fit::{
     normal_equations_reference,
 };
 pub use human::{
-    BodyDimensions, JOINT_CENTRE_OFFSETS_M, human_skeleton, human_skeleton_with_offsets, standing_pose,
+    BodyDimensions, JOINT_CENTRE_OFFSETS_M, head_centre_marker, human_skeleton, human_skeleton_with_offsets,
+    standing_pose,
 };
 pub use ik::{
     Ccd, DampedLeastSquares, Goal, GoalCombination, IkReport, IkSolver, goal_errors, goal_jacobian,

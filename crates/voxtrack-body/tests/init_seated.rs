@@ -100,10 +100,10 @@ fn seated_top_is_the_stature_less_the_thigh() {
     let d = BodyDimensions::from_height(1.8);
     let skeleton = human_skeleton(&d).unwrap();
     let q = seated_pose(&skeleton, &d, 0.0, 0.0, 0.0);
-    let joints = skeleton.canonical_positions(&skeleton.forward(&q));
-    let head_top_m = joints.positions[3].z + d.head_radius_m;
-    assert!((head_top_m - 1.8 * seated_top_fraction()).abs() < 1e-9, "top {head_top_m}");
     let frames = skeleton.forward(&q);
+    let head = voxtrack_body::head_centre_marker(&skeleton).unwrap();
+    let head_top_m = skeleton.marker_position(&frames, &head).z + d.head_radius_m;
+    assert!((head_top_m - 1.8 * seated_top_fraction()).abs() < 1e-9, "top {head_top_m}");
     let sole_m = skeleton
         .bones()
         .iter()

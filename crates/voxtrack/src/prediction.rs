@@ -217,7 +217,8 @@ impl Default for PredictionConfig {
 }
 
 /// The three skin points on the model, in [`voxtrack_features::FeatureKind`] order (head,
-/// left hand, right hand): the head marker and the wrist markers moved along the forearm.
+/// left hand, right hand): the head capsule's centre ([`voxtrack_body::head_centre_marker`]) and
+/// the wrist markers moved along the forearm.
 pub fn skin_markers(skeleton: &Skeleton) -> [Marker; 3] {
     let markers = skeleton.markers();
     let hand = |j: CanonicalJoint| {
@@ -225,7 +226,8 @@ pub fn skin_markers(skeleton: &Skeleton) -> [Marker; 3] {
         // The forearm runs along −z of the wrist frame in the human model.
         Marker { dof: m.dof, local: m.local + Vector3::new(0.0, 0.0, -HAND_SKIN_BEYOND_WRIST_M) }
     };
-    [markers[CanonicalJoint::Head.index()], hand(CanonicalJoint::LWrist), hand(CanonicalJoint::RWrist)]
+    let head = voxtrack_body::head_centre_marker(skeleton).unwrap_or(markers[CanonicalJoint::Head.index()]);
+    [head, hand(CanonicalJoint::LWrist), hand(CanonicalJoint::RWrist)]
 }
 
 /// `h(x)`: the head and hand skin points by forward kinematics, blocks `[3, 3, 3]`, over the

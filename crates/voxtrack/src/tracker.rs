@@ -702,7 +702,8 @@ impl Tracker {
         if !thighs_hang(skeleton, &world) || !head_upright(skeleton, &world) {
             return None;
         }
-        let marker = skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()];
+        let marker = voxtrack_body::head_centre_marker(skeleton)
+            .unwrap_or(skeleton.markers()[voxtrack_core::CanonicalJoint::Head.index()]);
         Some((skeleton.marker_position(&world, &marker), facing_axis(skeleton, &world)))
     }
 
