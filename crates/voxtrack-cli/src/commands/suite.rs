@@ -49,9 +49,13 @@ pub struct SuiteArgs {
     /// Only clips whose path contains this text.
     #[arg(long)]
     filter: Option<String>,
-    /// Write a skeleton overlay PNG of every 30th tracked frame here.
+    /// Write a skeleton overlay PNG (truth and tracked skeletons over every view) of every
+    /// `--overlay-every`-th tracked frame here.
     #[arg(long)]
     overlay: Option<PathBuf>,
+    /// With --overlay: one PNG every this many tracked frames.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..))]
+    overlay_every: u64,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -186,7 +190,7 @@ pub fn run(args: &SuiteArgs) -> anyhow::Result<()> {
         every: args.every,
         predict: !args.no_predict,
         masks: if args.truth_masks { MaskSource::Truth } else { MaskSource::Silhouettes },
-        overlay: args.overlay.clone().map(|d| (d, 30)),
+        overlay: args.overlay.clone().map(|d| (d, args.overlay_every as usize)),
         hide_hands_s: args.hide_hands.map(|s| (s, 0.5)),
         ..SuiteConfig::default()
     };
