@@ -96,6 +96,14 @@ pub struct TrackerConfig {
     /// raise 2 s 49.9 / 0 → 49.2 / 0 | 64.4 / 38 → 59.1 / 0 (over the five sets, 11 474 frames:
     /// 74.9 → 74.0 mm, lost 944 → 916 | 90.8 → 86.7 mm, lost 1359 → 1250).
     pub rescue_arms: bool,
+    /// After each frame's fit (and the arm rescue), pull a leg the fit left folded or crossed
+    /// over the other onto the voxels of a leg no capsule explains (`rescue_legs`), with the
+    /// same guard as `rescue_arms`. On. Measured at 8a0e0dc against the option off, one after
+    /// the other (`voxtrack suite … --seconds 2 --compare`; MPJPE mm / lost, with prediction |
+    /// without): dataset-1 73.4 / 23 → 70.0 / 23 | 74.7 / 20 → 72.3 / 21; CMU 38.0 / 0 → 38.0 / 0
+    /// | 44.7 / 0 → 44.7 / 0; dataset-2 `*_001` 64.3 / 171 → 63.1 / 162 | 76.9 / 193 → 74.9 / 184;
+    /// dataset-2 `*_002` 68.2 / 200 → 65.0 / 188 | 73.8 / 195 → 71.3 / 171; the demo unchanged.
+    pub rescue_legs: bool,
     /// Every this many frames, run the initialization again and keep its pose when it explains
     /// the voxels better than the tracked one (recovers from drift); `None` (the default):
     /// never, re-initialize only when lost.
@@ -216,6 +224,7 @@ impl TrackerConfig {
             hand_weight: DEFAULT_HAND_WEIGHT,
             face_check: true,
             rescue_arms: true,
+            rescue_legs: true,
             // A person who keeps still would be absorbed into the background after
             // `absorb_frames`; the tracker keeps the largest component anyway, so a newly
             // static object elsewhere does no harm. Measured on the demo: see the note.
@@ -997,8 +1006,18 @@ impl Tracker {
             );
             // An arm the fit left in the trunk while the person's is out: pulled out before the
             // filter takes the pose.
-            if self.config.rescue_arms && !touches_box_side(&self.points, &self.config.grid) {
+            let inside = !touches_box_side(&self.points, &self.config.grid);
+            if self.config.rescue_arms && inside {
                 rescue_arms(
+                    &subject.body.skeleton,
+                    &mut subject.q,
+                    &self.points,
+                    Some(&self.field),
+                    &self.config.fit,
+                );
+            }
+            if self.config.rescue_legs && inside {
+                rescue_legs(
                     &subject.body.skeleton,
                     &mut subject.q,
                     &self.points,
@@ -1211,6 +1230,66 @@ fn rescue_arms(
         fit_levenberg_marquardt(skeleton, &mut candidate, points, shape, fit);
         let candidate_score = fit_score(skeleton, &candidate, points, shape, fit);
         if candidate_score < score * ARM_RESCUE_MARGIN {
+            q.copy_from_slice(&candidate);
+            score = candidate_score;
+        }
+    }
+}
+
+/// A leg is rescued when at least this fraction of the fit's voxels, below the hip joints, is
+/// unexplained within its reach ([`rescue_legs`]).
+const LEG_RESCUE_MIN_FRACTION: f64 = 0.03;
+/// A rescued leg is kept when its pose's [`fit_score`] is below this fraction of the fitted one's.
+const LEG_RESCUE_MARGIN: f64 = 0.95;
+
+/// A leg the fit left folded up or crossed over the other while the person's stands apart (a
+/// turn or a stride faster than the fit follows; one leg's capsules then explain both legs'
+/// voxels and the other leg's pull is weak): when enough voxels below the hip joints are far
+/// from every capsule, each leg in turn has its ankle pulled by a goal to the lowest of those
+/// within its reach, the pose is refitted without it, and the best is kept when it explains
+/// the voxels clearly better ([`LEG_RESCUE_MARGIN`]).
+fn rescue_legs(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    fit: &FitConfig,
+) {
+    use voxtrack_core::CanonicalJoint as J;
+    let world = skeleton.forward(q);
+    let joints = skeleton.canonical_positions(&world);
+    let hips_z = joints.get(J::LHip).z.min(joints.get(J::RHip).z);
+    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&world, b)).collect();
+    let capsules = voxtrack_body::Capsules::new(skeleton.bones(), &segments);
+    let outside: Vec<Point3<f64>> = points
+        .iter()
+        .filter(|p| p.z < hips_z && capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
+        .copied()
+        .collect();
+    let min_points = (LEG_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
+    if outside.len() < min_points {
+        return;
+    }
+    let start = q.to_vec();
+    let mut score = fit_score(skeleton, q, points, shape, fit);
+    for (hip, knee, ankle) in [(J::LHip, J::LKnee, J::LAnkle), (J::RHip, J::RKnee, J::RAnkle)] {
+        let h = joints.get(hip);
+        let reach = (joints.get(knee) - h).norm() + (joints.get(ankle) - joints.get(knee)).norm();
+        let mine: Vec<&Point3<f64>> = outside.iter().filter(|p| (*p - h).norm() <= reach).collect();
+        if mine.len() < min_points {
+            continue;
+        }
+        let Some(low) = mine.iter().min_by(|a, b| a.z.total_cmp(&b.z)) else { continue };
+        let goal = voxtrack_body::Goal {
+            marker: skeleton.markers()[ankle.index()],
+            target: **low,
+            weight: ARM_RESCUE_GOAL_WEIGHT,
+        };
+        let mut candidate = start.clone();
+        fit_levenberg_marquardt_with_goals(skeleton, &mut candidate, points, shape, &[goal], fit);
+        fit_levenberg_marquardt(skeleton, &mut candidate, points, shape, fit);
+        let candidate_score = fit_score(skeleton, &candidate, points, shape, fit);
+        if candidate_score < score * LEG_RESCUE_MARGIN {
             q.copy_from_slice(&candidate);
             score = candidate_score;
         }
@@ -1543,6 +1622,43 @@ mod tests {
         fit_levenberg_marquardt(&skeleton, &mut fitted, &points, None, &fit);
         let before = fitted.clone();
         rescue_arms(&skeleton, &mut fitted, &points, None, &fit);
+        assert_eq!(fitted, before);
+    }
+
+    /// A stride while the model holds its left leg folded up behind the right: the fit alone
+    /// leaves it there, the rescue puts it on the leg's points; a model that fits is left
+    /// alone.
+    #[test]
+    fn a_folded_leg_is_put_back_on_its_voxels() {
+        use voxtrack_core::CanonicalJoint as J;
+        let d = BodyDimensions::from_height(1.75);
+        let skeleton = human_skeleton(&d).unwrap();
+        let fit = TrackerConfig::with_resolution(128).unwrap().fit;
+        let set = |q: &mut Vec<f64>, name: &str, deg: f64| {
+            let i = skeleton.dof_index(name).unwrap();
+            q[i] = skeleton.dofs()[i].clamp(deg.to_radians());
+        };
+        let mut truth = standing_pose(&skeleton, &d, 0.0, 0.0, 0.0);
+        set(&mut truth, "l_hip_flex", 25.0);
+        set(&mut truth, "r_hip_flex", -15.0);
+        let points = capsule_points(&skeleton, &truth, 8);
+        let ankle_error = |q: &[f64]| {
+            let (a, b) = (skeleton.forward(q), skeleton.forward(&truth));
+            (skeleton.canonical_positions(&a).get(J::LAnkle)
+                - skeleton.canonical_positions(&b).get(J::LAnkle))
+            .norm()
+        };
+        let mut q = truth.clone();
+        set(&mut q, "l_hip_flex", -20.0);
+        set(&mut q, "l_knee_flex", 120.0);
+        fit_levenberg_marquardt(&skeleton, &mut q, &points, None, &fit);
+        assert!(ankle_error(&q) > 0.25, "the fit alone frees the leg: {:.3} m", ankle_error(&q));
+        rescue_legs(&skeleton, &mut q, &points, None, &fit);
+        assert!(ankle_error(&q) < 0.05, "left ankle {:.3} m from the truth", ankle_error(&q));
+        let mut fitted = truth.clone();
+        fit_levenberg_marquardt(&skeleton, &mut fitted, &points, None, &fit);
+        let before = fitted.clone();
+        rescue_legs(&skeleton, &mut fitted, &points, None, &fit);
         assert_eq!(fitted, before);
     }
 
