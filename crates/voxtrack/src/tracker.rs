@@ -1183,21 +1183,13 @@ fn rescue_arms(
 ) {
     use voxtrack_core::CanonicalJoint as J;
     let world = skeleton.forward(q);
-    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&world, b)).collect();
-    let capsules = voxtrack_body::Capsules::new(skeleton.bones(), &segments);
-    let outside: Vec<Point3<f64>> = points
-        .iter()
-        .filter(|p| capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
-        .copied()
-        .collect();
-    let min_points = (ARM_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
-    if outside.len() < min_points {
-        return;
-    }
     let joints = skeleton.canonical_positions(&world);
     // The legs' voxels lie below the hip joints: an arm never takes them.
     let hips_z = joints.get(J::LHip).z.max(joints.get(J::RHip).z);
-    let outside: Vec<Point3<f64>> = outside.into_iter().filter(|p| p.z > hips_z).collect();
+    let min_points = (ARM_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
+    let Some(outside) = unexplained(skeleton, &world, points, min_points, |p| p.z > hips_z) else {
+        return;
+    };
     let left_axis = joints.get(J::LShoulder) - joints.get(J::RShoulder);
     let centre = nalgebra::center(&joints.get(J::LShoulder), &joints.get(J::RShoulder));
     let mut score = fit_score(skeleton, q, points, shape, fit);
@@ -1225,11 +1217,10 @@ fn rescue_arms(
             target: **far,
             weight: ARM_RESCUE_GOAL_WEIGHT,
         };
-        let mut candidate = q.to_vec();
-        fit_levenberg_marquardt_with_goals(skeleton, &mut candidate, points, shape, &[goal], fit);
-        fit_levenberg_marquardt(skeleton, &mut candidate, points, shape, fit);
-        let candidate_score = fit_score(skeleton, &candidate, points, shape, fit);
-        if candidate_score < score * ARM_RESCUE_MARGIN {
+        let start = q.to_vec();
+        if let Some((candidate, candidate_score)) =
+            refit_towards(skeleton, &start, points, shape, fit, goal, score * ARM_RESCUE_MARGIN)
+        {
             q.copy_from_slice(&candidate);
             score = candidate_score;
         }
@@ -1259,17 +1250,10 @@ fn rescue_legs(
     let world = skeleton.forward(q);
     let joints = skeleton.canonical_positions(&world);
     let hips_z = joints.get(J::LHip).z.min(joints.get(J::RHip).z);
-    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&world, b)).collect();
-    let capsules = voxtrack_body::Capsules::new(skeleton.bones(), &segments);
-    let outside: Vec<Point3<f64>> = points
-        .iter()
-        .filter(|p| p.z < hips_z && capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
-        .copied()
-        .collect();
     let min_points = (LEG_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
-    if outside.len() < min_points {
+    let Some(outside) = unexplained(skeleton, &world, points, min_points, |p| p.z < hips_z) else {
         return;
-    }
+    };
     let start = q.to_vec();
     let mut score = fit_score(skeleton, q, points, shape, fit);
     for (hip, knee, ankle) in [(J::LHip, J::LKnee, J::LAnkle), (J::RHip, J::RKnee, J::RAnkle)] {
@@ -1285,15 +1269,50 @@ fn rescue_legs(
             target: **low,
             weight: ARM_RESCUE_GOAL_WEIGHT,
         };
-        let mut candidate = start.clone();
-        fit_levenberg_marquardt_with_goals(skeleton, &mut candidate, points, shape, &[goal], fit);
-        fit_levenberg_marquardt(skeleton, &mut candidate, points, shape, fit);
-        let candidate_score = fit_score(skeleton, &candidate, points, shape, fit);
-        if candidate_score < score * LEG_RESCUE_MARGIN {
+        if let Some((candidate, candidate_score)) =
+            refit_towards(skeleton, &start, points, shape, fit, goal, score * LEG_RESCUE_MARGIN)
+        {
             q.copy_from_slice(&candidate);
             score = candidate_score;
         }
     }
+}
+
+/// The points `keep` accepts that are further than [`ARM_RESCUE_OUTSIDE_M`] from every capsule
+/// of the pose `world`, when there are at least `min_points` of them.
+fn unexplained(
+    skeleton: &Skeleton,
+    world: &[nalgebra::Isometry3<f64>],
+    points: &[Point3<f64>],
+    min_points: usize,
+    keep: impl Fn(&Point3<f64>) -> bool,
+) -> Option<Vec<Point3<f64>>> {
+    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(world, b)).collect();
+    let capsules = voxtrack_body::Capsules::new(skeleton.bones(), &segments);
+    let outside: Vec<Point3<f64>> = points
+        .iter()
+        .filter(|p| keep(p) && capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
+        .copied()
+        .collect();
+    (outside.len() >= min_points).then_some(outside)
+}
+
+/// A rescue's candidate: `start` fitted with `goal`, then without it; returned with its
+/// [`fit_score`] when that is below `better_than`.
+fn refit_towards(
+    skeleton: &Skeleton,
+    start: &[f64],
+    points: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    fit: &FitConfig,
+    goal: voxtrack_body::Goal,
+    better_than: f64,
+) -> Option<(Vec<f64>, f64)> {
+    let mut candidate = start.to_vec();
+    fit_levenberg_marquardt_with_goals(skeleton, &mut candidate, points, shape, &[goal], fit);
+    fit_levenberg_marquardt(skeleton, &mut candidate, points, shape, fit);
+    let score = fit_score(skeleton, &candidate, points, shape, fit);
+    (score < better_than).then_some((candidate, score))
 }
 
 /// The image of a disc of `radius_m` about `point` in `camera`: its centre and its radius in
