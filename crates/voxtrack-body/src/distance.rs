@@ -6,23 +6,105 @@ use nalgebra::{Point3, Vector3};
 /// Distances (metres) from each cell centre of a regular grid to the nearest occupied cell,
 /// exact (squared Euclidean distance transform of Felzenszwalb & Huttenlocher, one axis at a
 /// time), sampled with trilinear interpolation.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct DistanceField {
     origin: Point3<f64>,
     cell_m: f64,
     dims: [usize; 3],
     distances_m: Vec<f32>,
-    scratch: Vec<f64>,
+    /// Squared distances in cells, x fastest (the first two passes of [`DistanceField::rebuild`]).
+    squared: Vec<f64>,
+    /// Squared distances in cells, z fastest (its last pass).
+    columns: Vec<f64>,
+    /// Line buffers, one set per parallel part.
+    lines: Vec<LineScratch>,
+}
+
+impl PartialEq for DistanceField {
+    /// Equal region and distances (the scratch buffers do not count).
+    fn eq(&self, other: &Self) -> bool {
+        self.origin == other.origin
+            && self.cell_m == other.cell_m
+            && self.dims == other.dims
+            && self.distances_m == other.distances_m
+    }
 }
 
 /// Squared distance standing for "no occupied cell on this line".
 const FAR: f64 = 1e20;
 
+/// The buffers of one 1-D transform ([`squared_edt_1d_finite`]) at a time.
+#[derive(Debug, Clone, Default)]
+struct LineScratch {
+    line: Vec<f64>,
+    out: Vec<f64>,
+    hull_v: Vec<usize>,
+    hull_h: Vec<f64>,
+    hull_z: Vec<f64>,
+}
+
+impl LineScratch {
+    fn fit(&mut self, longest: usize) {
+        self.line.resize(longest, 0.0);
+        self.out.resize(longest, 0.0);
+        self.hull_v.resize(longest, 0);
+        self.hull_h.resize(longest, 0.0);
+        self.hull_z.resize(longest + 1, 0.0);
+    }
+
+    /// The 1-D transform of `self.line[..n]` into `out` (`n` entries).
+    fn transform(&mut self, n: usize, out: &mut [f64]) {
+        squared_edt_1d_finite(
+            &self.line[..n],
+            &mut out[..n],
+            &mut self.hull_v,
+            &mut self.hull_h,
+            &mut self.hull_z,
+        );
+    }
+}
+
+/// The first pass over a row of 0 (occupied) / [`FAR`] (free) cells, in place: the squared
+/// distance to the nearest occupied cell of the row, by a sweep each way (the parabolas of
+/// [`squared_edt_1d`] are not needed while the input is binary); a row without an occupied
+/// cell stays [`FAR`].
+fn binary_row(row: &mut [f64]) {
+    if !row.contains(&0.0) {
+        return;
+    }
+    // Before the first occupied cell the forward sweep's distance is huge; the backward
+    // sweep's minimum replaces it.
+    let mut last = -1e15;
+    for (x, value) in row.iter_mut().enumerate() {
+        let x = x as f64;
+        if *value == 0.0 {
+            last = x;
+        }
+        *value = (x - last) * (x - last);
+    }
+    let mut next = f64::INFINITY;
+    for (x, value) in row.iter_mut().enumerate().rev() {
+        let x = x as f64;
+        if *value == 0.0 {
+            next = x;
+        }
+        *value = value.min((next - x) * (next - x));
+    }
+}
+
 impl DistanceField {
     /// An empty field over the box `[origin, origin + dims * cell_m]`.
     pub fn new(origin: Point3<f64>, cell_m: f64, dims: [usize; 3]) -> Self {
         let n = dims[0] * dims[1] * dims[2];
-        Self { origin, cell_m, dims, distances_m: vec![0.0; n], scratch: Vec::new() }
+        Self {
+            origin,
+            cell_m,
+            dims,
+            distances_m: vec![0.0; n],
+            squared: Vec::new(),
+            columns: Vec::new(),
+            lines: Vec::new(),
+        }
     }
 
     /// Moves and resizes the field (cell size kept); call [`DistanceField::rebuild`] after.
@@ -52,11 +134,9 @@ impl DistanceField {
         (z * self.dims[1] + y) * self.dims[0] + x
     }
 
-    /// Recomputes the field from occupied points (world metres); points outside the box are
-    /// ignored. Allocation-free after the first call of a given size.
-    pub fn rebuild(&mut self, occupied: impl IntoIterator<Item = Point3<f64>>) {
+    /// `squared` sized to the grid, 0 at the cells of `occupied` and [`FAR`] elsewhere.
+    fn mark(&self, occupied: impl IntoIterator<Item = Point3<f64>>, squared: &mut Vec<f64>) {
         let [nx, ny, nz] = self.dims;
-        let mut squared: Vec<f64> = std::mem::take(&mut self.scratch);
         squared.clear();
         squared.resize(nx * ny * nz, FAR);
         for p in occupied {
@@ -69,6 +149,92 @@ impl DistanceField {
                 squared[self.index(x, y, z)] = 0.0;
             }
         }
+    }
+
+    /// Recomputes the field from occupied points (world metres); points outside the box are
+    /// ignored. Allocation-free after the first call of a given size.
+    ///
+    /// [`DistanceField::rebuild_reference`], fast, with the same result: the first pass (along
+    /// x) sweeps the binary rows instead of fitting parabolas, lines without an occupied cell
+    /// are skipped, and the work is split over the rayon threads — z-slices for the passes
+    /// along x and y, rows of y for the pass along z, which writes a z-fastest copy so that
+    /// every part writes a contiguous block. Every pass computes exact integer squared
+    /// distances, so the order of the passes and the skipped lines change no value (checked
+    /// against the reference by a property test).
+    pub fn rebuild(&mut self, occupied: impl IntoIterator<Item = Point3<f64>>) {
+        use rayon::prelude::*;
+        let [nx, ny, nz] = self.dims;
+        let mut squared = std::mem::take(&mut self.squared);
+        self.mark(occupied, &mut squared);
+        let mut columns = std::mem::take(&mut self.columns);
+        columns.resize(nx * ny * nz, 0.0);
+        let parts = rayon::current_num_threads().clamp(1, nz.max(1));
+        let longest = nx.max(ny).max(nz);
+        self.lines.resize_with(parts, LineScratch::default);
+        self.lines.iter_mut().for_each(|l| l.fit(longest));
+        if nx * ny * nz > 0 {
+            let slice = nx * ny;
+            let slices_per_part = nz.div_ceil(parts);
+            squared.par_chunks_mut(slice * slices_per_part).zip(self.lines.par_iter_mut()).for_each(
+                |(slices, scratch)| {
+                    for slice in slices.chunks_mut(nx * ny) {
+                        slice.chunks_mut(nx).for_each(binary_row);
+                        for x in 0..nx {
+                            for y in 0..ny {
+                                scratch.line[y] = slice[y * nx + x];
+                            }
+                            let mut out = std::mem::take(&mut scratch.out);
+                            scratch.transform(ny, &mut out);
+                            for y in 0..ny {
+                                slice[y * nx + x] = out[y];
+                            }
+                            scratch.out = out;
+                        }
+                    }
+                },
+            );
+            let rows_per_part = ny.div_ceil(parts);
+            let squared = &squared;
+            columns
+                .par_chunks_mut(nx * nz * rows_per_part)
+                .zip(self.lines.par_iter_mut())
+                .enumerate()
+                .for_each(|(part, (rows, scratch))| {
+                    for (r, row) in rows.chunks_mut(nx * nz).enumerate() {
+                        let y = part * rows_per_part + r;
+                        for (x, column) in row.chunks_mut(nz).enumerate() {
+                            for z in 0..nz {
+                                scratch.line[z] = squared[(z * ny + y) * nx + x];
+                            }
+                            scratch.transform(nz, column);
+                        }
+                    }
+                });
+            let cell_m = self.cell_m;
+            let columns = &columns;
+            self.distances_m.par_chunks_mut(slice * slices_per_part).enumerate().for_each(
+                |(part, slices)| {
+                    for (s, slice) in slices.chunks_mut(slice).enumerate() {
+                        let z = part * slices_per_part + s;
+                        for (y, row) in slice.chunks_mut(nx).enumerate() {
+                            for (x, d) in row.iter_mut().enumerate() {
+                                *d = (columns[(y * nx + x) * nz + z].sqrt() * cell_m) as f32;
+                            }
+                        }
+                    }
+                },
+            );
+        }
+        self.squared = squared;
+        self.columns = columns;
+    }
+
+    /// The plain reference of [`DistanceField::rebuild`]: the 1-D transform of Felzenszwalb &
+    /// Huttenlocher along x, then y, then z, over every line, on one thread.
+    pub fn rebuild_reference(&mut self, occupied: impl IntoIterator<Item = Point3<f64>>) {
+        let [nx, ny, nz] = self.dims;
+        let mut squared = std::mem::take(&mut self.squared);
+        self.mark(occupied, &mut squared);
         let longest = nx.max(ny).max(nz);
         let mut line = vec![0.0; longest];
         let mut out = vec![0.0; longest];
@@ -103,7 +269,7 @@ impl DistanceField {
         for (d, s) in self.distances_m.iter_mut().zip(&squared) {
             *d = (s.sqrt() * self.cell_m) as f32;
         }
-        self.scratch = squared;
+        self.squared = squared;
     }
 
     /// Distance at a cell (metres), clamped to the grid.
@@ -167,7 +333,13 @@ fn squared_edt_1d(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
         z[k] = s;
         z[k + 1] = f64::INFINITY;
     }
-    k = 0;
+    envelope_values(f, out, v, z);
+}
+
+/// `out[q]`: the lower envelope of the parabolas `(q − v[k])² + f[v[k]]` whose ranges start at
+/// `z[k]` (the second half of [`squared_edt_1d`]).
+fn envelope_values(f: &[f64], out: &mut [f64], v: &[usize], z: &[f64]) {
+    let mut k = 0;
     for (q, slot) in out.iter_mut().enumerate() {
         let qf = q as f64;
         while z[k + 1] < qf {
@@ -176,6 +348,39 @@ fn squared_edt_1d(f: &[f64], out: &mut [f64], v: &mut [usize], z: &mut [f64]) {
         let p = v[k] as f64;
         *slot = (qf - p) * (qf - p) + f[v[k]];
     }
+}
+
+/// [`squared_edt_1d`] over the finite entries only: entries of [`FAR`] or more (no occupied
+/// cell) never reach the lower envelope of a line that has a finite one, so they are left out
+/// of it, and a line without a finite entry stays [`FAR`]; each parabola's `f[p] + p²` is kept
+/// with it. The minima are exact integers either way, so the result is the reference's.
+fn squared_edt_1d_finite(f: &[f64], out: &mut [f64], v: &mut [usize], h: &mut [f64], z: &mut [f64]) {
+    let mut k = usize::MAX;
+    for (q, &fq) in f.iter().enumerate() {
+        if fq >= FAR {
+            continue;
+        }
+        let qf = q as f64;
+        let hq = fq + qf * qf;
+        if k == usize::MAX {
+            k = 0;
+            (v[0], h[0], z[0], z[1]) = (q, hq, f64::NEG_INFINITY, f64::INFINITY);
+            continue;
+        }
+        let mut s = (hq - h[k]) / (2.0 * (qf - v[k] as f64));
+        // z[0] is −∞, so this stops at k = 0 at the latest.
+        while s <= z[k] {
+            k -= 1;
+            s = (hq - h[k]) / (2.0 * (qf - v[k] as f64));
+        }
+        k += 1;
+        (v[k], h[k], z[k], z[k + 1]) = (q, hq, s, f64::INFINITY);
+    }
+    if k == usize::MAX {
+        out.fill(FAR);
+        return;
+    }
+    envelope_values(f, out, v, z);
 }
 
 /// Half-width of the central difference used for the gradient, in cells.
@@ -242,6 +447,39 @@ mod tests {
             let expected = brute(dims, &occupied);
             for (got, want) in field.distances_m.iter().zip(&expected) {
                 prop_assert!((f64::from(*got) - want).abs() < 1e-4, "{got} vs {want}");
+            }
+            let mut plain = DistanceField::new(Point3::origin(), 1.0, dims);
+            plain.rebuild_reference(occupied.iter().map(|c| Point3::new(c[0] as f64 + 0.5, c[1] as f64 + 0.5, c[2] as f64 + 0.5)));
+            for (got, want) in plain.distances_m.iter().zip(&expected) {
+                prop_assert!((f64::from(*got) - want).abs() < 1e-4, "reference {got} vs {want}");
+            }
+        }
+
+        /// The fast rebuild gives the reference's distances bit for bit, on grids with long
+        /// empty lines (sparse points, boxes up to 40 cells a side, points outside the box),
+        /// and reused at another size.
+        #[test]
+        fn fast_rebuild_matches_the_reference(
+            dims in (1usize..41, 1usize..41, 1usize..41),
+            second in (1usize..25, 1usize..25, 1usize..25),
+            points in proptest::collection::vec((-2.0..42.0f64, -2.0..42.0f64, -2.0..42.0f64), 1..30),
+            cell in 0.02..1.5f64,
+        ) {
+            let points: Vec<Point3<f64>> = points.iter().map(|&(x, y, z)| Point3::new(x, y, z) * cell).collect();
+            let origin = Point3::new(0.1, -0.2, 0.05);
+            let mut fast = DistanceField::new(origin, cell, [dims.0, dims.1, dims.2]);
+            for dims in [[dims.0, dims.1, dims.2], [second.0, second.1, second.2]] {
+                fast.set_region(origin, dims);
+                fast.rebuild(points.iter().copied());
+                let mut plain = DistanceField::new(origin, cell, dims);
+                plain.rebuild_reference(points.iter().copied());
+                let inside = plain.distances_m.contains(&0.0);
+                // Without an occupied cell both are "far" everywhere, by different roundings.
+                if inside {
+                    prop_assert!(fast == plain, "fields differ at {dims:?}");
+                } else {
+                    prop_assert!(fast.distances_m.iter().all(|&d| d > 1e9 * cell as f32));
+                }
             }
         }
     }
