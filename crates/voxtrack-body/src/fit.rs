@@ -188,12 +188,15 @@ pub fn fit_quality(
     let frames = skeleton.forward(q);
     let segments = bone_segments(skeleton, &frames);
     let capsules = Capsules::new(skeleton.bones(), &segments);
+    quality_of(points.iter().map(|p| capsules.nearest(p)), points.len(), outlier_distance_m)
+}
+
+/// [`fit_quality`] from each point's nearest capsule.
+fn quality_of(nearest: impl Iterator<Item = Nearest>, count: usize, outlier_distance_m: f64) -> FitReport {
     let mut sum = 0.0;
     let mut inliers = 0usize;
-    for p in points {
-        if let Some((_, _, d)) = capsules.nearest(p)
-            && d.abs() <= outlier_distance_m
-        {
+    for (_, _, d) in nearest.flatten() {
+        if d.abs() <= outlier_distance_m {
             sum += d.abs();
             inliers += 1;
         }
@@ -201,9 +204,13 @@ pub fn fit_quality(
     FitReport {
         iterations: 0,
         mean_distance_m: if inliers > 0 { sum / inliers as f64 } else { f64::INFINITY },
-        inlier_fraction: if points.is_empty() { 0.0 } else { inliers as f64 / points.len() as f64 },
+        inlier_fraction: if count == 0 { 0.0 } else { inliers as f64 / count as f64 },
     }
 }
+
+/// A point's nearest capsule (bone index, closest axis point, signed distance to its surface),
+/// as [`Capsules::nearest`] gives it.
+type Nearest = Option<(usize, Point3<f64>, f64)>;
 
 /// Accumulates one scalar residual `r` with gradient row `row` (over `dofs`) into JᵀJ and Jᵀr.
 fn accumulate(
@@ -240,7 +247,10 @@ fn data_loss(d: f64, config: &FitConfig) -> (f64, f64) {
     }
 }
 
-/// The cost the LM fitter minimises (for accepting or rejecting steps).
+/// The cost the LM fitter minimises (for accepting or rejecting steps), also writing each
+/// point's nearest capsule at `q` into `nearest` when given (for the normal equations at the
+/// same pose: [`normal_equations_from`]).
+#[allow(clippy::too_many_arguments)]
 fn fit_cost(
     skeleton: &Skeleton,
     q: &[f64],
@@ -249,6 +259,7 @@ fn fit_cost(
     shape: Option<&dyn ShapeDistance>,
     goals: &[Goal],
     config: &FitConfig,
+    nearest: Option<&mut Vec<Nearest>>,
 ) -> f64 {
     let frames = skeleton.forward(q);
     let goal_cost: f64 = goals
@@ -261,19 +272,33 @@ fn fit_cost(
     let segments = bone_segments(skeleton, &frames);
     let capsules = Capsules::new(skeleton.bones(), &segments);
     use rayon::prelude::*;
-    let mut cost: f64 = points
-        .par_chunks(POINTS_PER_CHUNK)
-        .map(|chunk| {
-            chunk
-                .iter()
-                .filter_map(|p| capsules.nearest(p))
-                .map(|(_, _, d)| data_loss(d, config).0)
-                .sum::<f64>()
-        })
-        // Summed in chunk order, so the result does not depend on thread scheduling.
-        .collect::<Vec<f64>>()
-        .into_iter()
-        .sum();
+    let chunk_cost = |chunk: &[Point3<f64>], mut kept: Option<&mut [Nearest]>| {
+        let mut sum = 0.0;
+        for (i, p) in chunk.iter().enumerate() {
+            let found = capsules.nearest(p);
+            if let Some(kept) = kept.as_deref_mut() {
+                kept[i] = found;
+            }
+            if let Some((_, _, d)) = found {
+                sum += data_loss(d, config).0;
+            }
+        }
+        sum
+    };
+    let chunk_costs: Vec<f64> = match nearest {
+        Some(kept) => {
+            kept.clear();
+            kept.resize(points.len(), None);
+            points
+                .par_chunks(POINTS_PER_CHUNK)
+                .zip(kept.par_chunks_mut(POINTS_PER_CHUNK))
+                .map(|(chunk, kept)| chunk_cost(chunk, Some(kept)))
+                .collect()
+        }
+        None => points.par_chunks(POINTS_PER_CHUNK).map(|chunk| chunk_cost(chunk, None)).collect(),
+    };
+    // Summed in chunk order, so the result does not depend on thread scheduling.
+    let mut cost: f64 = chunk_costs.into_iter().sum();
     if let Some(shape) = shape {
         for (a, b) in &segments {
             for x in bone_samples(a, b, config.samples_per_bone) {
@@ -301,7 +326,7 @@ pub fn fit_score(
     config: &FitConfig,
 ) -> f64 {
     let config = FitConfig { prior_weight: 0.0, ..*config };
-    fit_cost(skeleton, q, q, points, shape, &[], &config) / points.len().max(1) as f64
+    fit_cost(skeleton, q, q, points, shape, &[], &config, None) / points.len().max(1) as f64
 }
 
 /// The data residuals of a pose, one per voxel then `samples_per_bone` per bone, written into
@@ -509,14 +534,36 @@ pub fn normal_equations(
     config: &FitConfig,
 ) -> (DMatrix<f64>, DVector<f64>) {
     use rayon::prelude::*;
+    let segments = bone_segments(skeleton, frames);
+    let capsules = Capsules::new(skeleton.bones(), &segments);
+    let mut nearest = vec![None; points.len()];
+    nearest.par_chunks_mut(POINTS_PER_CHUNK).zip(points.par_chunks(POINTS_PER_CHUNK)).for_each(
+        |(found, chunk)| found.iter_mut().zip(chunk).for_each(|(slot, p)| *slot = capsules.nearest(p)),
+    );
+    normal_equations_from(skeleton, frames, q, start, points, &nearest, shape, config)
+}
+
+/// [`normal_equations`] with each point's nearest capsule at `frames` given (the fitter has
+/// them from the cost of the step it accepted: the same pose, so the same values).
+#[allow(clippy::too_many_arguments)]
+fn normal_equations_from(
+    skeleton: &Skeleton,
+    frames: &[Isometry3<f64>],
+    q: &[f64],
+    start: &[f64],
+    points: &[Point3<f64>],
+    nearest: &[Nearest],
+    shape: Option<&dyn ShapeDistance>,
+    config: &FitConfig,
+) -> (DMatrix<f64>, DVector<f64>) {
+    use rayon::prelude::*;
     let n = skeleton.dof_count();
     let bones = skeleton.bones();
     let segments = bone_segments(skeleton, frames);
-    let capsules = Capsules::new(skeleton.bones(), &segments);
     let empty = || vec![([0.0; 36], [0.0; 6]); bones.len()];
-    let data = |mut blocks: Vec<TwistBlock>, chunk: &[Point3<f64>]| {
-        for p in chunk {
-            let Some((bone_index, c, d)) = capsules.nearest(p) else { continue };
+    let data = |mut blocks: Vec<TwistBlock>, (chunk, found): (&[Point3<f64>], &[Nearest])| {
+        for (p, found) in chunk.iter().zip(found) {
+            let Some((bone_index, c, d)) = *found else { continue };
             let Some(normal_dir) = residual_direction(p, &c, d, config) else { continue };
             // dr/dq = −n · dc/dq: the residual direction is −n at the point c.
             add_twist(&mut blocks[bone_index], &twist_row(&c, &(-normal_dir)), d, data_loss(d, config).1);
@@ -535,6 +582,7 @@ pub fn normal_equations(
     // sensitive enough for that to change its figures from run to run).
     let mut blocks = points
         .par_chunks(POINTS_PER_CHUNK)
+        .zip(nearest.par_chunks(POINTS_PER_CHUNK))
         .map(|chunk| data(empty(), chunk))
         .collect::<Vec<_>>()
         .into_iter()
@@ -636,14 +684,17 @@ pub fn fit_levenberg_marquardt_with_goals(
     let n = skeleton.dof_count();
     let start = q.to_vec();
     let mut lambda = config.damping;
-    let mut cost = fit_cost(skeleton, q, &start, points, shape, goals, config);
+    // Each point's nearest capsule at `q`, kept from the cost of `q` for the normal equations
+    // and the final quality at the same pose (`trial_nearest`: at the trial pose).
+    let (mut nearest, mut trial_nearest) = (Vec::new(), Vec::new());
+    let mut cost = fit_cost(skeleton, q, &start, points, shape, goals, config, Some(&mut nearest));
     let mut iterations = 0;
     let mut trial = q.to_vec();
     while iterations < config.max_iterations {
         iterations += 1;
         let frames = skeleton.forward(q);
         let (mut normal, mut gradient) =
-            normal_equations(skeleton, &frames, q, &start, points, shape, config);
+            normal_equations_from(skeleton, &frames, q, &start, points, &nearest, shape, config);
         add_goals(skeleton, &frames, goals, config, &mut normal, &mut gradient);
         // Freeze DOFs at a limit that the step would push further out.
         let mut accepted = false;
@@ -659,10 +710,12 @@ pub fn fit_levenberg_marquardt_with_goals(
             for j in 0..n {
                 trial[j] = skeleton.dofs()[j].clamp(q[j] + step[j]);
             }
-            let trial_cost = fit_cost(skeleton, &trial, &start, points, shape, goals, config);
+            let trial_cost =
+                fit_cost(skeleton, &trial, &start, points, shape, goals, config, Some(&mut trial_nearest));
             if trial_cost < cost {
                 let moved = trial.iter().zip(q.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
                 q.copy_from_slice(&trial);
+                std::mem::swap(&mut nearest, &mut trial_nearest);
                 cost = trial_cost;
                 lambda = (lambda * 0.3).max(1e-7);
                 accepted = moved > config.min_step;
@@ -674,7 +727,7 @@ pub fn fit_levenberg_marquardt_with_goals(
             break;
         }
     }
-    FitReport { iterations, ..fit_quality(skeleton, q, points, config.outlier_distance_m) }
+    FitReport { iterations, ..quality_of(nearest.iter().copied(), points.len(), config.outlier_distance_m) }
 }
 
 /// Options of the thesis's attraction scheme.
@@ -789,4 +842,46 @@ pub fn fit_attraction(
         ccd.solve(skeleton, q, &goals);
     }
     fit_quality(skeleton, q, points, config.d_max_m)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::{BodyDimensions, DistanceField, human_skeleton, standing_pose};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The nearest capsules the cost keeps are the ones the normal equations would find at
+        /// the same pose: the kept path gives the plain path's cost and equations bit for bit.
+        #[test]
+        fn kept_nearest_capsules_change_nothing(
+            seed in proptest::collection::vec(-0.5..0.5f64, 43),
+            points in proptest::collection::vec((-0.8..0.8f64, -0.8..0.8f64, 0.0..1.9f64), 1..700),
+        ) {
+            let d = BodyDimensions::from_height(1.7);
+            let skeleton = human_skeleton(&d).unwrap();
+            let start = standing_pose(&skeleton, &d, 0.0, 0.0, 0.3);
+            let mut q = start.clone();
+            for (v, s) in q.iter_mut().zip(&seed).skip(3) {
+                *v += s;
+            }
+            skeleton.clamp(&mut q);
+            let points: Vec<Point3<f64>> = points.iter().map(|&(x, y, z)| Point3::new(x, y, z)).collect();
+            let mut field = DistanceField::new(Point3::new(-1.0, -1.0, -0.1), 0.05, [40, 40, 42]);
+            field.rebuild(points.iter().copied());
+            let config = FitConfig::default();
+            let shape: Option<&dyn ShapeDistance> = Some(&field);
+            let mut kept = Vec::new();
+            let plain = fit_cost(&skeleton, &q, &start, &points, shape, &[], &config, None);
+            let keeping = fit_cost(&skeleton, &q, &start, &points, shape, &[], &config, Some(&mut kept));
+            prop_assert_eq!(plain.to_bits(), keeping.to_bits());
+            let frames = skeleton.forward(&q);
+            let (a, ga) = normal_equations(&skeleton, &frames, &q, &start, &points, shape, &config);
+            let (b, gb) = normal_equations_from(&skeleton, &frames, &q, &start, &points, &kept, shape, &config);
+            prop_assert!(a == b && ga == gb);
+            let quality = fit_quality(&skeleton, &q, &points, config.outlier_distance_m);
+            prop_assert_eq!(quality, quality_of(kept.iter().copied(), points.len(), config.outlier_distance_m));
+        }
+    }
 }
