@@ -1,6 +1,7 @@
 //! Carving benchmarks on the seeded synthetic scene (`voxtrack_hull::synth::scene`, seed
 //! `bench::BENCH_SEED`): octree and lookup table at 128³ × 4 VGA cameras on one thread, the
-//! reference on the same masks in the same run, and the octree at 256³ × 8 on two threads.
+//! reference on the same masks in the same run, and the octree at 256³ × 8 on two threads;
+//! the largest component of the 128³ hull (fast and reference).
 //!
 //! `cargo bench -p voxtrack-hull --bench carve`
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
@@ -10,7 +11,10 @@ use std::time::Duration;
 use criterion::{Criterion, criterion_group, criterion_main};
 use voxtrack_hull::bench::{BENCH_SEED, THREADS_128_4, THREADS_256_8};
 use voxtrack_hull::synth::scene;
-use voxtrack_hull::{LutCarver, Occupancy, OctreeCarver, ViewPolicy, carve_reference};
+use voxtrack_hull::{
+    LutCarver, Occupancy, OctreeCarver, ViewPolicy, carve_reference, largest_component,
+    largest_component_reference,
+};
 
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
@@ -43,6 +47,16 @@ fn carve(c: &mut Criterion) {
     let mut octree1 = OctreeCarver::new(&large.grid, &large.rig, ViewPolicy::default()).unwrap();
     group.bench_function("octree_256_8_1thread", |b| {
         one.install(|| b.iter(|| octree1.carve(&large.masks, &mut out_large).unwrap()));
+    });
+
+    // The tracker keeps the largest component of every hull.
+    OctreeCarver::new(&small.grid, &small.rig, ViewPolicy::default())
+        .unwrap()
+        .carve(&small.masks, &mut out)
+        .unwrap();
+    group.bench_function("largest_component_128_4", |b| b.iter(|| largest_component(&out)));
+    group.bench_function("largest_component_reference_128_4", |b| {
+        b.iter(|| largest_component_reference(&out))
     });
 
     group.sample_size(10).measurement_time(Duration::from_secs(5));

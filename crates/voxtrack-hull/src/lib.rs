@@ -79,7 +79,7 @@ pub mod synth;
 pub use cleanup::{MaskCleanup, clean_mask};
 pub use grid::{DEFAULT_WORKSPACE_HEIGHT_M, DEFAULT_WORKSPACE_XY_M, Occupancy, VoxelGrid};
 pub use lut::LutCarver;
-pub use mesh::{Mesh, largest_component};
+pub use mesh::{Mesh, largest_component, largest_component_reference};
 pub use octree::{LEAF_EDGE, MAX_CAMERAS, OctreeCarver, TOP_EDGE, carve_octree};
 pub use pbm::{PbmForeground, read_pbm_mask};
 pub use preview::{preview_image, write_preview_png};

@@ -174,7 +174,118 @@ impl Mesh {
 }
 
 /// The largest 6-connected component of the full voxels (ties: the first in memory order).
+///
+/// [`largest_component_reference`], fast, with the same result: the full voxels as runs along
+/// x (a word's runs by trailing zeros and ones), each run joined by union–find to the runs it
+/// overlaps in the previous row (y − 1) and the previous layer (z − 1), component sizes
+/// summed per root; the winner's runs are written back as word masks. Work follows the number
+/// of runs, not of voxels (checked against the reference by a property test).
 pub fn largest_component(occ: &Occupancy) -> Occupancy {
+    let [_, ny, nz] = occ.resolution();
+    let wpr = occ.words_per_row();
+    let mut out = Occupancy::with_resolution(occ.resolution());
+    // Runs [start, end) in memory order, and where each row's runs begin.
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    let mut row_start = Vec::with_capacity(ny * nz + 1);
+    let mut run_row: Vec<u32> = Vec::new();
+    for (r, row) in occ.words().chunks(wpr.max(1)).take(ny * nz).enumerate() {
+        row_start.push(runs.len());
+        if row.iter().all(|&w| w == 0) {
+            continue;
+        }
+        let mut open: Option<(u32, u32)> = None;
+        for (w, &word) in row.iter().enumerate() {
+            let (mut bits, mut pos) = (word, 64 * w as u32);
+            while bits != 0 {
+                let zeros = bits.trailing_zeros();
+                bits >>= zeros;
+                pos += zeros;
+                let ones = bits.trailing_ones();
+                let run = (pos, pos + ones);
+                open = match open {
+                    Some((start, end)) if end == run.0 => Some((start, run.1)),
+                    Some(done) => {
+                        runs.push(done);
+                        Some(run)
+                    }
+                    None => Some(run),
+                };
+                bits = bits.checked_shr(ones).unwrap_or(0);
+                pos += ones;
+            }
+        }
+        runs.extend(open);
+        run_row.resize(runs.len(), r as u32);
+    }
+    row_start.push(runs.len());
+    if runs.is_empty() {
+        return out;
+    }
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    for row in 0..ny * nz {
+        let here = row_start[row]..row_start[row + 1];
+        if here.is_empty() {
+            continue;
+        }
+        let (j, k) = (row % ny, row / ny);
+        for other in [(j > 0).then(|| row - 1), (k > 0).then(|| row - ny)].into_iter().flatten() {
+            // Both rows' runs are sorted: a merge walk finds every overlapping pair.
+            let (mut a, mut b) = (here.start, row_start[other]);
+            let b_end = row_start[other + 1];
+            while a < here.end && b < b_end {
+                let ((sa, ea), (sb, eb)) = (runs[a], runs[b]);
+                if sa < eb && sb < ea {
+                    union_runs(&mut parent, a as u32, b as u32);
+                }
+                if ea <= eb {
+                    a += 1;
+                } else {
+                    b += 1;
+                }
+            }
+        }
+    }
+    let mut size = vec![0usize; runs.len()];
+    for (r, &(start, end)) in runs.iter().enumerate() {
+        size[root_run(&mut parent, r as u32) as usize] += (end - start) as usize;
+    }
+    let largest = size.iter().copied().max().unwrap_or(0);
+    // Runs are in memory order, so the first run of a largest component is the first voxel.
+    let Some(winner) =
+        (0..runs.len() as u32).map(|r| root_run(&mut parent, r)).find(|&r| size[r as usize] == largest)
+    else {
+        return out;
+    };
+    let words = out.words_mut();
+    for (r, (&(start, end), &row)) in runs.iter().zip(&run_row).enumerate() {
+        if root_run(&mut parent, r as u32) == winner {
+            Occupancy::fill_row_range(words, wpr, row as usize, start as usize, end as usize);
+        }
+    }
+    out
+}
+
+/// The root of run `r` (union–find with path halving).
+fn root_run(parent: &mut [u32], mut r: u32) -> u32 {
+    while parent[r as usize] != r {
+        let grand = parent[parent[r as usize] as usize];
+        parent[r as usize] = grand;
+        r = grand;
+    }
+    r
+}
+
+/// Joins the sets of runs `a` and `b` (the lower root becomes the root).
+fn union_runs(parent: &mut [u32], a: u32, b: u32) {
+    let (ra, rb) = (root_run(parent, a), root_run(parent, b));
+    if ra != rb {
+        parent[ra.max(rb) as usize] = ra.min(rb);
+    }
+}
+
+/// The plain reference of [`largest_component`]: a flood fill from every unseen full voxel in
+/// memory order, one voxel at a time.
+pub fn largest_component_reference(occ: &Occupancy) -> Occupancy {
     let [nx, ny, nz] = occ.resolution();
     let mut seen = Occupancy::with_resolution(occ.resolution());
     let mut best: Vec<[usize; 3]> = Vec::new();
@@ -217,6 +328,34 @@ mod tests {
     #![allow(clippy::unwrap_used, clippy::expect_used)]
     use super::*;
     use nalgebra::Point3;
+
+    proptest::proptest! {
+        /// The run-based component is the reference's flood fill, voxel for voxel, ties
+        /// included (rows of several words, runs across word boundaries, sparse and dense).
+        #[test]
+        fn largest_component_matches_the_reference(
+            nx in 1usize..140,
+            ny in 1usize..7,
+            nz in 1usize..7,
+            density in 0.0..1.0f64,
+            seed in proptest::collection::vec(0.0..1.0f64, 1..200),
+        ) {
+            let mut occ = Occupancy::with_resolution([nx, ny, nz]);
+            let mut n = 0;
+            for k in 0..nz {
+                for j in 0..ny {
+                    for i in 0..nx {
+                        // Runs of the seed's values, so that long x-runs appear.
+                        if seed[(n / 5) % seed.len()] < density {
+                            occ.set(i, j, k, true);
+                        }
+                        n += 1;
+                    }
+                }
+            }
+            proptest::prop_assert!(largest_component(&occ) == largest_component_reference(&occ));
+        }
+    }
 
     fn edge_counts(mesh: &Mesh) -> HashMap<(u32, u32), i32> {
         // +1 for a→b, −1 for b→a: a closed, consistently oriented surface sums to 0 per edge.
