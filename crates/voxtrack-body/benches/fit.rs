@@ -149,6 +149,15 @@ fn fit(c: &mut Criterion) {
             black_box(fit_levenberg_marquardt(&skeleton, &mut q, &points, Some(&field), &config))
         })
     });
+    // The initialization's hypotheses: 400 points, 8 iterations.
+    let few: Vec<Point3<f64>> = surface.iter().step_by(surface.len().div_ceil(400)).copied().collect();
+    let quick = FitConfig { max_iterations: 8, prior_weight: 0.0, ..config };
+    group.bench_function("levenberg_marquardt_400", |b| {
+        b.iter(|| {
+            let mut q = start.clone();
+            black_box(fit_levenberg_marquardt(&skeleton, &mut q, &few, Some(&field), &quick))
+        })
+    });
     group.finish();
 }
 

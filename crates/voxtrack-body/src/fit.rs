@@ -285,17 +285,29 @@ fn fit_cost(
         }
         sum
     };
+    let parallel = points.len() > PARALLEL_MIN_POINTS;
     let chunk_costs: Vec<f64> = match nearest {
         Some(kept) => {
             kept.clear();
             kept.resize(points.len(), None);
-            points
-                .par_chunks(POINTS_PER_CHUNK)
-                .zip(kept.par_chunks_mut(POINTS_PER_CHUNK))
-                .map(|(chunk, kept)| chunk_cost(chunk, Some(kept)))
-                .collect()
+            if parallel {
+                points
+                    .par_chunks(POINTS_PER_CHUNK)
+                    .zip(kept.par_chunks_mut(POINTS_PER_CHUNK))
+                    .map(|(chunk, kept)| chunk_cost(chunk, Some(kept)))
+                    .collect()
+            } else {
+                points
+                    .chunks(POINTS_PER_CHUNK)
+                    .zip(kept.chunks_mut(POINTS_PER_CHUNK))
+                    .map(|(chunk, kept)| chunk_cost(chunk, Some(kept)))
+                    .collect()
+            }
         }
-        None => points.par_chunks(POINTS_PER_CHUNK).map(|chunk| chunk_cost(chunk, None)).collect(),
+        None if parallel => {
+            points.par_chunks(POINTS_PER_CHUNK).map(|chunk| chunk_cost(chunk, None)).collect()
+        }
+        None => points.chunks(POINTS_PER_CHUNK).map(|chunk| chunk_cost(chunk, None)).collect(),
     };
     // Summed in chunk order, so the result does not depend on thread scheduling.
     let mut cost: f64 = chunk_costs.into_iter().sum();
@@ -519,6 +531,11 @@ fn twist_row(p: &Point3<f64>, n: &Vector3<f64>) -> [f64; 6] {
 /// Voxels per parallel chunk of [`normal_equations`].
 const POINTS_PER_CHUNK: usize = 256;
 
+/// Up to this many voxels the fitter's passes run on the calling thread: handing a pass of a
+/// few chunks to the rayon pool and waiting for it costs more than it saves. The chunks and
+/// their order are the same either way, so the sums are too.
+const PARALLEL_MIN_POINTS: usize = 512;
+
 /// [`normal_equations_reference`], fast: every residual is accumulated into its bone's 6×6
 /// twist block (21 products instead of one per pair of DOFs above the bone), in parallel over
 /// voxels; the blocks are then mapped to joint space once per bone with each DOF's spatial
@@ -580,13 +597,17 @@ fn normal_equations_from(
     // One partial sum per fixed chunk, combined in chunk order: the same floating-point result
     // whatever the thread scheduling (a fold/reduce tree would not be, and the tracker is
     // sensitive enough for that to change its figures from run to run).
-    let mut blocks = points
-        .par_chunks(POINTS_PER_CHUNK)
-        .zip(nearest.par_chunks(POINTS_PER_CHUNK))
-        .map(|chunk| data(empty(), chunk))
-        .collect::<Vec<_>>()
-        .into_iter()
-        .fold(empty(), sum);
+    let chunks = points.chunks(POINTS_PER_CHUNK).zip(nearest.chunks(POINTS_PER_CHUNK));
+    let partial: Vec<_> = if points.len() > PARALLEL_MIN_POINTS {
+        points
+            .par_chunks(POINTS_PER_CHUNK)
+            .zip(nearest.par_chunks(POINTS_PER_CHUNK))
+            .map(|c| data(empty(), c))
+            .collect()
+    } else {
+        chunks.map(|c| data(empty(), c)).collect()
+    };
+    let mut blocks = partial.into_iter().fold(empty(), sum);
     if let Some(shape) = shape {
         for (k, (a, b)) in segments.iter().enumerate() {
             for x in bone_samples(a, b, config.samples_per_bone) {
