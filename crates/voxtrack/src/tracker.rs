@@ -949,6 +949,8 @@ impl Tracker {
             return Ok(lost_state(timings));
         };
         let filter_err = |source| TrackerError::Filter { index, source };
+        // The fit's pose and quality: the quality below is the same while the pose is.
+        let mut fitted: Option<(Vec<f64>, FitReport)> = None;
         if !initialized {
             let predicting =
                 self.config.predict && self.predictor.as_ref().is_some_and(Predictor::is_running);
@@ -986,7 +988,7 @@ impl Tracker {
                     }
                 }
             }
-            fit_levenberg_marquardt_with_goals(
+            let report = fit_levenberg_marquardt_with_goals(
                 &subject.body.skeleton,
                 &mut subject.q,
                 &self.points,
@@ -994,6 +996,7 @@ impl Tracker {
                 &goals,
                 &self.config.fit,
             );
+            fitted = Some((subject.q.clone(), report));
             // An arm the fit left in the trunk while the person's is out: pulled out before the
             // filter takes the pose.
             if self.config.rescue_arms && !touches_box_side(&self.points, &self.config.grid) {
@@ -1040,8 +1043,15 @@ impl Tracker {
         let Some(subject) = self.subject.as_mut() else {
             return Ok(lost_state(timings));
         };
-        let mut quality =
-            fit_quality(&subject.body.skeleton, &subject.q, &self.points, self.config.fit.outlier_distance_m);
+        let mut quality = match &fitted {
+            Some((q, report)) if *q == subject.q => FitReport { iterations: 0, ..*report },
+            _ => fit_quality(
+                &subject.body.skeleton,
+                &subject.q,
+                &self.points,
+                self.config.fit.outlier_distance_m,
+            ),
+        };
         let lost_fit = lost_test(&self.config, self.health.active());
         let mut lost = lost_fit(&quality);
         if !lost
