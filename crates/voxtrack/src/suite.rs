@@ -445,9 +445,7 @@ pub fn run_motion(motion: &Motion, config: &SuiteConfig) -> Result<ClipResult, S
         frames: track_frames,
     };
     let report = evaluate(&truth, &track)?;
-    let inside = |p: &voxtrack_core::JointPositions| {
-        p.positions.iter().all(|q| (0..3).all(|a| q[a] >= box_min[a] && q[a] <= box_max[a]))
-    };
+    let inside = |p: &voxtrack_core::JointPositions| inside_box(p, &box_min, &box_max);
     let in_volume_truth = Track {
         frames: truth.frames.iter().filter(|f| f.positions.as_ref().is_some_and(inside)).cloned().collect(),
         ..truth.clone()
@@ -562,8 +560,7 @@ fn joint_errors_over<'a>(
         if track.lost || truth.index != track.index {
             continue;
         }
-        let inside = t.positions.iter().all(|q| (0..3).all(|a| q[a] >= box_min[a] && q[a] <= box_max[a]));
-        if in_volume_only && !inside {
+        if in_volume_only && !inside_box(t, &box_min, &box_max) {
             continue;
         }
         let mean_error: f64 = t.positions.iter().zip(&m.positions).map(|(a, b)| (a - b).norm()).sum::<f64>()
@@ -605,6 +602,16 @@ fn joint_errors_over<'a>(
             }
         })
         .collect()
+}
+
+/// Whether every joint of `p` lies inside the box `min`–`max` (the workspace box: the hull
+/// holds the whole person).
+fn inside_box(
+    p: &voxtrack_core::JointPositions,
+    min: &nalgebra::Point3<f64>,
+    max: &nalgebra::Point3<f64>,
+) -> bool {
+    p.positions.iter().all(|q| (0..3).all(|a| q[a] >= min[a] && q[a] <= max[a]))
 }
 
 /// Combines clip results.

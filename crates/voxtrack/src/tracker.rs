@@ -1009,23 +1009,17 @@ impl Tracker {
             fitted = Some((subject.q.clone(), report));
             // An arm the fit left in the trunk while the person's is out: pulled out before the
             // filter takes the pose.
-            let inside = !touches_box_side(&self.points, &self.config.grid);
-            if self.config.rescue_arms && inside {
-                rescue_arms(
+            if (self.config.rescue_arms || self.config.rescue_legs)
+                && !touches_box_side(&self.points, &self.config.grid)
+            {
+                let limbs = Limbs { arms: self.config.rescue_arms, legs: self.config.rescue_legs };
+                rescue_limbs(
                     &subject.body.skeleton,
                     &mut subject.q,
                     &self.points,
                     Some(&self.field),
                     &self.config.fit,
-                );
-            }
-            if self.config.rescue_legs && inside {
-                rescue_legs(
-                    &subject.body.skeleton,
-                    &mut subject.q,
-                    &self.points,
-                    Some(&self.field),
-                    &self.config.fit,
+                    limbs,
                 );
             }
             if predicting && let Some(predictor) = self.predictor.as_mut() {
@@ -1178,28 +1172,57 @@ const ARM_RESCUE_GOAL_WEIGHT: f64 = 200.0;
 /// A rescued arm is kept when its pose's [`fit_score`] is below this fraction of the fitted one's.
 const ARM_RESCUE_MARGIN: f64 = 0.95;
 
-/// An arm the fit left inside the trunk or the head while the person's arm is out (a wave, a
-/// raise faster than the fit follows; the fit's pull on the arm from the far voxels is weak
-/// once another capsule is nearer to them): when enough voxels within the arm's reach of its
-/// shoulder (hand included), on its side and above the hip joints, are far from every capsule, the wrist is pulled out to the farthest
-/// of them by a goal, the pose refitted without it, and kept when it explains the voxels
-/// clearly better ([`ARM_RESCUE_MARGIN`]).
-fn rescue_arms(
+/// Which limbs [`rescue_limbs`] may move.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Limbs {
+    arms: bool,
+    legs: bool,
+}
+
+/// The arm rescue, then the leg rescue, as `limbs` asks, over one pass of the points that no
+/// capsule explains (a second one only when the arm rescue moved the pose).
+fn rescue_limbs(
     skeleton: &Skeleton,
     q: &mut [f64],
     points: &[Point3<f64>],
     shape: Option<&dyn ShapeDistance>,
     fit: &FitConfig,
+    limbs: Limbs,
 ) {
+    let mut outside = unexplained(skeleton, q, points);
+    if limbs.arms && rescue_arms(skeleton, q, points, &outside, shape, fit) {
+        outside = unexplained(skeleton, q, points);
+    }
+    if limbs.legs {
+        rescue_legs(skeleton, q, points, &outside, shape, fit);
+    }
+}
+
+/// An arm the fit left inside the trunk or the head while the person's arm is out (a wave, a
+/// raise faster than the fit follows; the fit's pull on the arm from the far voxels is weak
+/// once another capsule is nearer to them): when enough of the `outside` voxels (those far from
+/// every capsule of `q`) lie within the arm's reach of its shoulder (hand included), on its
+/// side and above the hip joints, the wrist is pulled out to the farthest of them by a goal,
+/// the pose refitted without it, and kept when it explains the voxels clearly better
+/// ([`ARM_RESCUE_MARGIN`]). Returns whether the pose changed.
+fn rescue_arms(
+    skeleton: &Skeleton,
+    q: &mut [f64],
+    points: &[Point3<f64>],
+    outside: &[Point3<f64>],
+    shape: Option<&dyn ShapeDistance>,
+    fit: &FitConfig,
+) -> bool {
     use voxtrack_core::CanonicalJoint as J;
-    let world = skeleton.forward(q);
-    let joints = skeleton.canonical_positions(&world);
+    let joints = skeleton.canonical_positions(&skeleton.forward(q));
     // The legs' voxels lie below the hip joints: an arm never takes them.
     let hips_z = joints.get(J::LHip).z.max(joints.get(J::RHip).z);
     let min_points = (ARM_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
-    let Some(outside) = unexplained(skeleton, &world, points, min_points, |p| p.z > hips_z) else {
-        return;
-    };
+    let outside: Vec<&Point3<f64>> = outside.iter().filter(|p| p.z > hips_z).collect();
+    if outside.len() < min_points {
+        return false;
+    }
+    let mut changed = false;
     let left_axis = joints.get(J::LShoulder) - joints.get(J::RShoulder);
     let centre = nalgebra::center(&joints.get(J::LShoulder), &joints.get(J::RShoulder));
     let mut score = fit_score(skeleton, q, points, shape, fit);
@@ -1214,6 +1237,7 @@ fn rescue_arms(
         let reach = (joints.get(elbow) - s).norm() + (joints.get(wrist) - joints.get(elbow)).norm() + hand_m;
         let mine: Vec<&Point3<f64>> = outside
             .iter()
+            .copied()
             .filter(|p| (*p - s).norm() <= reach && sign * (*p - centre).dot(&left_axis) > 0.0)
             .collect();
         if mine.len() < min_points {
@@ -1233,8 +1257,10 @@ fn rescue_arms(
         {
             q.copy_from_slice(&candidate);
             score = candidate_score;
+            changed = true;
         }
     }
+    changed
 }
 
 /// A leg is rescued when at least this fraction of the fit's voxels, below the hip joints, is
@@ -1245,31 +1271,32 @@ const LEG_RESCUE_MARGIN: f64 = 0.95;
 
 /// A leg the fit left folded up or crossed over the other while the person's stands apart (a
 /// turn or a stride faster than the fit follows; one leg's capsules then explain both legs'
-/// voxels and the other leg's pull is weak): when enough voxels below the hip joints are far
-/// from every capsule, each leg in turn has its ankle pulled by a goal to the lowest of those
-/// within its reach, the pose is refitted without it, and the best is kept when it explains
-/// the voxels clearly better ([`LEG_RESCUE_MARGIN`]).
+/// voxels and the other leg's pull is weak): when enough of the `outside` voxels (those far
+/// from every capsule of `q`) lie below the hip joints, each leg in turn has its ankle pulled
+/// by a goal to the lowest of those within its reach, the pose is refitted without it, and the
+/// best is kept when it explains the voxels clearly better ([`LEG_RESCUE_MARGIN`]).
 fn rescue_legs(
     skeleton: &Skeleton,
     q: &mut [f64],
     points: &[Point3<f64>],
+    outside: &[Point3<f64>],
     shape: Option<&dyn ShapeDistance>,
     fit: &FitConfig,
 ) {
     use voxtrack_core::CanonicalJoint as J;
-    let world = skeleton.forward(q);
-    let joints = skeleton.canonical_positions(&world);
+    let joints = skeleton.canonical_positions(&skeleton.forward(q));
     let hips_z = joints.get(J::LHip).z.min(joints.get(J::RHip).z);
     let min_points = (LEG_RESCUE_MIN_FRACTION * points.len() as f64).ceil() as usize;
-    let Some(outside) = unexplained(skeleton, &world, points, min_points, |p| p.z < hips_z) else {
+    let outside: Vec<&Point3<f64>> = outside.iter().filter(|p| p.z < hips_z).collect();
+    if outside.len() < min_points {
         return;
-    };
+    }
     let start = q.to_vec();
     let mut score = fit_score(skeleton, q, points, shape, fit);
     for (hip, knee, ankle) in [(J::LHip, J::LKnee, J::LAnkle), (J::RHip, J::RKnee, J::RAnkle)] {
         let h = joints.get(hip);
         let reach = (joints.get(knee) - h).norm() + (joints.get(ankle) - joints.get(knee)).norm();
-        let mine: Vec<&Point3<f64>> = outside.iter().filter(|p| (*p - h).norm() <= reach).collect();
+        let mine: Vec<&Point3<f64>> = outside.iter().copied().filter(|p| (*p - h).norm() <= reach).collect();
         if mine.len() < min_points {
             continue;
         }
@@ -1288,23 +1315,16 @@ fn rescue_legs(
     }
 }
 
-/// The points `keep` accepts that are further than [`ARM_RESCUE_OUTSIDE_M`] from every capsule
-/// of the pose `world`, when there are at least `min_points` of them.
-fn unexplained(
-    skeleton: &Skeleton,
-    world: &[nalgebra::Isometry3<f64>],
-    points: &[Point3<f64>],
-    min_points: usize,
-    keep: impl Fn(&Point3<f64>) -> bool,
-) -> Option<Vec<Point3<f64>>> {
-    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(world, b)).collect();
+/// The points further than [`ARM_RESCUE_OUTSIDE_M`] from every capsule of the pose `q`.
+fn unexplained(skeleton: &Skeleton, q: &[f64], points: &[Point3<f64>]) -> Vec<Point3<f64>> {
+    let world = skeleton.forward(q);
+    let segments: Vec<_> = skeleton.bones().iter().map(|b| skeleton.bone_segment(&world, b)).collect();
     let capsules = voxtrack_body::Capsules::new(skeleton.bones(), &segments);
-    let outside: Vec<Point3<f64>> = points
+    points
         .iter()
-        .filter(|p| keep(p) && capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
+        .filter(|p| capsules.nearest(p).is_some_and(|(_, _, d)| d > ARM_RESCUE_OUTSIDE_M))
         .copied()
-        .collect();
-    (outside.len() >= min_points).then_some(outside)
+        .collect()
 }
 
 /// A rescue's candidate: `start` fitted with `goal`, then without it; returned with its
@@ -1618,6 +1638,9 @@ mod tests {
         points
     }
 
+    const ARMS: Limbs = Limbs { arms: true, legs: false };
+    const LEGS: Limbs = Limbs { arms: false, legs: true };
+
     /// An arm out to the side while the model holds it folded against the chest: the fit alone
     /// leaves it there, the rescue pulls it out onto the arm's points; a model that fits is
     /// left alone.
@@ -1645,12 +1668,12 @@ mod tests {
         set(&mut q, "l_elbow_flex", 140.0);
         fit_levenberg_marquardt(&skeleton, &mut q, &points, None, &fit);
         assert!(wrist_error(&q) > 0.3, "the fit alone frees the arm: {:.3} m", wrist_error(&q));
-        rescue_arms(&skeleton, &mut q, &points, None, &fit);
+        rescue_limbs(&skeleton, &mut q, &points, None, &fit, ARMS);
         assert!(wrist_error(&q) < 0.05, "left wrist {:.3} m from the truth", wrist_error(&q));
         let mut fitted = truth.clone();
         fit_levenberg_marquardt(&skeleton, &mut fitted, &points, None, &fit);
         let before = fitted.clone();
-        rescue_arms(&skeleton, &mut fitted, &points, None, &fit);
+        rescue_limbs(&skeleton, &mut fitted, &points, None, &fit, ARMS);
         assert_eq!(fitted, before);
     }
 
@@ -1682,12 +1705,12 @@ mod tests {
         set(&mut q, "l_knee_flex", 120.0);
         fit_levenberg_marquardt(&skeleton, &mut q, &points, None, &fit);
         assert!(ankle_error(&q) > 0.25, "the fit alone frees the leg: {:.3} m", ankle_error(&q));
-        rescue_legs(&skeleton, &mut q, &points, None, &fit);
+        rescue_limbs(&skeleton, &mut q, &points, None, &fit, LEGS);
         assert!(ankle_error(&q) < 0.05, "left ankle {:.3} m from the truth", ankle_error(&q));
         let mut fitted = truth.clone();
         fit_levenberg_marquardt(&skeleton, &mut fitted, &points, None, &fit);
         let before = fitted.clone();
-        rescue_legs(&skeleton, &mut fitted, &points, None, &fit);
+        rescue_limbs(&skeleton, &mut fitted, &points, None, &fit, LEGS);
         assert_eq!(fitted, before);
     }
 
